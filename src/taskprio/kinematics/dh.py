@@ -57,6 +57,8 @@ class DHChain:
                 )
             if not all(math.isfinite(v) for v in values):
                 raise ValueError(f"DH column {name!r} must be finite, got {values}")
+        object.__setattr__(self, "_cos_alpha", tuple(math.cos(a) for a in self.alpha))
+        object.__setattr__(self, "_sin_alpha", tuple(math.sin(a) for a in self.alpha))
 
     @property
     def n(self) -> int:
@@ -81,33 +83,110 @@ class DHChain:
             frames.append(T)
         return frames
 
-    def forward(self, joints: Sequence[float] | np.ndarray, base: np.ndarray | None = None
-                ) -> np.ndarray:
+    def forward(
+        self, joints: Sequence[float] | np.ndarray, base: np.ndarray | None = None
+    ) -> np.ndarray:
         """Pose ``T_n`` of the last frame, 4 x 4."""
         return self.transforms(joints, base)[-1]
 
     def jacobian(
         self,
         joints: Sequence[float] | np.ndarray,
-        base: np.ndarray | None = None,
-        point: np.ndarray | None = None,
+        base: np.ndarray | Sequence[Sequence[float]] | None = None,
+        point: Sequence[float] | np.ndarray | None = None,
     ) -> np.ndarray:
         """Geometric Jacobian (Algorithm 1), 6 x n, rows ``[linear; angular]``.
+
+        Column ``i`` is ``[z_{i-1} x (p - O_{i-1}); z_{i-1}]`` for a revolute joint and
+        ``[z_{i-1}; 0]`` for a prismatic one.
 
         Args:
             joints: joint variables.
             base: pose of frame 0 in the reference frame (identity by default).
-            point: the point whose velocity the linear rows give, in the reference frame;
-                default ``O_n``, the origin of the last frame.
+            point: the point ``p`` whose velocity the linear rows give, in the reference
+                frame; default ``O_n``, the origin of the last frame.
         """
-        frames = self.transforms(joints, base)
-        o_n = frames[-1][:3, 3] if point is None else np.asarray(point, dtype=float)
-        J = np.zeros((6, self.n))
-        for i in range(self.n):
-            z = frames[i][:3, 2]
+        return np.array(self.jacobian_columns(joints, base, point)).reshape(self.n, 6).T
+
+    def jacobian_columns(
+        self,
+        joints: Sequence[float] | np.ndarray,
+        base: np.ndarray | Sequence[Sequence[float]] | None = None,
+        point: Sequence[float] | np.ndarray | None = None,
+    ) -> list[tuple[float, float, float, float, float, float]]:
+        """The columns of :meth:`jacobian` as tuples of 6 floats (no numpy in the loop).
+
+        The recursion runs on Python floats: for the short chain of a mobile base this is
+        several times faster than composing 4 x 4 numpy matrices.
+        """
+        n = self.n
+        if len(joints) != n:
+            raise ValueError(f"expected {n} joint values, got {len(joints)}")
+        if base is None:
+            r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
+                1.0,
+                0.0,
+                0.0,
+                0.0,
+                1.0,
+                0.0,
+                0.0,
+                0.0,
+                1.0,
+            )
+            ox = oy = oz = 0.0
+        else:
+            rows = base.tolist() if isinstance(base, np.ndarray) else base
+            (r00, r01, r02, ox), (r10, r11, r12, oy), (r20, r21, r22, oz) = rows[:3]
+        axes: list[tuple[float, float, float]] = []
+        origins: list[tuple[float, float, float]] = []
+        for i in range(n):
+            axes.append((r02, r12, r22))
+            origins.append((ox, oy, oz))
+            qi = float(joints[i])
             if self.revolute[i]:
-                J[:3, i] = np.cross(z, o_n - frames[i][:3, 3])
-                J[3:, i] = z
+                theta, d = self.theta[i] + qi, self.d[i]
             else:
-                J[:3, i] = z
-        return J
+                theta, d = self.theta[i], self.d[i] + qi
+            ct, st = math.cos(theta), math.sin(theta)
+            ca, sa = self._cos_alpha[i], self._sin_alpha[i]
+            a = self.a[i]
+            # Translation a*ct, a*st, d and rotation columns of Rz(theta) Tz(d) Tx(a) Rx(alpha).
+            tx, ty = a * ct, a * st
+            ox, oy, oz = (
+                ox + r00 * tx + r01 * ty + r02 * d,
+                oy + r10 * tx + r11 * ty + r12 * d,
+                oz + r20 * tx + r21 * ty + r22 * d,
+            )
+            b0, b1 = -st * ca, ct * ca
+            c0, c1 = st * sa, -ct * sa
+            r00, r01, r02 = (
+                r00 * ct + r01 * st,
+                r00 * b0 + r01 * b1 + r02 * sa,
+                r00 * c0 + r01 * c1 + r02 * ca,
+            )
+            r10, r11, r12 = (
+                r10 * ct + r11 * st,
+                r10 * b0 + r11 * b1 + r12 * sa,
+                r10 * c0 + r11 * c1 + r12 * ca,
+            )
+            r20, r21, r22 = (
+                r20 * ct + r21 * st,
+                r20 * b0 + r21 * b1 + r22 * sa,
+                r20 * c0 + r21 * c1 + r22 * ca,
+            )
+        if point is None:
+            px, py, pz = ox, oy, oz
+        else:
+            px, py, pz = (float(v) for v in point)
+        columns = []
+        for i in range(n):
+            zx, zy, zz = axes[i]
+            if self.revolute[i]:
+                rx, ry, rz = px - origins[i][0], py - origins[i][1], pz - origins[i][2]
+                columns.append(
+                    (zy * rz - zz * ry, zz * rx - zx * rz, zx * ry - zy * rx, zx, zy, zz)
+                )
+            else:
+                columns.append((zx, zy, zz, 0.0, 0.0, 0.0))
+        return columns

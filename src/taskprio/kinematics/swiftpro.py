@@ -23,10 +23,7 @@ __all__ = ["arm_ee_jacobian", "arm_ee_position", "arm_link_positions", "arm_reac
 def arm_reach(q2: float, q3: float, p: SwiftProParams = SWIFTPRO) -> float:
     """Horizontal distance ``E*`` from the arm's z axis to the cup axis, eq. (4), m."""
     return (
-        p.upper_arm * math.cos(q3)
-        - p.lower_arm * math.sin(q2)
-        + p.wrist_offset
-        + p.shoulder_offset
+        p.upper_arm * math.cos(q3) - p.lower_arm * math.sin(q2) + p.wrist_offset + p.shoulder_offset
     )
 
 

@@ -54,7 +54,7 @@ class RobotModel(ABC):
 
     def joint_index(self, joint: int | str) -> int:
         """Position ``0..3`` of an arm joint given by name (``"q2"``) or index (``1``)."""
-        names = self.config_names[self.arm_q_index[0]:]
+        names = self.config_names[self.arm_q_index[0] :]
         if isinstance(joint, str):
             if joint not in names:
                 raise ValueError(f"unknown joint {joint!r}; arm joints are {list(names)}")
@@ -110,6 +110,10 @@ class RobotModel(ABC):
 
 def check_vector(what: str, value: object, size: int, names: tuple[str, ...] = ()) -> np.ndarray:
     """Convert ``value`` to a finite float vector of length ``size`` or raise ``ValueError``."""
+    # Fast path of the controller loop: a sum is finite iff every entry is finite.
+    if (type(value) is np.ndarray and value.shape == (size,) and value.dtype == np.float64
+            and math.isfinite(value.sum())):
+        return value
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:

@@ -17,7 +17,7 @@ import math
 import numpy as np
 
 from taskprio.kinematics.dh import DHChain
-from taskprio.kinematics.swiftpro import arm_ee_jacobian, arm_ee_position, arm_link_positions
+from taskprio.kinematics.swiftpro import arm_link_positions
 from taskprio.kinematics.unicycle import integrate_unicycle
 from taskprio.robots.model import JointLimits, RobotModel
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
@@ -54,7 +54,7 @@ class TurtlebotSwiftPro(RobotModel):
     # -------------------------------------------------------------- frames
     def arm_frame(self, q: np.ndarray) -> np.ndarray:
         """Pose of the arm frame ``A`` in the world, 4 x 4 (eq. 13: ``W_T_R @ R_T_A``)."""
-        return self.base_chain.forward((q[2], 0.0), base=_translation(q[0], q[1]))
+        return self.base_chain.forward((q[2], 0.0), base=np.array(_translation(q[0], q[1])))
 
     def base_pose(self, q: np.ndarray) -> np.ndarray:
         """Pose of the base frame ``R`` (centre of the Kobuki on the floor), 4 x 4."""
@@ -67,9 +67,26 @@ class TurtlebotSwiftPro(RobotModel):
     # -------------------------------------------------------------- kinematics
     def ee_position(self, q: np.ndarray) -> np.ndarray:
         """Cup tip in the world, eq. (10)-(12), m."""
-        x, y, th = float(q[0]), float(q[1]), float(q[2])
-        a = arm_ee_position(q[3:7], self.params.arm)
-        return self._arm_to_world(x, y, th, a)
+        x, y, th, q1, q2, q3 = (float(v) for v in q[:6])
+        arm = self.params.arm
+        reach = (
+            arm.upper_arm * math.cos(q3)
+            - arm.lower_arm * math.sin(q2)
+            + arm.wrist_offset
+            + arm.shoulder_offset
+        )
+        mx, phi = self.params.arm_mount_x, th + self.params.arm_mount_yaw + q1
+        return np.array(
+            [
+                x + mx * math.cos(th) + reach * math.cos(phi),
+                y + mx * math.sin(th) + reach * math.sin(phi),
+                -self.params.arm_mount_height
+                + arm.cup_drop
+                - arm.base_height
+                - arm.lower_arm * math.cos(q2)
+                - arm.upper_arm * math.sin(q3),
+            ]
+        )
 
     def ee_yaw(self, q: np.ndarray) -> float:
         """``theta + mount_yaw + q1 + q4`` (``theta - pi/2 + q1 + q4``), rad, not wrapped."""
@@ -88,22 +105,47 @@ class TurtlebotSwiftPro(RobotModel):
         """6 x 6 Jacobian of the cup for ``zeta = [v, w, dq1..dq4]``.
 
         Base columns from the DH chain (Algorithm 1) at the cup tip; arm columns are the
-        arm's own Jacobian rotated into the world.
+        arm's own Jacobian (eq. 5-7 differentiated, see
+        :func:`~taskprio.kinematics.swiftpro.arm_ee_jacobian`) rotated into the world by the
+        arm frame's yaw ``theta - pi/2``. Written on floats: this is the controller's hot path.
         """
-        J = np.empty((6, 6))
-        p = self.ee_position(q)
-        J[:, :2] = self._base_columns(q, p)
-        yaw = float(q[2]) + self.params.arm_mount_yaw
-        J_arm = arm_ee_jacobian(q[3:7], self.params.arm)
+        x, y, th, q1, q2, q3 = (float(v) for v in q[:6])
+        arm = self.params.arm
+        c1, s1 = math.cos(q1), math.sin(q1)
+        reach = (
+            arm.upper_arm * math.cos(q3)
+            - arm.lower_arm * math.sin(q2)
+            + arm.wrist_offset
+            + arm.shoulder_offset
+        )
+        dr2 = -arm.lower_arm * math.cos(q2)
+        dr3 = -arm.upper_arm * math.sin(q3)
+        yaw = th + self.params.arm_mount_yaw
         c, s = math.cos(yaw), math.sin(yaw)
-        # Rotation about z by the arm frame's yaw, applied to linear and angular rows.
-        J[0, 2:] = c * J_arm[0] - s * J_arm[1]
-        J[1, 2:] = s * J_arm[0] + c * J_arm[1]
-        J[2, 2:] = J_arm[2]
-        J[3, 2:] = c * J_arm[3] - s * J_arm[4]
-        J[4, 2:] = s * J_arm[3] + c * J_arm[4]
-        J[5, 2:] = J_arm[5]
-        return J
+        u_x, u_y = c * c1 - s * s1, s * c1 + c * s1  # unit reach direction in the world
+        mx = self.params.arm_mount_x
+        p = (
+            x + mx * math.cos(th) + reach * u_x,
+            y + mx * math.sin(th) + reach * u_y,
+            -self.params.arm_mount_height
+            + arm.cup_drop
+            - arm.base_height
+            + dr2
+            - arm.upper_arm * math.sin(q3),
+        )
+        # DH joint 1 is the yaw (w), joint 2 the forward translation (v).
+        col_w, col_v = self.base_chain.jacobian_columns((th, 0.0), _translation(x, y), p)
+        sq2, cq3 = arm.lower_arm * math.sin(q2), -arm.upper_arm * math.cos(q3)
+        return np.array(
+            [
+                [col_v[0], col_w[0], -reach * u_y, dr2 * u_x, dr3 * u_x, 0.0],
+                [col_v[1], col_w[1], reach * u_x, dr2 * u_y, dr3 * u_y, 0.0],
+                [col_v[2], col_w[2], 0.0, sq2, cq3, 0.0],
+                [col_v[3], col_w[3], 0.0, 0.0, 0.0, 0.0],
+                [col_v[4], col_w[4], 0.0, 0.0, 0.0, 0.0],
+                [col_v[5], col_w[5], 1.0, 0.0, 0.0, 1.0],
+            ]
+        )
 
     def point_position(self, q: np.ndarray, point: str) -> np.ndarray:
         self._check_point(point)
@@ -139,8 +181,10 @@ class TurtlebotSwiftPro(RobotModel):
     def _base_columns(self, q: np.ndarray, point: np.ndarray) -> np.ndarray:
         """Columns ``[v, w]`` (6 x 2) at ``point`` from the DH chain; DH joint 1 is the
         revolute yaw (``w``), joint 2 the prismatic forward motion (``v``)."""
-        J_dh = self.base_chain.jacobian((q[2], 0.0), base=_translation(q[0], q[1]), point=point)
-        return J_dh[:, ::-1]
+        col_w, col_v = self.base_chain.jacobian_columns(
+            (float(q[2]), 0.0), _translation(float(q[0]), float(q[1])), point
+        )
+        return np.array([col_v, col_w]).T
 
     def _arm_to_world(self, x: float, y: float, th: float, a: np.ndarray) -> np.ndarray:
         """A point of the arm frame in the world (eq. 13 written out)."""
@@ -156,7 +200,6 @@ class TurtlebotSwiftPro(RobotModel):
         )
 
 
-def _translation(x: float, y: float) -> np.ndarray:
-    T = np.eye(4)
-    T[0, 3], T[1, 3] = x, y
-    return T
+def _translation(x: float, y: float) -> list[list[float]]:
+    """A 4 x 4 translation in the floor plane, as nested lists (what DHChain accepts)."""
+    return [[1.0, 0.0, 0.0, x], [0.0, 1.0, 0.0, y], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]]

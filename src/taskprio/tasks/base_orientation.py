@@ -1,0 +1,56 @@
+"""Base orientation task: the heading of the Kobuki."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from taskprio.configuration import Configuration
+from taskprio.kinematics.unicycle import wrap_angle
+from taskprio.tasks.task import Task
+
+__all__ = ["BaseOrientationTask"]
+
+
+class BaseOrientationTask(Task):
+    """Turn the base to heading ``target`` (rad, world yaw about z down).
+
+    Error ``wrap(theta_d - theta)``; Jacobian ``[0, 1, 0, 0, 0, 0]`` (the yaw rate ``w``).
+    Only for robots with a base.
+    """
+
+    dim = 1
+
+    def __init__(
+        self,
+        target: float,
+        gain: float | np.ndarray = 1.0,
+        feedforward: np.ndarray | None = None,
+        name: str | None = None,
+    ) -> None:
+        super().__init__(gain, feedforward, name)
+        self.target = target
+
+    @property
+    def target(self) -> float:
+        """Desired heading, rad."""
+        return self._target
+
+    @target.setter
+    def target(self, value: float) -> None:
+        self._target = self._scalar("target heading", value)
+
+    def compute_error(self, configuration: Configuration) -> np.ndarray:
+        self._require_base(configuration)
+        return np.array([wrap_angle(self._target - configuration.q[2])])
+
+    def compute_jacobian(self, configuration: Configuration) -> np.ndarray:
+        self._require_base(configuration)
+        J = np.zeros((1, configuration.robot.nv))
+        J[0, 1] = 1.0
+        return J
+
+    def _require_base(self, configuration: Configuration) -> None:
+        if not configuration.robot.has_base:
+            raise ValueError(
+                f"{self.name}: the robot {type(configuration.robot).__name__} has no mobile base"
+            )

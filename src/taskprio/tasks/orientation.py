@@ -1,0 +1,47 @@
+"""End-effector orientation task: the yaw of the vertical suction cup."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from taskprio.configuration import Configuration
+from taskprio.kinematics.unicycle import wrap_angle
+from taskprio.tasks.task import Task
+
+__all__ = ["OrientationTask"]
+
+
+class OrientationTask(Task):
+    """Turn the cup to ``target_yaw`` (rad, about the reference z axis, down).
+
+    The Swift Pro keeps the cup vertical, so its orientation is a yaw alone; the report's
+    quaternion error ``w eps_d - w_d eps - eps x eps_d`` reduces to the wrapped yaw difference.
+    The Jacobian is the angular-z row of the cup Jacobian.
+    """
+
+    dim = 1
+
+    def __init__(
+        self,
+        target_yaw: float,
+        gain: float | np.ndarray = 1.0,
+        feedforward: np.ndarray | None = None,
+        name: str | None = None,
+    ) -> None:
+        super().__init__(gain, feedforward, name)
+        self.target = target_yaw
+
+    @property
+    def target(self) -> float:
+        """Desired cup yaw, rad."""
+        return self._target
+
+    @target.setter
+    def target(self, value: float) -> None:
+        self._target = self._scalar("target yaw", value)
+
+    def compute_error(self, configuration: Configuration) -> np.ndarray:
+        return np.array([wrap_angle(self._target - configuration.ee_yaw)])
+
+    def compute_jacobian(self, configuration: Configuration) -> np.ndarray:
+        return configuration.jacobian[5:6]
