@@ -20,8 +20,9 @@ def aruco_dictionary(name: str = MARKER_DICTIONARY) -> cv2.aruco.Dictionary:
     return cv2.aruco.getPredefinedDictionary(code)
 
 
-def marker_image(marker_id: int, pixels: int = 240, white_border: int = 0,
-                 dictionary: str = MARKER_DICTIONARY) -> np.ndarray:
+def marker_image(
+    marker_id: int, pixels: int = 240, white_border: int = 0, dictionary: str = MARKER_DICTIONARY
+) -> np.ndarray:
     """Grey image (uint8) of marker ``marker_id``: ``pixels`` wide black square with its
     bit pattern, surrounded by ``white_border`` pixels of white on each side."""
     d = aruco_dictionary(dictionary)
@@ -30,6 +31,13 @@ def marker_image(marker_id: int, pixels: int = 240, white_border: int = 0,
         raise ValueError(f"marker id {marker_id} is not in {dictionary} (ids 0..{n - 1})")
     img = cv2.aruco.generateImageMarker(d, int(marker_id), int(pixels))
     if white_border:
-        img = cv2.copyMakeBorder(img, white_border, white_border, white_border, white_border,
-                                 cv2.BORDER_CONSTANT, value=255)
+        img = cv2.copyMakeBorder(
+            img,
+            white_border,
+            white_border,
+            white_border,
+            white_border,
+            cv2.BORDER_CONSTANT,
+            value=255,
+        )
     return img

@@ -90,8 +90,12 @@ class RobotInterface(ABC):
     #: True for simulators: ground truth is available.
     is_simulated: bool = True
 
-    def __init__(self, params: TurtlebotParams = TURTLEBOT, max_wheel_speed: float = 20.0,
-                 max_joint_speed: float = 2.0) -> None:
+    def __init__(
+        self,
+        params: TurtlebotParams = TURTLEBOT,
+        max_wheel_speed: float = 20.0,
+        max_joint_speed: float = 2.0,
+    ) -> None:
         self.params = params
         #: Largest accepted wheel speed, rad/s (0.7 m/s spec / 0.035 m = 20 rad/s).
         self.max_wheel_speed = float(max_wheel_speed)

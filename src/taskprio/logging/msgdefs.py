@@ -1,0 +1,127 @@
+"""ROS 2 message definitions (``ros2msg``) of every type the run log writes.
+
+Each type's own ``.msg`` text is stored once; :func:`full_definition` appends the
+definitions of all the types it depends on, the way rosbag2 does::
+
+    <own text>
+    ================================================================================
+    MSG: pkg/Type
+    <its text>
+    ...
+
+Field types inside a definition are written fully qualified (``geometry_msgs/Pose``),
+exactly as rosbag2's message-definition cache emits them.
+"""
+
+from __future__ import annotations
+
+import re
+
+__all__ = ["DEFINITIONS", "SEPARATOR", "full_definition", "schema_name"]
+
+SEPARATOR = "=" * 80
+
+#: Own text of each type, keyed ``pkg/Type``.
+DEFINITIONS: dict[str, str] = {
+    "builtin_interfaces/Time": "int32 sec\nuint32 nanosec",
+    "std_msgs/Header": "builtin_interfaces/Time stamp\nstring frame_id",
+    "std_msgs/Float64": "float64 data",
+    "std_msgs/Bool": "bool data",
+    "std_msgs/String": "string data",
+    "std_msgs/MultiArrayDimension": "string label\nuint32 size\nuint32 stride",
+    "std_msgs/MultiArrayLayout": "std_msgs/MultiArrayDimension[] dim\nuint32 data_offset",
+    "std_msgs/Float64MultiArray": "std_msgs/MultiArrayLayout layout\nfloat64[] data",
+    "geometry_msgs/Point": "float64 x\nfloat64 y\nfloat64 z",
+    "geometry_msgs/Vector3": "float64 x\nfloat64 y\nfloat64 z",
+    "geometry_msgs/Quaternion": "float64 x\nfloat64 y\nfloat64 z\nfloat64 w",
+    "geometry_msgs/Pose": "geometry_msgs/Point position\ngeometry_msgs/Quaternion orientation",
+    "geometry_msgs/PoseStamped": "std_msgs/Header header\ngeometry_msgs/Pose pose",
+    "geometry_msgs/PoseWithCovariance": "geometry_msgs/Pose pose\nfloat64[36] covariance",
+    "geometry_msgs/Twist": "geometry_msgs/Vector3 linear\ngeometry_msgs/Vector3 angular",
+    "geometry_msgs/TwistWithCovariance": "geometry_msgs/Twist twist\nfloat64[36] covariance",
+    "geometry_msgs/Transform": (
+        "geometry_msgs/Vector3 translation\ngeometry_msgs/Quaternion rotation"
+    ),
+    "geometry_msgs/TransformStamped": (
+        "std_msgs/Header header\nstring child_frame_id\ngeometry_msgs/Transform transform"
+    ),
+    "tf2_msgs/TFMessage": "geometry_msgs/TransformStamped[] transforms",
+    "nav_msgs/Odometry": (
+        "std_msgs/Header header\n"
+        "string child_frame_id\n"
+        "geometry_msgs/PoseWithCovariance pose\n"
+        "geometry_msgs/TwistWithCovariance twist"
+    ),
+    "sensor_msgs/JointState": (
+        "std_msgs/Header header\n"
+        "string[] name\n"
+        "float64[] position\n"
+        "float64[] velocity\n"
+        "float64[] effort"
+    ),
+    "sensor_msgs/CompressedImage": "std_msgs/Header header\nstring format\nuint8[] data",
+    "sensor_msgs/LaserScan": (
+        "std_msgs/Header header\n"
+        "float32 angle_min\n"
+        "float32 angle_max\n"
+        "float32 angle_increment\n"
+        "float32 time_increment\n"
+        "float32 scan_time\n"
+        "float32 range_min\n"
+        "float32 range_max\n"
+        "float32[] ranges\n"
+        "float32[] intensities"
+    ),
+}
+
+_FIELD = re.compile(r"^\s*([A-Za-z0-9_/]+)(\[[0-9<=]*\])?\s+\w+")
+
+
+def _short(name: str) -> str:
+    """``pkg/msg/Type`` or ``pkg/Type`` -> ``pkg/Type``."""
+    parts = name.split("/")
+    if len(parts) == 3 and parts[1] == "msg":
+        return f"{parts[0]}/{parts[2]}"
+    if len(parts) != 2:
+        raise ValueError(f"not a ROS message type name: {name!r}")
+    return name
+
+
+def schema_name(name: str) -> str:
+    """Schema (channel type) name as rosbag2 writes it: ``pkg/msg/Type``."""
+    pkg, typ = _short(name).split("/")
+    return f"{pkg}/msg/{typ}"
+
+
+def _dependencies(name: str) -> list[str]:
+    """Direct complex-type dependencies of ``name`` in field order."""
+    out: list[str] = []
+    for line in DEFINITIONS[name].splitlines():
+        m = _FIELD.match(line)
+        if m and "/" in m.group(1) and m.group(1) not in out:
+            out.append(m.group(1))
+    return out
+
+
+def full_definition(name: str) -> str:
+    """Full ``ros2msg`` text of ``name`` (``pkg/Type`` or ``pkg/msg/Type``) with dependencies.
+
+    Dependencies are emitted depth-first in first-use order, each once.
+    """
+    root = _short(name)
+    if root not in DEFINITIONS:
+        raise KeyError(f"no message definition for {name!r}")
+    order: list[str] = []
+
+    def visit(typ: str) -> None:
+        for dep in _dependencies(typ):
+            if dep not in order and dep != root:
+                if dep not in DEFINITIONS:
+                    raise KeyError(f"{typ} depends on unknown type {dep}")
+                order.append(dep)
+                visit(dep)
+
+    visit(root)
+    parts = [DEFINITIONS[root]]
+    parts += [f"{SEPARATOR}\nMSG: {dep}\n{DEFINITIONS[dep]}" for dep in order]
+    return "\n".join(parts) + "\n"

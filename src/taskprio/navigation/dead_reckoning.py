@@ -1,0 +1,150 @@
+"""Dead reckoning of the Kobuki base from its wheel joint states (Task G of the report).
+
+The wheel angle increments over the elapsed time give the forward speed ``v`` and the yaw
+rate ``w`` (differential drive, :func:`~taskprio.kinematics.unicycle.body_velocity`), and
+the pose is integrated with the report's eq. (25)::
+
+    x_k     = x_{k-1} + v cos(theta_{k-1}) dt
+    y_k     = y_{k-1} + v sin(theta_{k-1}) dt
+    theta_k = theta_{k-1} + w dt
+
+(``method="euler"``) or along the exact circular arc of constant ``(v, w)``
+(``method="exact"``), which is exact whenever the wheel speeds were constant between two
+updates.
+
+Frames: world NED (x north, y east, z down); ``theta`` about z down, positive turns right.
+Wheel angles are ``[left, right]`` in rad, positive rolling the robot forward.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from taskprio.kinematics.unicycle import body_velocity, integrate_unicycle, wrap_angle
+from taskprio.robots.params import TURTLEBOT, TurtlebotParams
+
+__all__ = ["DeadReckoning"]
+
+_METHODS = ("euler", "exact")
+
+
+class DeadReckoning:
+    """Integrates the base pose from wheel encoder readings.
+
+    Args:
+        params: robot parameters (wheel radius and separation, m).
+        initial_pose: ``(x, y, theta)`` at the first update (m, m, rad; NED).
+        method: ``"euler"`` (eq. 25 of the report) or ``"exact"`` (circular arc).
+
+    The first :meth:`update` only stores the wheel angles and the time; later ones integrate
+    the increments. An update whose time is not after the last accepted one is ignored.
+    """
+
+    def __init__(
+        self,
+        params: TurtlebotParams = TURTLEBOT,
+        initial_pose: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0),
+        method: str = "euler",
+    ) -> None:
+        if method not in _METHODS:
+            raise ValueError(f"unknown integration method {method!r}; use one of {_METHODS}")
+        if not (params.wheel_radius > 0 and params.wheel_separation > 0):
+            raise ValueError(
+                f"wheel radius and separation must be positive, got "
+                f"{params.wheel_radius}, {params.wheel_separation}"
+            )
+        self.params = params
+        self.method = method
+        self._pose = _check_pose(initial_pose)
+        self._velocity = np.zeros(2)
+        self._last_wheels: np.ndarray | None = None
+        self._last_time: float | None = None
+
+    # ------------------------------------------------------------------ state
+    @property
+    def pose(self) -> np.ndarray:
+        """Estimated pose ``[x, y, theta]`` (m, m, rad in (-pi, pi]; world NED)."""
+        return self._pose.copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """Last estimated ``[v, w]``: forward speed m/s, yaw rate rad/s (about z down)."""
+        return self._velocity.copy()
+
+    @property
+    def time(self) -> float | None:
+        """Time of the last accepted update, s (``None`` before the first one)."""
+        return self._last_time
+
+    @property
+    def initialised(self) -> bool:
+        """Whether a first reading has been stored."""
+        return self._last_time is not None
+
+    def reset(self, pose: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0)) -> None:
+        """Restart from ``pose``; the next :meth:`update` initialises again."""
+        self._pose = _check_pose(pose)
+        self._velocity = np.zeros(2)
+        self._last_wheels = None
+        self._last_time = None
+
+    # ------------------------------------------------------------------ update
+    def update(self, wheel_positions: object, time: float) -> np.ndarray:
+        """Integrate the wheel readings ``[left, right]`` (rad) taken at ``time`` (s).
+
+        Returns:
+            The estimated pose ``[x, y, theta]`` after this update (a copy).
+
+        Raises:
+            ValueError: if ``wheel_positions`` is not two finite numbers or ``time`` is not
+                finite.
+        """
+        try:
+            wheels = np.array(wheel_positions, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(
+                f"wheel_positions must be two numbers [left, right], got {wheel_positions!r}"
+            ) from exc
+        if wheels.shape != (2,):
+            raise ValueError(
+                f"wheel_positions must have 2 values [left, right], got {wheels.size}: "
+                f"{wheel_positions!r}"
+            )
+        if not np.all(np.isfinite(wheels)):
+            raise ValueError(f"wheel_positions must be finite, got {wheels.tolist()}")
+        try:
+            t = float(time)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"time must be a number, got {time!r}") from exc
+        if not math.isfinite(t):
+            raise ValueError(f"time must be finite, got {time!r}")
+
+        if self._last_time is None or self._last_wheels is None:
+            self._last_wheels, self._last_time = wheels, t
+            return self.pose
+        dt = t - self._last_time
+        if dt <= 0.0:
+            return self.pose
+        d_left, d_right = wheels - self._last_wheels
+        v, w = body_velocity(
+            d_left / dt, d_right / dt, self.params.wheel_radius, self.params.wheel_separation
+        )
+        self._pose = integrate_unicycle(self._pose, v, w, dt, method=self.method)
+        self._velocity = np.array([v, w])
+        self._last_wheels, self._last_time = wheels, t
+        return self.pose
+
+
+def _check_pose(pose: object) -> np.ndarray:
+    """``pose`` as a float array ``[x, y, theta]`` with theta in (-pi, pi]."""
+    try:
+        arr = np.array(pose, dtype=float).reshape(-1)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"pose must be 3 finite numbers (x, y, theta), got {pose!r}") from exc
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"pose must be 3 finite numbers (x, y, theta), got {pose!r}")
+    if not -math.pi < arr[2] <= math.pi:  # wrap only when needed (wrapping rounds)
+        arr[2] = wrap_angle(float(arr[2]))
+    return arr
