@@ -11,10 +11,19 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["DHChain", "dh_transform"]
+__all__ = ["DHChain", "JointFrames", "dh_transform"]
+
+
+class JointFrames(NamedTuple):
+    """Joint axes ``z_{i-1}``, joint origins ``O_{i-1}`` and the last origin ``O_n``."""
+
+    axes: list[tuple[float, float, float]]
+    origins: list[tuple[float, float, float]]
+    last_origin: tuple[float, float, float]
 
 
 def dh_transform(d: float, theta: float, a: float, alpha: float) -> np.ndarray:
@@ -108,13 +117,12 @@ class DHChain:
         """
         return np.array(self.jacobian_columns(joints, base, point)).reshape(self.n, 6).T
 
-    def jacobian_columns(
+    def joint_frames(
         self,
         joints: Sequence[float] | np.ndarray,
         base: np.ndarray | Sequence[Sequence[float]] | None = None,
-        point: Sequence[float] | np.ndarray | None = None,
-    ) -> list[tuple[float, float, float, float, float, float]]:
-        """The columns of :meth:`jacobian` as tuples of 6 floats (no numpy in the loop).
+    ) -> JointFrames:
+        """Axes ``z_{i-1}`` and origins ``O_{i-1}`` of every joint, and ``O_n``, as floats.
 
         The recursion runs on Python floats: for the short chain of a mobile base this is
         several times faster than composing 4 x 4 numpy matrices.
@@ -123,17 +131,9 @@ class DHChain:
         if len(joints) != n:
             raise ValueError(f"expected {n} joint values, got {len(joints)}")
         if base is None:
-            r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
-                1.0,
-                0.0,
-                0.0,
-                0.0,
-                1.0,
-                0.0,
-                0.0,
-                0.0,
-                1.0,
-            )
+            r00, r01, r02 = 1.0, 0.0, 0.0
+            r10, r11, r12 = 0.0, 1.0, 0.0
+            r20, r21, r22 = 0.0, 0.0, 1.0
             ox = oy = oz = 0.0
         else:
             rows = base.tolist() if isinstance(base, np.ndarray) else base
@@ -175,12 +175,23 @@ class DHChain:
                 r20 * b0 + r21 * b1 + r22 * sa,
                 r20 * c0 + r21 * c1 + r22 * ca,
             )
-        if point is None:
-            px, py, pz = ox, oy, oz
-        else:
-            px, py, pz = (float(v) for v in point)
+        return JointFrames(axes, origins, (ox, oy, oz))
+
+    def jacobian_columns(
+        self,
+        joints: Sequence[float] | np.ndarray,
+        base: np.ndarray | Sequence[Sequence[float]] | None = None,
+        point: Sequence[float] | np.ndarray | None = None,
+        frames: JointFrames | None = None,
+    ) -> list[tuple[float, float, float, float, float, float]]:
+        """The columns of :meth:`jacobian` as tuples of 6 floats; ``frames`` (from
+        :meth:`joint_frames` for the same joints and base) skips the recursion."""
+        if frames is None:
+            frames = self.joint_frames(joints, base)
+        axes, origins, o_n = frames
+        px, py, pz = o_n if point is None else (float(v) for v in point)
         columns = []
-        for i in range(n):
+        for i in range(self.n):
             zx, zy, zz = axes[i]
             if self.revolute[i]:
                 rx, ry, rz = px - origins[i][0], py - origins[i][1], pz - origins[i][2]

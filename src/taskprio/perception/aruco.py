@@ -210,6 +210,10 @@ def marker_in_world(
     return world_T_base(base_pose_xytheta) @ marker_in_base(detection, camera)
 
 
+#: Half-width of the profile across an edge, in cells of the marker.
+HALF_WINDOW_CELLS = 0.5
+
+
 def refine_corners_by_edges(grey: np.ndarray, corners: np.ndarray, cells: int,
                             iterations: int = 2, max_shift_px: float = 2.0) -> np.ndarray:
     """Refine the 4 corners (4 x 2, px) of a marker's black square by fitting a straight
@@ -239,9 +243,9 @@ def refine_corners_by_edges(grey: np.ndarray, corners: np.ndarray, cells: int,
     cur = c0.copy()
     for _ in range(max(1, int(iterations))):
         lines = []
-        centre = cur.mean(axis=0)
         for k in range(4):
-            line = _edge_line(grey, cur[k], cur[(k + 1) % 4], centre, cells)
+            opposite = (cur[(k + 2) % 4], cur[(k + 3) % 4])
+            line = _edge_line(grey, cur[k], cur[(k + 1) % 4], opposite, cells)
             if line is None:
                 return cur
             lines.append(line)
@@ -257,20 +261,30 @@ def refine_corners_by_edges(grey: np.ndarray, corners: np.ndarray, cells: int,
     return cur
 
 
-def _edge_line(grey: np.ndarray, p0: np.ndarray, p1: np.ndarray, centre: np.ndarray,
+def _edge_line(grey: np.ndarray, p0: np.ndarray, p1: np.ndarray,
+               opposite: tuple[np.ndarray, np.ndarray],
                cells: int) -> tuple[np.ndarray, np.ndarray] | None:
-    """(point, unit direction) of the edge from p0 to p1, or None."""
+    """(point, unit direction) of the outer edge from corner p0 to corner p1, or None.
+    ``opposite`` are the other two corners of the quad (they set the inward direction and
+    the depth of one cell across this edge, which differs from the cell size along it when
+    the marker is seen at an angle)."""
     d = p1 - p0
     length = float(np.linalg.norm(d))
     if length < 4.0:
         return None
     t = d / length
     n = np.array([-t[1], t[0]])
-    if np.dot(n, 0.5 * (p0 + p1) - centre) < 0:
+    depth = np.array([np.dot(q - p0, n) for q in opposite])
+    if np.all(depth > 0):
         n = -n  # outward: from the black square to the white quiet zone
-    module = length / cells
-    l_in = float(np.clip(0.8 * module, 1.0, 4.0))
-    l_out = float(np.clip(0.8 * module, 1.0, 4.0))
+        depth = -depth
+    if not np.all(depth < 0):
+        return None  # not a convex quad
+    module_across = float(np.min(-depth)) / cells
+    # Half a cell each side: the middle of the black border inside, and no further out
+    # than a narrow quiet zone (0.6 cell on a 6 cm box with a 5 cm marker).
+    half = float(np.clip(HALF_WINDOW_CELLS * module_across, 0.75, 4.0))
+    l_in = l_out = half
     ds = 0.2
     s = np.arange(-l_in, l_out + 1e-9, ds)
     m = max(5, round(0.8 * length))
@@ -280,9 +294,10 @@ def _edge_line(grey: np.ndarray, p0: np.ndarray, p1: np.ndarray, centre: np.ndar
     map_xy = pts.astype(np.float32)
     prof = cv2.remap(grey, map_xy[..., 0], map_xy[..., 1], cv2.INTER_LINEAR,
                      borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
-    ends = max(2, int(round(0.3 / ds)))
-    black = float(np.median(prof[:, :ends]))
-    white = float(np.median(prof[:, -ends:]))
+    # Levels at the window ends, where the edge and its neighbours (bits inside, the end
+    # of the quiet zone outside) blur in least; the median over the edge beats the noise.
+    black = float(np.median(prof[:, 0]))
+    white = float(np.median(prof[:, -1]))
     contrast = white - black
     if contrast < 20.0:
         return None

@@ -108,7 +108,7 @@ def render_markers(
     markers: Sequence[SyntheticMarker],
     *,
     background: int = 128,
-    supersample: int = 4,
+    supersample: int = 8,
     blur_sigma: float = 0.0,
     noise_std: float = 0.0,
     seed: int | None = None,
@@ -133,11 +133,8 @@ def render_markers(
     s = int(supersample)
     if s < 1:
         raise ValueError(f"supersample must be >= 1, got {supersample}")
-    # Pixel centre u of the output is at s*u + (s-1)/2 in the supersampled image.
-    S = np.array([[s, 0.0, (s - 1) / 2.0], [0.0, s, (s - 1) / 2.0], [0.0, 0.0, 1.0]])
-    K_hi = S @ np.asarray(K, dtype=float)
-    size_hi = (int(width) * s, int(height) * s)
-    img = np.full((size_hi[1], size_hi[0]), float(background), dtype=np.float32)
+    K = np.asarray(K, dtype=float)
+    img = np.full((int(height), int(width)), float(background), dtype=np.float32)
     cells = aruco_dictionary(dictionary).markerSize + 2
     for m in markers:
         n = cells * _CELL_PIXELS  # texture pixels across the black square
@@ -155,28 +152,37 @@ def render_markers(
             ]
         )
         T = np.asarray(m.camera_T_marker, dtype=float)
-        # Check the whole textured square (with its quiet zone) is in front of the camera.
+        # The whole textured square (with its quiet zone) must be in front of the camera.
         half = m.size / 2.0 + b * k
-        project_points(
-            K_hi,
-            T,
-            np.array([[-half, half, 0], [half, half, 0], [half, -half, 0], [-half, -half, 0]]),
+        outline = np.array([[-half, half, 0], [half, half, 0], [half, -half, 0], [-half, -half, 0]])
+        uv = project_points(K, T, outline)
+        # Render only the marker's bounding box, at s times the resolution.
+        u0 = max(int(np.floor(uv[:, 0].min())) - 1, 0)
+        v0 = max(int(np.floor(uv[:, 1].min())) - 1, 0)
+        u1 = min(int(np.ceil(uv[:, 0].max())) + 1, int(width) - 1)
+        v1 = min(int(np.ceil(uv[:, 1].max())) + 1, int(height) - 1)
+        if u1 < u0 or v1 < v0:
+            continue  # wholly outside the image
+        pw, ph = u1 - u0 + 1, v1 - v0 + 1
+        # Output pixel centre (u, v) is at (s*(u-u0) + (s-1)/2, ...) in the patch.
+        S = np.array(
+            [[s, 0.0, (s - 1) / 2.0 - s * u0], [0.0, s, (s - 1) / 2.0 - s * v0], [0.0, 0.0, 1.0]]
         )
-        H = K_hi @ np.column_stack([T[:3, 0], T[:3, 1], T[:3, 3]]) @ A
-        warped = cv2.warpPerspective(
-            tex, H, size_hi, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0
-        )
-        mask = cv2.warpPerspective(
-            np.ones_like(tex),
-            H,
-            size_hi,
-            flags=cv2.INTER_LINEAR,
-            borderMode=cv2.BORDER_CONSTANT,
-            borderValue=0,
-        )
-        img = img * (1.0 - mask) + warped
-    if s > 1:
-        img = cv2.resize(img, (int(width), int(height)), interpolation=cv2.INTER_AREA)
+        H = S @ K @ np.column_stack([T[:3, 0], T[:3, 1], T[:3, 3]]) @ A
+        size_hi = (pw * s, ph * s)
+        warp = {
+            "flags": cv2.INTER_LINEAR,
+            "borderMode": cv2.BORDER_CONSTANT,
+            "borderValue": 0,
+        }
+        warped = cv2.warpPerspective(tex, H, size_hi, **warp)
+        mask = cv2.warpPerspective(np.ones_like(tex), H, size_hi, **warp)
+        if s > 1:
+            warped = cv2.resize(warped, (pw, ph), interpolation=cv2.INTER_AREA)
+            mask = cv2.resize(mask, (pw, ph), interpolation=cv2.INTER_AREA)
+        # Premultiplied compositing (the warped texture is already weighted by coverage).
+        patch = img[v0 : v1 + 1, u0 : u1 + 1]
+        img[v0 : v1 + 1, u0 : u1 + 1] = patch * (1.0 - mask) + warped
     if blur_sigma > 0:
         img = cv2.GaussianBlur(img, (0, 0), float(blur_sigma))
     if noise_std > 0:

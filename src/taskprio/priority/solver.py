@@ -55,7 +55,7 @@ def scale_velocity(zeta: np.ndarray, max_velocity: np.ndarray) -> tuple[np.ndarr
     Returns:
         ``(scaled zeta, s)``.
     """
-    s = float(np.max(np.abs(zeta) / max_velocity))
+    s = max(abs(z) / m for z, m in zip(zeta.tolist(), max_velocity.tolist(), strict=True))
     if s > 1.0:
         return zeta / s, s
     return zeta, 1.0
@@ -228,7 +228,7 @@ class TaskPriority:
                 dls = w_isqrt[:, None] * dls
                 if pinv is not None:
                     pinv = w_isqrt[:, None] * pinv
-            zeta = zeta + dls @ (xdot - J @ zeta)
+            zeta = dls @ xdot if P is None else zeta + dls @ (xdot - J @ zeta)
             if pinv is not None:
                 pending = (pinv, Jbar)
         zeta, s = scale_velocity(zeta, self._max_velocity)
@@ -239,38 +239,47 @@ class TaskPriority:
         )
         return zeta
 
-    def _inverses(self, Jt: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """DLS inverse and exact pseudo-inverse (``None`` when ``Jt`` has rank 0) of a
-        (weighted, projected) task Jacobian ``Jt`` (m x n)."""
+    def _lambda2(self, s_min: float) -> float:
+        """Squared damping for a task whose smallest singular value is ``s_min``."""
         lam2 = self._damping * self._damping
         region = self._damping_region
+        if region is None:
+            return lam2
+        if s_min >= region:
+            return 0.0
+        return lam2 * (1.0 - (s_min / region) ** 2)
+
+    def _inverses(self, Jt: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """DLS inverse ``Jt^T (Jt Jt^T + lambda^2 I)^-1`` and exact pseudo-inverse (``None``
+        when ``Jt`` has rank 0) of a (weighted, projected) task Jacobian ``Jt`` (m x n).
+
+        The damping follows the task's smallest singular value (:meth:`_lambda2`).
+        """
         tol = self.rank_tolerance
         m = Jt.shape[0]
         if m == 1:
             row = Jt[0]
             s2 = float(row @ row)
-            k = _dls_factor(math.sqrt(s2), lam2, region)
             col = row.reshape(-1, 1)
-            dls = col * (k / s2) if s2 > 0.0 else col * 0.0
+            den = s2 + self._lambda2(math.sqrt(s2))
+            dls = col / den if den > 0.0 else col * 0.0
             return dls, (col / s2 if s2 > tol * tol else None)
         A = Jt @ Jt.T
-        if m == 3 and (region is not None or lam2 == 0.0):
-            # Well-conditioned 3-row task (the EE position): one closed-form inverse serves
-            # both, since the damping is zero outside the damping region.
-            inv = _inverse3_if_conditioned(A, max(region or 0.0, tol))
-            if inv is not None:
-                pinv = Jt.T @ inv
-                return pinv, pinv
+        if m == 3:
+            # Closed form for the common 3-row task (EE position): no LAPACK call.
+            a = A.tolist()
+            ev_min = _min_eigenvalue3(a)
+            if ev_min > 1e-9 * (a[0][0] + a[1][1] + a[2][2]) and ev_min > tol * tol:
+                pinv = Jt.T @ np.array(_inverse3(a, 0.0))
+                lam2 = self._lambda2(math.sqrt(ev_min))
+                dls = pinv if lam2 == 0.0 else Jt.T @ np.array(_inverse3(a, lam2))
+                return dls, pinv
         evals, U = np.linalg.eigh(A)
         evals = np.maximum(evals, 0.0)
-        sv = np.sqrt(evals)
-        if region is None:
-            lam2_i = np.full(m, lam2)
-        else:
-            lam2_i = np.where(sv < region, lam2 * (1.0 - (sv / region) ** 2), 0.0)
-        den = evals + lam2_i
+        lam2 = self._lambda2(math.sqrt(float(evals[0])))
+        den = evals + lam2
         d_dls = np.divide(1.0, den, out=np.zeros(m), where=den > 0.0)
-        keep = sv > tol
+        keep = evals > tol * tol
         d_pinv = np.divide(1.0, evals, out=np.zeros(m), where=keep)
         JtU = Jt.T @ U
         dls = (JtU * d_dls) @ U.T
@@ -278,34 +287,36 @@ class TaskPriority:
         return dls, pinv
 
 
-def _dls_factor(s: float, lam2: float, region: float | None) -> float:
-    """``s^2 / (s^2 + lambda(s)^2)``: the DLS gain of one singular direction (times 1/s
-    gives the inverse). With a damping region ``eps``: ``lambda(s)^2 = lambda^2 (1 -
-    (s/eps)^2)`` below ``eps``, 0 above."""
-    if region is not None:
-        if s >= region:
-            return 1.0
-        lam2 = lam2 * (1.0 - (s / region) ** 2)
-    den = s * s + lam2
-    return s * s / den if den > 0 else 0.0
+def _min_eigenvalue3(a: list[list[float]]) -> float:
+    """Smallest eigenvalue of a symmetric 3 x 3 matrix (closed form, O. K. Smith 1961)."""
+    a00, a01, a02 = a[0]
+    a11, a12, a22 = a[1][1], a[1][2], a[2][2]
+    p1 = a01 * a01 + a02 * a02 + a12 * a12
+    q = (a00 + a11 + a22) / 3.0
+    b00, b11, b22 = a00 - q, a11 - q, a22 - q
+    p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1
+    if p2 <= 0.0:
+        return q
+    p = math.sqrt(p2 / 6.0)
+    det_b = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
+             + a02 * (a01 * a12 - b11 * a02))
+    r = max(-1.0, min(1.0, det_b / (2.0 * p * p * p)))
+    phi = math.acos(r) / 3.0
+    return q + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
 
 
-def _inverse3_if_conditioned(A: np.ndarray, s_min: float) -> np.ndarray | None:
-    """Inverse of a symmetric positive semi-definite 3 x 3 ``A = J J^T`` when every singular
-    value of ``J`` is certainly at least ``s_min``; ``None`` otherwise.
-
-    The bound: ``lambda_min = det / (lambda_1 lambda_2) >= det / c_2`` where
-    ``c_2 = lambda_1 lambda_2 + lambda_1 lambda_3 + lambda_2 lambda_3`` is the sum of the
-    principal 2 x 2 minors (the diagonal of the cofactor matrix).
-    """
-    (a, b, c), (_, e, f), (_, _, i) = A.tolist()
-    c00, c01, c02 = e * i - f * f, c * f - b * i, b * f - c * e
-    c11, c12, c22 = a * i - c * c, b * c - a * f, a * e - b * b
-    det = a * c00 + b * c01 + c * c02
-    c2 = c00 + c11 + c22
-    if c2 <= 0.0 or det < s_min * s_min * c2:
-        return None
-    return np.array([[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]]) / det
+def _inverse3(a: list[list[float]], shift: float) -> list[list[float]]:
+    """Inverse of the symmetric 3 x 3 matrix ``a + shift I`` by cofactors."""
+    a00, a01, a02 = a[0][0] + shift, a[0][1], a[0][2]
+    a11, a12, a22 = a[1][1] + shift, a[1][2], a[2][2] + shift
+    c00, c01, c02 = a11 * a22 - a12 * a12, a02 * a12 - a01 * a22, a01 * a12 - a02 * a11
+    c11, c12, c22 = a00 * a22 - a02 * a02, a01 * a02 - a00 * a12, a00 * a11 - a01 * a01
+    inv_det = 1.0 / (a00 * c00 + a01 * c01 + a02 * c02)
+    return [
+        [c00 * inv_det, c01 * inv_det, c02 * inv_det],
+        [c01 * inv_det, c11 * inv_det, c12 * inv_det],
+        [c02 * inv_det, c12 * inv_det, c22 * inv_det],
+    ]
 
 
 def task_names(tasks: Sequence[Task]) -> list[str]:

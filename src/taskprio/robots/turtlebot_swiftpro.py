@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from taskprio.kinematics.dh import DHChain
+from taskprio.kinematics.dh import DHChain, JointFrames
 from taskprio.kinematics.swiftpro import arm_link_positions
 from taskprio.kinematics.unicycle import integrate_unicycle
 from taskprio.robots.model import JointLimits, RobotModel
@@ -50,6 +50,7 @@ class TurtlebotSwiftPro(RobotModel):
             alpha=(-math.pi / 2, math.pi / 2),
             revolute=(True, False),
         )
+        self._frames_cache: tuple[tuple[float, float, float], JointFrames] | None = None
 
     # -------------------------------------------------------------- frames
     def arm_frame(self, q: np.ndarray) -> np.ndarray:
@@ -134,7 +135,9 @@ class TurtlebotSwiftPro(RobotModel):
             - arm.upper_arm * math.sin(q3),
         )
         # DH joint 1 is the yaw (w), joint 2 the forward translation (v).
-        col_w, col_v = self.base_chain.jacobian_columns((th, 0.0), _translation(x, y), p)
+        col_w, col_v = self.base_chain.jacobian_columns(
+            (th, 0.0), point=p, frames=self._base_frames(x, y, th)
+        )
         sq2, cq3 = arm.lower_arm * math.sin(q2), -arm.upper_arm * math.cos(q3)
         return np.array(
             [
@@ -181,10 +184,22 @@ class TurtlebotSwiftPro(RobotModel):
     def _base_columns(self, q: np.ndarray, point: np.ndarray) -> np.ndarray:
         """Columns ``[v, w]`` (6 x 2) at ``point`` from the DH chain; DH joint 1 is the
         revolute yaw (``w``), joint 2 the prismatic forward motion (``v``)."""
+        x, y, th = float(q[0]), float(q[1]), float(q[2])
         col_w, col_v = self.base_chain.jacobian_columns(
-            (float(q[2]), 0.0), _translation(float(q[0]), float(q[1])), point
+            (th, 0.0), point=point, frames=self._base_frames(x, y, th)
         )
         return np.array([col_v, col_w]).T
+
+    def _base_frames(self, x: float, y: float, th: float) -> JointFrames:
+        """DH frames of the base chain, remembered for the last base pose (the EE Jacobian
+        and a base-point Jacobian of the same step share them)."""
+        key = (x, y, th)
+        cached = self._frames_cache
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        frames = self.base_chain.joint_frames((th, 0.0), _translation(x, y))
+        self._frames_cache = (key, frames)
+        return frames
 
     def _arm_to_world(self, x: float, y: float, th: float, a: np.ndarray) -> np.ndarray:
         """A point of the arm frame in the world (eq. 13 written out)."""

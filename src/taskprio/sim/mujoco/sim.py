@@ -70,6 +70,9 @@ class MujocoSim(RobotInterface):
         self._scene_option: mujoco.MjvOption | None = None
         self._suction = False
         self._held: str | None = None
+        #: True after physics steps: positions derived from qpos (xpos, site_xpos, ...) are
+        #: one step old until :meth:`_sync` recomputes them.
+        self._dirty = False
         self._index()
         self._reset(world)
 
@@ -91,7 +94,6 @@ class MujocoSim(RobotInterface):
         self._v_arm = {n: vadr(f"swiftpro_{n}") for n in ("q1", "q2", "j3", "jw", "q4")}
         self._q_wheel = [qadr("wheel_left_joint"), qadr("wheel_right_joint")]
         self._v_wheel = [vadr("wheel_left_joint"), vadr("wheel_right_joint")]
-        self._tendon_q3 = int(m.tendon("swiftpro_q3").id)
         self._act_servo = [int(m.actuator(f"q{i}_servo").id) for i in range(1, 5)]
         self._act_damper = [int(m.actuator(f"q{i}_damper").id) for i in range(1, 5)]
         self._act_wheel = [int(m.actuator(f"wheel_{s}_motor").id) for s in ("left", "right")]
@@ -149,11 +151,13 @@ class MujocoSim(RobotInterface):
         if not math.isfinite(dt) or dt < 0:
             raise ValueError(f"dt must be finite and >= 0, got {dt}")
         n = int(round(dt / self.model.opt.timestep))
+        if n:
+            self._dirty = True
         if self._suction and self._held is None and self._box_body:
             # Check for a grip every step while the cup is searching.
             for _ in range(n):
                 mujoco.mj_step(self.model, self.data)
-                if self._try_grip():
+                if self._try_grip(sync=False):
                     n_left = n - _ - 1
                     if n_left:
                         mujoco.mj_step(self.model, self.data, n_left)
@@ -161,20 +165,22 @@ class MujocoSim(RobotInterface):
         elif n:
             mujoco.mj_step(self.model, self.data, n)
 
+    def _sync(self) -> None:
+        """Recompute positions from the current state (mj_step leaves them one step old)."""
+        if self._dirty:
+            mujoco.mj_forward(self.model, self.data)
+            self._dirty = False
+
     # ------------------------------------------------------------------ joint states
     def arm_joint_positions(self) -> np.ndarray:
         """Arm joints ``q1..q4``, rad; ``q3`` is the absolute upper-arm angle."""
-        d, qa = self.data, self._q_arm
-        return np.array(
-            [d.qpos[qa["q1"]], d.qpos[qa["q2"]], d.ten_length[self._tendon_q3], d.qpos[qa["q4"]]]
-        )
+        q, qa = self.data.qpos, self._q_arm
+        return np.array([q[qa["q1"]], q[qa["q2"]], q[qa["q2"]] + q[qa["j3"]], q[qa["q4"]]])
 
     def arm_joint_velocities(self) -> np.ndarray:
         """Arm joint rates, rad/s."""
-        d, va = self.data, self._v_arm
-        return np.array(
-            [d.qvel[va["q1"]], d.qvel[va["q2"]], d.ten_velocity[self._tendon_q3], d.qvel[va["q4"]]]
-        )
+        v, va = self.data.qvel, self._v_arm
+        return np.array([v[va["q1"]], v[va["q2"]], v[va["q2"]] + v[va["j3"]], v[va["q4"]]])
 
     def wheel_joint_positions(self) -> np.ndarray:
         """Wheel angles ``[left, right]``, rad (positive rolls forward)."""
@@ -217,8 +223,11 @@ class MujocoSim(RobotInterface):
         """Name of the box attached to the cup, or ``None``."""
         return self._held
 
-    def _touching_box(self) -> str | None:
-        """The box whose upward face the cup tip is on, or ``None``."""
+    def _touching_box(self, sync: bool = True) -> str | None:
+        """The box whose upward face the cup tip is on, or ``None``. With ``sync=False``
+        positions of the start of the last step are used (cheaper inside the step loop)."""
+        if sync:
+            self._sync()
         d = self.data
         tip = d.site_xpos[self._ee_site]
         for name, gid in self._box_geom.items():
@@ -237,8 +246,8 @@ class MujocoSim(RobotInterface):
                 return name
         return None
 
-    def _try_grip(self) -> bool:
-        name = self._touching_box()
+    def _try_grip(self, sync: bool = True) -> bool:
+        name = self._touching_box(sync)
         if name is None:
             return False
         m, d = self.model, self.data
@@ -304,6 +313,7 @@ class MujocoSim(RobotInterface):
         """The RealSense colour image now, ``480 x 640 x 3`` uint8 RGB."""
         p = self.params
         r = self._renderer(p.camera_width, p.camera_height_px)
+        self._sync()
         r.update_scene(self.data, camera="realsense", scene_option=self._scene_option)
         return r.render().copy()
 
@@ -322,6 +332,7 @@ class MujocoSim(RobotInterface):
             elevation_deg: camera elevation, degrees (negative looks down).
         """
         r = self._renderer(width, height)
+        self._sync()
         cam = mujoco.MjvCamera()
         cam.type = mujoco.mjtCamera.mjCAMERA_FREE
         d = self.data
@@ -337,6 +348,7 @@ class MujocoSim(RobotInterface):
         positive angles to the robot's right, from ``-pi`` in steps of ``2 pi / n``.
         The robot's own geoms are not seen; ``inf`` where nothing is hit between the
         range limits; ``World.lidar_noise`` adds Gaussian noise (m) from the world's seed."""
+        self._sync()
         p, d = self.params, self.data
         rmin, rmax = p.lidar_range
         yaw = float(d.qpos[self._q_base[2]])
@@ -384,6 +396,7 @@ class MujocoSim(RobotInterface):
         """True centre of box ``name``, NED, m."""
         if name not in self._box_body:
             raise KeyError(f"no box {name!r} in the world; boxes: {list(self._box_body)}")
+        self._sync()
         return mj_to_ned(self.data.xpos[self._box_body[name]])
 
     def object_pose(self, name: str) -> np.ndarray:
@@ -396,6 +409,7 @@ class MujocoSim(RobotInterface):
 
     def ee_position(self) -> np.ndarray:
         """True position of the suction cup tip, NED, m."""
+        self._sync()
         return mj_to_ned(self.data.site_xpos[self._ee_site])
 
     def close(self) -> None:
