@@ -45,7 +45,7 @@ def bench_world() -> World:
 def run_loop(sim: object, seconds: float, per_step: Callable[[object], None] | None = None
              ) -> float:
     """Real-time factor of ``seconds`` of simulated time at 10 Hz control."""
-    steps = int(round(seconds / CONTROL_DT))
+    steps = round(seconds / CONTROL_DT)
     t0 = time.perf_counter()
     for k in range(steps):
         t = k * CONTROL_DT

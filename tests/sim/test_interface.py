@@ -111,7 +111,7 @@ def test_arm_joints_stop_at_limits(make: SimFactory, kind: str) -> None:
     # q1 down to -pi/2, q2 up to 0.05, q3 down to -pi/2, q4 up to pi/2; all overshoot.
     rate = np.array([-1.0, 0.5, -1.0, 1.0])
     sim.command_arm_velocities(rate)
-    _run(sim, 2.5)
+    _run(sim, 3.5)
     q = sim.arm_joint_positions()
     target = np.array([LOWER[0], UPPER[1], LOWER[2], UPPER[3]])
     tol = TOL[kind]["joint"]

@@ -51,7 +51,7 @@ def test_camera_renders_a_box_where_the_intrinsics_predict() -> None:
         assert img.shape == (480, 640, 3) and img.dtype == np.uint8
         p_cam = _world_to_camera(sim, sim.object_position("red"))
         u, v, _ = sim.camera_info().K @ (p_cam / p_cam[2])
-        r, g, b = (int(c) for c in img[int(round(v)), int(round(u))])
+        r, g, b = (int(c) for c in img[round(v), round(u)])
         assert r > 100 and g < 60 and b < 60, f"pixel ({u:.1f}, {v:.1f}) is {(r, g, b)}"
         mask = (img[:, :, 0] > 100) & (img[:, :, 1] < 60) & (img[:, :, 2] < 60)
         rows, cols = np.nonzero(mask)
@@ -95,7 +95,7 @@ def test_top_marker_decodes_from_above() -> None:
     cam.type = mujoco.mjtCamera.mjCAMERA_FREE
     cam.lookat[:] = [1.0, 0.0, 0.1]
     cam.distance, cam.elevation, cam.azimuth = 0.6, -90.0, 0.0  # image up = north
-    r.update_scene(sim.data, camera=cam, scene_option=sim._scene_option)
+    r.update_scene(sim.data, camera=cam, scene_option=sim._follow_option)
     img = r.render()
     detector = cv2.aruco.ArucoDetector(aruco_dictionary())
     corners, ids, _ = detector.detectMarkers(cv2.cvtColor(img, cv2.COLOR_RGB2GRAY))
@@ -103,6 +103,13 @@ def test_top_marker_decodes_from_above() -> None:
     c = corners[0][0]
     # Upright with its top edge towards the box's +x (north, image up).
     assert c[0, 0] < c[1, 0] and c[0, 1] < c[3, 1]
+
+
+def test_camera_sees_the_floor_not_the_robot_base() -> None:
+    sim = MujocoSim(World())
+    img = sim.camera_image()
+    # The bottom rows see the checkered floor in front of the robot (grey, not the black base).
+    assert img[-40:].mean() > 90 and img[:40].mean() > 90
 
 
 def test_follow_view_and_render_disabled() -> None:

@@ -62,18 +62,19 @@ class MarkerDetection:
 
 
 def detector_parameters() -> cv2.aruco.DetectorParameters:
-    """The detector parameters taskprio uses: sub-pixel corner refinement.
+    """The ``cv2.aruco`` detector parameters taskprio uses: sub-pixel corner refinement.
 
-    ``CORNER_REFINE_SUBPIX`` was measured more accurate than ``CORNER_REFINE_APRILTAG`` on
-    the synthetic sweep of ``tests/perception/test_aruco.py`` (0.5-1.5 m, up to 45 deg of
-    tilt); the window scales with the marker's size in the image
-    (``relativeCornerRefinmentWinSize``) so small, far markers are not refined against
-    their own bit pattern.
+    Measured on the synthetic sweep of ``tests/perception/test_aruco.py`` (5 cm marker,
+    0.5-1.5 m, up to 45 deg of tilt): ``CORNER_REFINE_SUBPIX`` with a window of half a cell
+    (``relativeCornerRefinmentWinSize = 0.5``) gave corners within about 0.35 px (1.0 m) to
+    1.2 px (1.5 m), ``CORNER_REFINE_APRILTAG`` was slightly better on average but missed
+    some markers, and both leave ``cv2.cornerSubPix``'s inward bias (about 0.15 px). So
+    SUBPIX gives the initial corners and :func:`refine_corners_by_edges` the final ones.
     """
     p = cv2.aruco.DetectorParameters()
     p.cornerRefinementMethod = cv2.aruco.CORNER_REFINE_SUBPIX
     p.cornerRefinementWinSize = 5
-    p.relativeCornerRefinmentWinSize = 0.3
+    p.relativeCornerRefinmentWinSize = 0.5
     p.cornerRefinementMaxIterations = 100
     p.cornerRefinementMinAccuracy = 0.001
     return p
@@ -88,6 +89,16 @@ class MarkerDetector:
         allowed_ids: ids to report (``None``: every id of the dictionary). Others are
             dropped and listed in :attr:`last_ignored_ids`.
         dictionary: OpenCV name of the ArUco dictionary.
+        edge_refinement: refine ArUco's corners with :func:`refine_corners_by_edges`
+            (much more accurate for small, far markers; done only when ``camera.dist`` is
+            all zeros, since it fits straight edges).
+        quiet_zone: white margin around each black square that the scene guarantees, as
+            a fraction of ``marker_size`` (0.1: a 5 cm marker on a 6 cm box face).
+
+    Accuracy (synthetic, anti-aliased, 640 x 480 at 42 deg, 5 cm marker, tilt <= 45 deg,
+    see ``tests/perception/test_aruco.py``): position error below 0.1 mm at 0.5 m, about
+    1 mm at 1 m and 3-7 mm at 1.5 m; image blur makes far markers worse (about 9 mm at
+    1.5 m with a 0.7 px Gaussian blur and a 0.25 quiet zone).
     """
 
     def __init__(
@@ -97,6 +108,7 @@ class MarkerDetector:
         allowed_ids: Iterable[int] | None = None,
         dictionary: str = MARKER_DICTIONARY,
         edge_refinement: bool = True,
+        quiet_zone: float = 0.1,
     ) -> None:
         if not (np.isfinite(marker_size) and marker_size > 0):
             raise ValueError(f"marker_size must be a positive length in m, got {marker_size}")
@@ -106,9 +118,10 @@ class MarkerDetector:
             None if allowed_ids is None else frozenset(int(i) for i in allowed_ids)
         )
         self.dictionary = dictionary
-        self.edge_refinement = bool(edge_refinement)
+        self.quiet_zone = float(quiet_zone)
         self._K = np.asarray(camera.K, dtype=np.float64).reshape(3, 3)
         self._dist = np.asarray(camera.dist, dtype=np.float64).reshape(-1)
+        self.edge_refinement = bool(edge_refinement) and not np.any(self._dist)
         self._detector = cv2.aruco.ArucoDetector(
             aruco_dictionary(dictionary), detector_parameters()
         )
@@ -138,7 +151,9 @@ class MarkerDetector:
                 continue
             corners = np.asarray(c, dtype=np.float64).reshape(4, 2)
             if self.edge_refinement:
-                corners = refine_corners_by_edges(grey_f, corners, self._cells)
+                corners = refine_corners_by_edges(
+                    grey_f, corners, self._cells, quiet_zone=self.quiet_zone
+                )
             det = self._estimate(mid, corners)
             if det is not None:
                 out.append(det)
@@ -210,12 +225,12 @@ def marker_in_world(
     return world_T_base(base_pose_xytheta) @ marker_in_base(detection, camera)
 
 
-#: Half-width of the profile across an edge, in cells of the marker.
-HALF_WINDOW_CELLS = 0.5
+EDGE_METHOD = "area"
 
 
 def refine_corners_by_edges(grey: np.ndarray, corners: np.ndarray, cells: int,
-                            iterations: int = 2, max_shift_px: float = 2.0) -> np.ndarray:
+                            quiet_zone: float = 0.1, iterations: int = 3,
+                            max_shift_px: float = 2.0) -> np.ndarray:
     """Refine the 4 corners (4 x 2, px) of a marker's black square by fitting a straight
     line to each of its outer edges and intersecting adjacent lines.
 
@@ -233,6 +248,9 @@ def refine_corners_by_edges(grey: np.ndarray, corners: np.ndarray, cells: int,
         grey: float32 grey image.
         corners: 4 x 2 corners in ArUco's order (a closed quad, either orientation).
         cells: cells across the black square (dictionary marker size + 2 border cells).
+        quiet_zone: width of the white margin around the black square that the image is
+            known to have, as a fraction of the marker side (0.1: a 5 cm marker on a 6 cm
+            box face); the profile stays inside it.
         iterations: refinement passes (the second uses the refined edge directions).
         max_shift_px: largest accepted move of a corner, px.
 
@@ -245,7 +263,8 @@ def refine_corners_by_edges(grey: np.ndarray, corners: np.ndarray, cells: int,
         lines = []
         for k in range(4):
             opposite = (cur[(k + 2) % 4], cur[(k + 3) % 4])
-            line = _edge_line(grey, cur[k], cur[(k + 1) % 4], opposite, cells)
+            line = _edge_line(grey, cur[k], cur[(k + 1) % 4], opposite, cells,
+                              quiet_zone * cells)
             if line is None:
                 return cur
             lines.append(line)
@@ -262,8 +281,8 @@ def refine_corners_by_edges(grey: np.ndarray, corners: np.ndarray, cells: int,
 
 
 def _edge_line(grey: np.ndarray, p0: np.ndarray, p1: np.ndarray,
-               opposite: tuple[np.ndarray, np.ndarray],
-               cells: int) -> tuple[np.ndarray, np.ndarray] | None:
+               opposite: tuple[np.ndarray, np.ndarray], cells: int,
+               quiet_cells: float) -> tuple[np.ndarray, np.ndarray] | None:
     """(point, unit direction) of the outer edge from corner p0 to corner p1, or None.
     ``opposite`` are the other two corners of the quad (they set the inward direction and
     the depth of one cell across this edge, which differs from the cell size along it when
@@ -281,10 +300,12 @@ def _edge_line(grey: np.ndarray, p0: np.ndarray, p1: np.ndarray,
     if not np.all(depth < 0):
         return None  # not a convex quad
     module_across = float(np.min(-depth)) / cells
-    # Half a cell each side: the middle of the black border inside, and no further out
-    # than a narrow quiet zone (0.6 cell on a 6 cm box with a 5 cm marker).
-    half = float(np.clip(HALF_WINDOW_CELLS * module_across, 0.75, 4.0))
-    l_in = l_out = half
+    # Inside: 0.8 cell into the 1-cell black border (the bits start at 1 cell). Outside:
+    # stop 0.2 cell short of the end of the white quiet zone (0.6 cell on a 6 cm box with a
+    # 5 cm marker), at most 0.8 cell.
+    l_in = float(np.clip(0.8 * module_across, 0.75, 4.0))
+    out_cells = min(0.8, max(quiet_cells - 0.2, 0.3))
+    l_out = float(np.clip(out_cells * module_across, 0.5, 4.0))
     ds = 0.2
     s = np.arange(-l_in, l_out + 1e-9, ds)
     m = max(5, round(0.8 * length))
@@ -302,8 +323,18 @@ def _edge_line(grey: np.ndarray, p0: np.ndarray, p1: np.ndarray,
     if contrast < 20.0:
         return None
     f = np.clip((prof - black) / contrast, 0.0, 1.0)
-    area = np.trapezoid(f, s, axis=1)
-    s_edge = s[-1] - area
+    if EDGE_METHOD == "area":
+        area = np.trapezoid(f, s, axis=1)
+        s_edge = s[-1] - area
+    else:
+        # 50 % crossing, linear between samples, first crossing from the inside.
+        above = f >= 0.5
+        j = np.argmax(above, axis=1)
+        j = np.clip(j, 1, len(s) - 1)
+        rows = np.arange(f.shape[0])
+        fa, fb = f[rows, j - 1], f[rows, j]
+        w = np.where(fb > fa, (0.5 - fa) / np.maximum(fb - fa, 1e-9), 0.5)
+        s_edge = s[j - 1] + np.clip(w, 0, 1) * (s[j] - s[j - 1])
     edge_pts = base + s_edge[:, None] * n[None, :]
     vx, vy, x0, y0 = cv2.fitLine(edge_pts.astype(np.float32), cv2.DIST_L2, 0, 0.01, 0.01).ravel()
     return np.array([x0, y0], dtype=np.float64), np.array([vx, vy], dtype=np.float64)

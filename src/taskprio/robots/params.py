@@ -46,8 +46,10 @@ class SwiftProParams:
     upper_limits: tuple[float, ...] = (math.pi / 2, 0.05, 0.05, math.pi / 2)
     #: Default joint speed limits for velocity scaling, rad/s (the report uses 1).
     max_joint_velocity: tuple[float, ...] = (1.0, 1.0, 1.0, 1.0)
-    #: Home configuration used by ``Adjust_EE``: cup forward, clear of the camera, rad.
-    home: tuple[float, ...] = (0.0, -0.6, -0.3, 0.0)
+    #: Home configuration of ``Adjust_EE``: q1 = +pi/2 points the arm along the base's x axis
+    #: (q1 = 0 points it to the robot's left, q1 = -pi/2 backwards); this pose holds the cup
+    #: forward and high, inside the joint limits and above the camera's view, rad.
+    home: tuple[float, ...] = (1.3, -0.5, -0.4, 0.0)
 
 
 @dataclass(frozen=True)
@@ -72,9 +74,11 @@ class TurtlebotParams:
     max_angular_velocity: float = 1.5
     #: Platform on the back of the base where objects are placed (task F), in ``R``:
     #: centre x (m, negative = behind the centre) and top surface height above the floor (m).
-    platform_x: float = -0.10
+    #: 0.22 m behind the arm's axis the cup still reaches 0.33 m above the floor, enough to
+    #: put a 0.12 m box on it.
+    platform_x: float = -0.17
     platform_height: float = 0.16
-    platform_size: tuple[float, float] = (0.12, 0.20)
+    platform_size: tuple[float, float] = (0.10, 0.16)
     #: Camera (RealSense D435i colour) pose in ``R``: x forward, z up height, pitch down (rad).
     camera_x: float = 0.12
     camera_height: float = 0.10

@@ -19,11 +19,11 @@ __all__ = [
     "FLIP",
     "mat_mj_to_ned",
     "mat_ned_to_mj",
-    "ned_to_mj",
     "mj_to_ned",
+    "ned_to_mj",
+    "quat_yaw_mj",
     "yaw_mj_to_ned",
     "yaw_ned_to_mj",
-    "quat_yaw_mj",
 ]
 
 #: The rotation (and its own inverse) between NED and MuJoCo's z-up frame.

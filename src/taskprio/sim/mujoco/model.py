@@ -20,7 +20,8 @@ Robot structure (MuJoCo frames, x forward, y left, z up):
 
 Contact filtering (``contype`` / ``conaffinity`` bits): floor 1, wheels 2, robot body 4,
 boxes 8, walls and posts 16. Wheels touch only the floor; the arm does not collide.
-Geom groups: world geoms are group 0, the robot's are group 3 (the lidar ignores it).
+Geom groups: world geoms are group 0, the robot base's group 3 and the arm's group 4
+(the lidar ignores both; the robot's camera does not draw the base).
 """
 
 from __future__ import annotations
@@ -39,8 +40,10 @@ from taskprio.sim.world import Box, World
 __all__ = ["ModelSettings", "build_mjcf", "marker_face_image"]
 
 _FLOOR, _WHEEL, _BODY, _BOX, _STATIC = 1, 2, 4, 8, 16
-#: Geom group of the robot's own geoms (excluded from lidar rays).
+#: Geom groups of the robot's base and of its arm (both excluded from lidar rays; the base
+#: is not drawn in the robot's own camera images).
 ROBOT_GROUP = 3
+ARM_GROUP = 4
 #: MuJoCo cube-texture file attribute of each box face (+x right, -x left, +y up, ...),
 #: in MuJoCo's z-up box frame. NED "+y" is MuJoCo -y, NED "top" is MuJoCo +z.
 _CUBE_FACES = {
@@ -88,7 +91,7 @@ def marker_face_image(box: Box, face: str, pixels: int) -> np.ndarray:
     The face texture is stretched over the whole face, so a marker on a non-square face is
     drawn pre-squeezed to come out square. Faces without a marker are the box colour.
     """
-    colour = np.array([int(round(255 * c)) for c in box.rgba[:3]], dtype=np.uint8)
+    colour = np.array([round(255 * c) for c in box.rgba[:3]], dtype=np.uint8)
     img = np.empty((pixels, pixels, 3), dtype=np.uint8)
     img[:] = colour
     if box.marker_id is None or face not in box.marker_faces:
@@ -103,8 +106,8 @@ def marker_face_image(box: Box, face: str, pixels: int) -> np.ndarray:
         "top": (sy, sx),
         "bottom": (sy, sx),
     }[face]
-    w = max(4, int(round(pixels * box.marker_size / extent[0])))
-    h = max(4, int(round(pixels * box.marker_size / extent[1])))
+    w = max(4, round(pixels * box.marker_size / extent[0]))
+    h = max(4, round(pixels * box.marker_size / extent[1]))
     marker = marker_image(box.marker_id, pixels=240)
     marker = cv2.resize(marker, (w, h), interpolation=cv2.INTER_NEAREST)
     r0, c0 = (pixels - h) // 2, (pixels - w) // 2
@@ -168,7 +171,7 @@ def _box_xml(box: Box, settings: ModelSettings, assets: dict[str, bytes]) -> tup
         f'  <freejoint name="{n}_free"/>\n'
         f'  <geom name="{n}_geom" type="box" size="{_f(*half)}" mass="{box.mass:.9g}" '
         f'material="mat_{n}" contype="{_BOX}" conaffinity="{_FLOOR | _BODY | _BOX | _STATIC}" '
-        f'friction="1 0.005 0.0001" condim="4" group="0"/>\n'
+        f'friction="1 0.005 0.0001" condim="3" group="0"/>\n'
         f"</body>"
     )
     return asset, body
@@ -180,6 +183,7 @@ def _robot_xml(p: TurtlebotParams, s: ModelSettings) -> str:
     g = ROBOT_GROUP
     body_col = f'contype="{_BODY}" conaffinity="{_BOX | _STATIC}" group="{g}"'
     vis = f'contype="0" conaffinity="0" group="{g}"'
+    arm_vis = f'contype="0" conaffinity="0" group="{ARM_GROUP}"'
     lo, hi = a.lower_limits, a.upper_limits
     springref = -s.suspension_preload / s.suspension_k
     px, ph = p.platform_x, p.platform_height
@@ -235,12 +239,12 @@ def _robot_xml(p: TurtlebotParams, s: ModelSettings) -> str:
       <body name="swiftpro_base" pos="{mx:.9g} 0 {mh:.9g}"
             quat="{_f(*quat_yaw_mj(arm_yaw_mj))}" gravcomp="1">
         <geom name="swiftpro_foot" type="cylinder" size="0.055 0.01" pos="0 0 0.01"
-              mass="0.5" rgba="0.9 0.9 0.9 1" {vis}/>
+              mass="0.5" rgba="0.9 0.9 0.9 1" {arm_vis}/>
         <body name="swiftpro_turntable" gravcomp="1">
           <joint name="swiftpro_q1" type="hinge" axis="0 0 -1" range="{lo[0]:.9g} {hi[0]:.9g}"
                  limited="true" armature="0.01" damping="0.05"/>
           <geom name="swiftpro_column" type="cylinder" size="0.035 {a.base_height / 2:.9g}"
-                pos="0 0 {a.base_height / 2:.9g}" mass="0.4" rgba="0.85 0.85 0.85 1" {vis}/>
+                pos="0 0 {a.base_height / 2:.9g}" mass="0.4" rgba="0.85 0.85 0.85 1" {arm_vis}/>
           <body name="swiftpro_lower_arm" pos="{a.shoulder_offset:.9g} 0 {a.base_height:.9g}"
                 gravcomp="1">
             <joint name="swiftpro_q2" type="hinge" axis="0 -1 0"
@@ -248,24 +252,26 @@ def _robot_xml(p: TurtlebotParams, s: ModelSettings) -> str:
                    damping="0.05"/>
             <geom name="swiftpro_lower_link" type="capsule" size="0.012"
                   fromto="0 0 0 0 0 {a.lower_arm:.9g}" mass="0.1" rgba="0.95 0.95 0.95 1"
-                  {vis}/>
+                  {arm_vis}/>
             <body name="swiftpro_upper_arm" pos="0 0 {a.lower_arm:.9g}" gravcomp="1">
               <joint name="swiftpro_j3" type="hinge" axis="0 -1 0" armature="0.01"
                      damping="0.05"/>
               <geom name="swiftpro_upper_link" type="capsule" size="0.01"
                     fromto="0 0 0 {a.upper_arm:.9g} 0 0" mass="0.1" rgba="0.95 0.95 0.95 1"
-                    {vis}/>
+                    {arm_vis}/>
               <body name="swiftpro_wrist" pos="{a.upper_arm:.9g} 0 0" gravcomp="1">
                 <joint name="swiftpro_jw" type="hinge" axis="0 -1 0" armature="0"
                        damping="0"/>
-                <geom name="swiftpro_wrist_link" type="box" size="{a.wrist_offset / 2:.9g} 0.012 0.01"
-                      pos="{a.wrist_offset / 2:.9g} 0 0" mass="0.05" rgba="0.3 0.3 0.3 1" {vis}/>
+                <geom name="swiftpro_wrist_link" type="box"
+                      size="{a.wrist_offset / 2:.9g} 0.012 0.01"
+                      pos="{a.wrist_offset / 2:.9g} 0 0" mass="0.05" rgba="0.3 0.3 0.3 1"
+                      {arm_vis}/>
                 <body name="swiftpro_cup" pos="{a.wrist_offset:.9g} 0 0" gravcomp="1">
                   <joint name="swiftpro_q4" type="hinge" axis="0 0 -1"
                          range="{lo[3]:.9g} {hi[3]:.9g}" limited="true" armature="0.005"
                          damping="0"/>
                   <geom name="swiftpro_cup_geom" type="cylinder" size="0.009 {a.cup_drop / 2:.9g}"
-                        pos="0 0 {-a.cup_drop / 2:.9g}" mass="0.03" rgba="0.2 0.5 0.9 1" {vis}/>
+                        pos="0 0 {-a.cup_drop / 2:.9g}" mass="0.03" rgba="0.2 0.5 0.9 1" {arm_vis}/>
                   <site name="ee" pos="0 0 {-a.cup_drop:.9g}" size="0.004" group="5"/>
                 </body>
               </body>
@@ -305,7 +311,8 @@ def build_mjcf(
         length = float(np.hypot(d[0], d[1]))
         quat = quat_yaw_mj(math.atan2(d[1], d[0]))
         statics.append(
-            f'<geom name="wall_{i}" type="box" size="{_f(length / 2, w.thickness / 2, w.height / 2)}" '
+            f'<geom name="wall_{i}" type="box" '
+            f'size="{_f(length / 2, w.thickness / 2, w.height / 2)}" '
             f'pos="{_f(mid[0], mid[1], w.height / 2)}" quat="{_f(*quat)}" rgba="0.8 0.75 0.65 1" '
             f'contype="{_STATIC}" conaffinity="{_BODY | _BOX}" group="0"/>'
         )
@@ -333,6 +340,8 @@ def build_mjcf(
   </visual>
   <statistic extent="4" center="0 0 0.3"/>
   <asset>
+    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.75 0.82 0.92"
+             rgb2="0.95 0.95 0.97" width="64" height="64"/>
     <texture name="floor_tex" type="2d" builtin="checker" rgb1="0.62 0.62 0.6"
              rgb2="0.52 0.52 0.5" width="256" height="256"/>
     <material name="floor_mat" texture="floor_tex" texrepeat="8 8" texuniform="true"

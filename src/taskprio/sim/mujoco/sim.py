@@ -15,7 +15,7 @@ import numpy as np
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 from taskprio.sim.interface import CameraInfo, LaserScan, RobotInterface
 from taskprio.sim.mujoco.frames import FLIP, mj_to_ned, yaw_mj_to_ned, yaw_ned_to_mj
-from taskprio.sim.mujoco.model import ROBOT_GROUP, ModelSettings, build_mjcf
+from taskprio.sim.mujoco.model import ARM_GROUP, ROBOT_GROUP, ModelSettings, build_mjcf
 from taskprio.sim.world import World
 
 __all__ = ["MujocoSim"]
@@ -67,7 +67,10 @@ class MujocoSim(RobotInterface):
         self.data = mujoco.MjData(self.model)
         self._rng = np.random.default_rng(world.seed)
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
-        self._scene_option: mujoco.MjvOption | None = None
+        # Geom groups drawn by the robot's camera (not the base it sits in) and by the
+        # follow camera (everything); sites are never drawn.
+        self._camera_option = _scene_option(ROBOT_GROUP)
+        self._follow_option = _scene_option(None)
         self._suction = False
         self._held: str | None = None
         #: True after physics steps: positions derived from qpos (xpos, site_xpos, ...) are
@@ -108,7 +111,8 @@ class MujocoSim(RobotInterface):
         # Lidar: rays in the base frame, MuJoCo coordinates, and the geom groups it sees.
         n = self.params.lidar_rays
         self._lidar_angles = -math.pi + 2 * math.pi * np.arange(n) / n
-        self._lidar_groups = np.array([1 if g != ROBOT_GROUP else 0 for g in range(6)], np.uint8)
+        robot_groups = (ROBOT_GROUP, ARM_GROUP)
+        self._lidar_groups = np.array([g not in robot_groups for g in range(6)], np.uint8)
         self._lidar_dist = np.empty(n)
         self._lidar_geom = np.empty(n, dtype=np.int32)
 
@@ -150,7 +154,7 @@ class MujocoSim(RobotInterface):
         as its tip touches the box's top face."""
         if not math.isfinite(dt) or dt < 0:
             raise ValueError(f"dt must be finite and >= 0, got {dt}")
-        n = int(round(dt / self.model.opt.timestep))
+        n = round(dt / self.model.opt.timestep)
         if n:
             self._dirty = True
         if self._suction and self._held is None and self._box_body:
@@ -303,10 +307,6 @@ class MujocoSim(RobotInterface):
                     f"could not create a MuJoCo renderer (MUJOCO_GL={_gl_backend()!r}): {exc}. "
                     "Set MUJOCO_GL=osmesa (and PYOPENGL_PLATFORM=osmesa) before importing."
                 ) from exc
-            opt = mujoco.MjvOption()
-            opt.geomgroup[:] = [1, 1, 1, 1, 0, 0]
-            opt.sitegroup[:] = 0
-            self._scene_option = opt
         return self._renderers[key]
 
     def camera_image(self) -> np.ndarray:
@@ -314,7 +314,7 @@ class MujocoSim(RobotInterface):
         p = self.params
         r = self._renderer(p.camera_width, p.camera_height_px)
         self._sync()
-        r.update_scene(self.data, camera="realsense", scene_option=self._scene_option)
+        r.update_scene(self.data, camera="realsense", scene_option=self._camera_option)
         return r.render().copy()
 
     def render_follow(
@@ -340,7 +340,7 @@ class MujocoSim(RobotInterface):
         cam.distance = float(distance)
         cam.azimuth = math.degrees(float(d.qpos[self._q_base[2]]))
         cam.elevation = float(elevation_deg)
-        r.update_scene(d, camera=cam, scene_option=self._scene_option)
+        r.update_scene(d, camera=cam, scene_option=self._follow_option)
         return r.render().copy()
 
     def lidar_scan(self) -> LaserScan:
@@ -423,6 +423,15 @@ class MujocoSim(RobotInterface):
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+def _scene_option(hidden_group: int | None) -> mujoco.MjvOption:
+    opt = mujoco.MjvOption()
+    opt.geomgroup[:] = [1, 1, 1, 1, 1, 0]
+    if hidden_group is not None:
+        opt.geomgroup[hidden_group] = 0
+    opt.sitegroup[:] = 0
+    return opt
 
 
 def _gl_backend() -> str:

@@ -1,0 +1,451 @@
+"""Mission scenarios: TOML files that describe the world, the robot, the controller and the
+targets of a mission.
+
+The report's scenarios ship as defaults (``taskprio/missions/scenarios/*.toml``); a user
+writes their own with the same keys. Every value is checked when the file is read, and a
+bad one raises :class:`ScenarioError` naming the file, the key and the value.
+
+Units are SI and positions are in the world frame NED (z down: heights above the floor are
+negative z). A minimal file::
+
+    [mission]
+    name = "D*"
+
+    [targets]
+    locations = [[2.05, 0.15, -0.18], [1.05, -0.15, -0.25]]
+
+See ``docs/scenarios.md`` and the shipped files for every key.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from taskprio.robots.params import TURTLEBOT
+from taskprio.sim.world import Box, CylinderObstacle, Wall, World
+
+__all__ = [
+    "MISSIONS",
+    "ControllerSettings",
+    "Scenario",
+    "ScenarioError",
+    "default_scenario_path",
+    "load_scenario",
+]
+
+#: Mission names and the default scenario file of each.
+MISSIONS: dict[str, str] = {
+    "D*": "task_d_star.toml",
+    "D": "task_d.toml",
+    "E": "task_e.toml",
+    "F": "task_f.toml",
+    "G": "task_g.toml",
+    "H": "task_h.toml",
+}
+
+
+class ScenarioError(ValueError):
+    """A scenario file (or value) is invalid; the message names the file, key and value."""
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """Gains and thresholds of the task-priority controllers of a mission.
+
+    Attributes:
+        damping, damping_region: DLS damping (see :class:`~taskprio.TaskPriority`).
+        max_velocity: limits of ``[v, w, dq1..dq4]`` for velocity scaling.
+        position_gain: gain of the EE position / configuration task, 1/s.
+        yaw_gain: gain of the yaw row of the configuration task, 1/s.
+        joint_limit_activation, joint_limit_release, joint_limit_gain: the set-based
+            joint-limit tasks (rad, rad, rad/s).
+        obstacle_activation, obstacle_release, obstacle_gain: the set-based obstacle task on
+            the base (task H; m, m, m/s).
+        lift_weights: solution weighting while lifting (``SendFlag``), one per DOF.
+        tolerance: a sub-task ends when every error is below this (m and rad).
+        subtask_timeout_s: simulated seconds a motion sub-task may take.
+        control_rate_hz: rate of the controller and of the tree's ticks.
+    """
+
+    damping: float = 0.05
+    damping_region: float | None = 0.1
+    max_velocity: tuple[float, ...] = tuple(TURTLEBOT.max_velocity.tolist())
+    position_gain: float = 1.0
+    yaw_gain: float = 1.0
+    joint_limit_activation: float = 0.05
+    joint_limit_release: float = 0.10
+    joint_limit_gain: float = 0.5
+    obstacle_activation: float = 0.30
+    obstacle_release: float = 0.36
+    obstacle_gain: float = 0.2
+    lift_weights: tuple[float, ...] = (50.0, 50.0, 1.0, 1.0, 1.0, 1.0)
+    tolerance: float = 0.01
+    subtask_timeout_s: float = 90.0
+    control_rate_hz: float = 50.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A parsed scenario.
+
+    Attributes:
+        name: mission name (``"D*"``, ``"D"``, ``"E"``, ``"F"``, ``"G"``, ``"H"``).
+        description: free text.
+        world: the simulated world (start pose, boxes, walls, obstacles, noise, seed).
+        controller: controller settings.
+        home_arm: arm joints whose cup position ``Adjust_EE`` goes to, rad.
+        timeout_s: simulated seconds the whole mission may take.
+        log_rate_hz: rate of the logged state topics.
+        camera_rate_hz: rate of the logged camera images (0: none).
+        targets: mission-specific values (``locations``, ``object``, ``place``, ...).
+        source: the file it was read from (``None`` if built in code).
+    """
+
+    name: str
+    world: World
+    controller: ControllerSettings = field(default_factory=ControllerSettings)
+    description: str = ""
+    home_arm: tuple[float, ...] = TURTLEBOT.arm.home
+    timeout_s: float = 900.0
+    log_rate_hz: float = 20.0
+    camera_rate_hz: float = 2.0
+    targets: dict[str, Any] = field(default_factory=dict)
+    source: Path | None = None
+
+    def with_seed(self, seed: int) -> Scenario:
+        """The same scenario with another random seed."""
+        w = self.world
+        world = World(start_pose=w.start_pose, start_arm=w.start_arm, boxes=w.boxes,
+                      walls=w.walls, obstacles=w.obstacles, seed=seed,
+                      lidar_noise=w.lidar_noise, wheel_slip=w.wheel_slip, extras=w.extras)
+        return Scenario(self.name, world, self.controller, self.description, self.home_arm,
+                        self.timeout_s, self.log_rate_hz, self.camera_rate_hz, self.targets,
+                        self.source)
+
+
+def default_scenario_path(mission: str) -> Path:
+    """Path of the shipped scenario file of ``mission``."""
+    if mission not in MISSIONS:
+        raise ScenarioError(f"unknown mission {mission!r}; missions: {', '.join(MISSIONS)}")
+    return Path(str(resources.files("taskprio.missions") / "scenarios" / MISSIONS[mission]))
+
+
+def load_scenario(path: str | Path | None = None, mission: str | None = None) -> Scenario:
+    """Read a scenario file (or the default one of ``mission``) and check every value.
+
+    Raises:
+        ScenarioError: the file is missing, is not TOML, or has a bad key or value (the
+            message names the file, the key and the value).
+    """
+    if path is None:
+        if mission is None:
+            raise ScenarioError("give a scenario file or a mission name")
+        path = default_scenario_path(mission)
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError(f"{path}: cannot read scenario file ({exc.strerror})") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
+    return _Parser(path).scenario(data, mission)
+
+
+class _Parser:
+    """Turns TOML tables into a :class:`Scenario`, naming the file and key on any error."""
+
+    SECTIONS = ("mission", "robot", "controller", "world", "targets", "boxes", "walls",
+                "obstacles")
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def fail(self, key: str, value: object, problem: str) -> ScenarioError:
+        return ScenarioError(f"{self.path}: {key} = {value!r}: {problem}")
+
+    # ------------------------------------------------------------- typed getters
+    def table(self, data: dict, key: str) -> dict:
+        value = data.get(key, {})
+        if not isinstance(value, dict):
+            raise self.fail(key, value, "must be a table ([section])")
+        return value
+
+    def number(self, table: dict, section: str, key: str, default: float | None,
+               minimum: float | None = None, positive: bool = False) -> float:
+        name = f"{section}.{key}"
+        if key not in table:
+            if default is None:
+                raise self.fail(name, None, "is required")
+            return default
+        value = table[key]
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.fail(name, value, "must be a number")
+        f = float(value)
+        if not math.isfinite(f):
+            raise self.fail(name, value, "must be finite")
+        if positive and f <= 0:
+            raise self.fail(name, value, "must be > 0")
+        if minimum is not None and f < minimum:
+            raise self.fail(name, value, f"must be >= {minimum}")
+        return f
+
+    def vector(self, table: dict, section: str, key: str, size: int | tuple[int, ...],
+               default: tuple[float, ...] | None, positive: bool = False) -> tuple[float, ...]:
+        name = f"{section}.{key}"
+        if key not in table:
+            if default is None:
+                raise self.fail(name, None, "is required")
+            return default
+        return self.as_vector(name, table[key], size, positive)
+
+    def as_vector(self, name: str, value: object, size: int | tuple[int, ...],
+                  positive: bool = False) -> tuple[float, ...]:
+        sizes = (size,) if isinstance(size, int) else size
+        if not isinstance(value, list) or len(value) not in sizes:
+            want = " or ".join(str(s) for s in sizes)
+            raise self.fail(name, value, f"must be a list of {want} numbers")
+        out = []
+        for v in value:
+            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+                raise self.fail(name, value, "must contain finite numbers only")
+            if positive and v <= 0:
+                raise self.fail(name, value, "must contain positive numbers only")
+            out.append(float(v))
+        return tuple(out)
+
+    def unknown(self, table: dict, section: str, known: set[str]) -> None:
+        for key in table:
+            if key not in known:
+                raise self.fail(f"{section}.{key}", table[key],
+                                f"unknown key; known keys: {', '.join(sorted(known))}")
+
+    # ------------------------------------------------------------- sections
+    def scenario(self, data: dict, mission: str | None) -> Scenario:
+        for key in data:
+            if key not in self.SECTIONS:
+                raise self.fail(key, data[key],
+                                f"unknown section; sections: {', '.join(self.SECTIONS)}")
+        m = self.table(data, "mission")
+        self.unknown(m, "mission", {"name", "description", "timeout_s", "log_rate_hz",
+                                    "camera_rate_hz"})
+        name = m.get("name", mission)
+        if name not in MISSIONS:
+            raise self.fail("mission.name", name, f"must be one of {', '.join(MISSIONS)}")
+        if mission is not None and name != mission:
+            raise self.fail("mission.name", name, f"this file is for mission {name}, "
+                            f"not {mission}")
+        description = m.get("description", "")
+        if not isinstance(description, str):
+            raise self.fail("mission.description", description, "must be a string")
+        timeout = self.number(m, "mission", "timeout_s", 900.0, positive=True)
+        log_rate = self.number(m, "mission", "log_rate_hz", 20.0, positive=True)
+        camera_rate = self.number(m, "mission", "camera_rate_hz", 2.0, minimum=0.0)
+
+        robot = self.table(data, "robot")
+        self.unknown(robot, "robot", {"start_pose", "start_arm", "home_arm"})
+        start_pose = self.vector(robot, "robot", "start_pose", 3, (0.0, 0.0, 0.0))
+        start_arm = self.vector(robot, "robot", "start_arm", 4, (0.0, 0.0, 0.0, 0.0))
+        home_arm = self.vector(robot, "robot", "home_arm", 4, TURTLEBOT.arm.home)
+        lo, hi = TURTLEBOT.arm.lower_limits, TURTLEBOT.arm.upper_limits
+        for key, joints in (("robot.start_arm", start_arm), ("robot.home_arm", home_arm)):
+            for i, qi in enumerate(joints):
+                if not lo[i] <= qi <= hi[i]:
+                    raise self.fail(key, list(joints),
+                                    f"q{i + 1} = {qi} is outside its limits [{lo[i]:.4f}, "
+                                    f"{hi[i]:.4f}]")
+
+        controller = self.controller(self.table(data, "controller"))
+        world_t = self.table(data, "world")
+        self.unknown(world_t, "world", {"seed", "lidar_noise", "wheel_slip"})
+        seed = world_t.get("seed", 0)
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise self.fail("world.seed", seed, "must be a non-negative integer")
+        world = World(
+            start_pose=start_pose,
+            start_arm=start_arm,
+            boxes=tuple(self.boxes(data.get("boxes", []))),
+            walls=tuple(self.walls(data.get("walls", []))),
+            obstacles=tuple(self.obstacles(data.get("obstacles", []))),
+            seed=seed,
+            lidar_noise=self.number(world_t, "world", "lidar_noise", 0.0, minimum=0.0),
+            wheel_slip=self.number(world_t, "world", "wheel_slip", 0.0, minimum=0.0),
+        )
+        targets = self.targets(name, self.table(data, "targets"), world)
+        return Scenario(name=name, world=world, controller=controller,
+                        description=description, home_arm=home_arm, timeout_s=timeout,
+                        log_rate_hz=log_rate, camera_rate_hz=camera_rate, targets=targets,
+                        source=self.path)
+
+    def controller(self, t: dict) -> ControllerSettings:
+        d = ControllerSettings()
+        known = set(ControllerSettings.__dataclass_fields__)
+        self.unknown(t, "controller", known)
+        s = "controller"
+        region = t.get("damping_region", d.damping_region)
+        if region is not None and region is not False:
+            region = self.number(t, s, "damping_region", d.damping_region, positive=True)
+        else:
+            region = None
+        settings = ControllerSettings(
+            damping=self.number(t, s, "damping", d.damping, minimum=0.0),
+            damping_region=region,
+            max_velocity=self.vector(t, s, "max_velocity", 6, d.max_velocity, positive=True),
+            position_gain=self.number(t, s, "position_gain", d.position_gain, minimum=0.0),
+            yaw_gain=self.number(t, s, "yaw_gain", d.yaw_gain, minimum=0.0),
+            joint_limit_activation=self.number(t, s, "joint_limit_activation",
+                                               d.joint_limit_activation, minimum=0.0),
+            joint_limit_release=self.number(t, s, "joint_limit_release", d.joint_limit_release,
+                                            positive=True),
+            joint_limit_gain=self.number(t, s, "joint_limit_gain", d.joint_limit_gain,
+                                         minimum=0.0),
+            obstacle_activation=self.number(t, s, "obstacle_activation", d.obstacle_activation,
+                                            positive=True),
+            obstacle_release=self.number(t, s, "obstacle_release", d.obstacle_release,
+                                         positive=True),
+            obstacle_gain=self.number(t, s, "obstacle_gain", d.obstacle_gain, minimum=0.0),
+            lift_weights=self.vector(t, s, "lift_weights", 6, d.lift_weights, positive=True),
+            tolerance=self.number(t, s, "tolerance", d.tolerance, positive=True),
+            subtask_timeout_s=self.number(t, s, "subtask_timeout_s", d.subtask_timeout_s,
+                                          positive=True),
+            control_rate_hz=self.number(t, s, "control_rate_hz", d.control_rate_hz,
+                                        positive=True),
+        )
+        if settings.joint_limit_release <= settings.joint_limit_activation:
+            raise self.fail("controller.joint_limit_release", settings.joint_limit_release,
+                            "must be larger than controller.joint_limit_activation "
+                            f"({settings.joint_limit_activation})")
+        if settings.obstacle_release <= settings.obstacle_activation:
+            raise self.fail("controller.obstacle_release", settings.obstacle_release,
+                            "must be larger than controller.obstacle_activation "
+                            f"({settings.obstacle_activation})")
+        return settings
+
+    def boxes(self, items: object) -> list[Box]:
+        if not isinstance(items, list):
+            raise self.fail("boxes", items, "must be an array of tables ([[boxes]])")
+        out = []
+        known = {"name", "position", "size", "yaw", "marker_id", "marker_size", "marker_faces",
+                 "mass", "rgba"}
+        for i, b in enumerate(items):
+            s = f"boxes[{i}]"
+            if not isinstance(b, dict):
+                raise self.fail(s, b, "must be a table")
+            self.unknown(b, s, known)
+            name = b.get("name")
+            if not isinstance(name, str) or not name:
+                raise self.fail(f"{s}.name", name, "must be a non-empty string")
+            size = self.vector(b, s, "size", 3, (0.06, 0.06, 0.06), positive=True)
+            pos = self.vector(b, s, "position", (2, 3), None)
+            if len(pos) == 2:  # on the floor
+                pos = (pos[0], pos[1], -size[2] / 2)
+            marker = b.get("marker_id")
+            if marker is not None and (isinstance(marker, bool) or not isinstance(marker, int)
+                                       or not 0 <= marker < 50):
+                raise self.fail(f"{s}.marker_id", marker, "must be an integer 0..49 "
+                                "(DICT_4X4_50)")
+            faces = b.get("marker_faces", ["+x", "-x", "+y", "-y"])
+            allowed_faces = {"+x", "-x", "+y", "-y", "top"}
+            if not isinstance(faces, list) or not set(faces) <= allowed_faces:
+                raise self.fail(f"{s}.marker_faces", faces,
+                                f"must be a list of {sorted(allowed_faces)}")
+            try:
+                out.append(Box(
+                    name=name, size=size, position=pos,
+                    yaw=self.number(b, s, "yaw", 0.0),
+                    marker_id=marker,
+                    marker_size=self.number(b, s, "marker_size", 0.05, positive=True),
+                    marker_faces=tuple(faces),
+                    mass=self.number(b, s, "mass", 0.05, positive=True),
+                    rgba=self.vector(b, s, "rgba", 4, (0.85, 0.85, 0.85, 1.0)),
+                ))
+            except ValueError as exc:
+                raise self.fail(s, b, str(exc)) from exc
+        return out
+
+    def walls(self, items: object) -> list[Wall]:
+        if not isinstance(items, list):
+            raise self.fail("walls", items, "must be an array of tables ([[walls]])")
+        out = []
+        for i, w in enumerate(items):
+            s = f"walls[{i}]"
+            if not isinstance(w, dict):
+                raise self.fail(s, w, "must be a table")
+            self.unknown(w, s, {"start", "end", "height", "thickness"})
+            try:
+                out.append(Wall(start=self.vector(w, s, "start", 2, None),
+                                end=self.vector(w, s, "end", 2, None),
+                                height=self.number(w, s, "height", 0.5, positive=True),
+                                thickness=self.number(w, s, "thickness", 0.05, positive=True)))
+            except ValueError as exc:
+                if isinstance(exc, ScenarioError):
+                    raise
+                raise self.fail(s, w, str(exc)) from exc
+        return out
+
+    def obstacles(self, items: object) -> list[CylinderObstacle]:
+        if not isinstance(items, list):
+            raise self.fail("obstacles", items, "must be an array of tables ([[obstacles]])")
+        out = []
+        for i, o in enumerate(items):
+            s = f"obstacles[{i}]"
+            if not isinstance(o, dict):
+                raise self.fail(s, o, "must be a table")
+            self.unknown(o, s, {"centre", "radius", "height"})
+            out.append(CylinderObstacle(
+                centre=self.vector(o, s, "centre", 2, None),
+                radius=self.number(o, s, "radius", 0.1, positive=True),
+                height=self.number(o, s, "height", 0.5, positive=True)))
+        return out
+
+    def targets(self, mission: str, t: dict, world: World) -> dict[str, Any]:
+        s = "targets"
+        out: dict[str, Any] = {}
+        if mission in ("D*", "D"):
+            self.unknown(t, s, {"locations"})
+            locs = t.get("locations")
+            size = 3 if mission == "D*" else 4
+            sizes = (3, 4) if mission == "D*" else (4,)
+            if not isinstance(locs, list) or not locs:
+                raise self.fail("targets.locations", locs,
+                                f"must be a non-empty list of [x, y, z{', yaw' * (size == 4)}]")
+            out["locations"] = [
+                self.as_vector(f"targets.locations[{i}]", loc, sizes)[:size]
+                for i, loc in enumerate(locs)
+            ]
+            return out
+        known = {"object", "clearance", "approach_offset", "place", "place_clearance",
+                 "known_object_position", "vicinity_offset", "marker_ids", "search_turn_rate",
+                 "search_timeout_s", "detection_range"}
+        self.unknown(t, s, known)
+        obj = t.get("object")
+        names = [b.name for b in world.boxes]
+        if obj not in names:
+            raise self.fail("targets.object", obj, f"must name one of the boxes {names}")
+        out["object"] = obj
+        out["clearance"] = self.number(t, s, "clearance", 0.06, positive=True)
+        out["place_clearance"] = self.number(t, s, "place_clearance", 0.01, minimum=0.0)
+        box = world.box(obj)
+        if mission in ("G", "H"):
+            out["place"] = self.vector(t, s, "place", 2, None)
+            default_known = (box.position[0], box.position[1])
+            out["known_object_position"] = self.vector(t, s, "known_object_position", 2,
+                                                       default_known)
+            out["vicinity_offset"] = self.vector(t, s, "vicinity_offset", 2, (-0.35, 0.0))
+        if mission == "H":
+            ids = t.get("marker_ids", [box.marker_id] if box.marker_id is not None else [])
+            if (not isinstance(ids, list) or not ids
+                    or not all(isinstance(i, int) and not isinstance(i, bool) for i in ids)):
+                raise self.fail("targets.marker_ids", ids, "must be a non-empty list of ids")
+            out["marker_ids"] = ids
+            out["search_turn_rate"] = self.number(t, s, "search_turn_rate", 0.4, positive=True)
+            out["search_timeout_s"] = self.number(t, s, "search_timeout_s", 30.0,
+                                                  positive=True)
+            out["detection_range"] = self.number(t, s, "detection_range", 2.0, positive=True)
+        return out
