@@ -31,9 +31,9 @@ __all__ = [
     "MarkerDetection",
     "MarkerDetector",
     "detector_parameters",
-    "refine_corners_by_edges",
     "marker_in_base",
     "marker_in_world",
+    "refine_corners_by_edges",
 ]
 
 
@@ -96,9 +96,11 @@ class MarkerDetector:
             a fraction of ``marker_size`` (0.1: a 5 cm marker on a 6 cm box face).
 
     Accuracy (synthetic, anti-aliased, 640 x 480 at 42 deg, 5 cm marker, tilt <= 45 deg,
-    see ``tests/perception/test_aruco.py``): position error below 0.1 mm at 0.5 m, about
-    1 mm at 1 m and 3-7 mm at 1.5 m; image blur makes far markers worse (about 9 mm at
-    1.5 m with a 0.7 px Gaussian blur and a 0.25 quiet zone).
+    off-centre, see ``tests/perception/test_aruco.py``): largest position error about
+    0.1 mm at 0.5 m, 0.5-1.2 mm at 1 m, 2-6 mm at 1.25 m; at 1.5 m 2.7 mm with a wide white
+    margin (quiet_zone 0.25) but about 14 mm with a 6 cm box's narrow one (0.1), and 11 mm
+    with a 0.7 px Gaussian blur. ArUco's corners alone (``edge_refinement=False``) are
+    several times worse (tens of mm at 1.5 m).
     """
 
     def __init__(
@@ -225,12 +227,14 @@ def marker_in_world(
     return world_T_base(base_pose_xytheta) @ marker_in_base(detection, camera)
 
 
-EDGE_METHOD = "area"
-
-
-def refine_corners_by_edges(grey: np.ndarray, corners: np.ndarray, cells: int,
-                            quiet_zone: float = 0.1, iterations: int = 3,
-                            max_shift_px: float = 2.0) -> np.ndarray:
+def refine_corners_by_edges(
+    grey: np.ndarray,
+    corners: np.ndarray,
+    cells: int,
+    quiet_zone: float = 0.1,
+    iterations: int = 3,
+    max_shift_px: float = 2.0,
+) -> np.ndarray:
     """Refine the 4 corners (4 x 2, px) of a marker's black square by fitting a straight
     line to each of its outer edges and intersecting adjacent lines.
 
@@ -263,8 +267,7 @@ def refine_corners_by_edges(grey: np.ndarray, corners: np.ndarray, cells: int,
         lines = []
         for k in range(4):
             opposite = (cur[(k + 2) % 4], cur[(k + 3) % 4])
-            line = _edge_line(grey, cur[k], cur[(k + 1) % 4], opposite, cells,
-                              quiet_zone * cells)
+            line = _edge_line(grey, cur[k], cur[(k + 1) % 4], opposite, cells, quiet_zone * cells)
             if line is None:
                 return cur
             lines.append(line)
@@ -280,9 +283,14 @@ def refine_corners_by_edges(grey: np.ndarray, corners: np.ndarray, cells: int,
     return cur
 
 
-def _edge_line(grey: np.ndarray, p0: np.ndarray, p1: np.ndarray,
-               opposite: tuple[np.ndarray, np.ndarray], cells: int,
-               quiet_cells: float) -> tuple[np.ndarray, np.ndarray] | None:
+def _edge_line(
+    grey: np.ndarray,
+    p0: np.ndarray,
+    p1: np.ndarray,
+    opposite: tuple[np.ndarray, np.ndarray],
+    cells: int,
+    quiet_cells: float,
+) -> tuple[np.ndarray, np.ndarray] | None:
     """(point, unit direction) of the outer edge from corner p0 to corner p1, or None.
     ``opposite`` are the other two corners of the quad (they set the inward direction and
     the depth of one cell across this edge, which differs from the cell size along it when
@@ -313,8 +321,9 @@ def _edge_line(grey: np.ndarray, p0: np.ndarray, p1: np.ndarray,
     base = p0[None, :] + lam[:, None] * t[None, :]  # m x 2 points on the edge
     pts = base[:, None, :] + s[None, :, None] * n[None, None, :]  # m x k x 2
     map_xy = pts.astype(np.float32)
-    prof = cv2.remap(grey, map_xy[..., 0], map_xy[..., 1], cv2.INTER_LINEAR,
-                     borderMode=cv2.BORDER_REPLICATE).astype(np.float64)
+    prof = cv2.remap(
+        grey, map_xy[..., 0], map_xy[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+    ).astype(np.float64)
     # Levels at the window ends, where the edge and its neighbours (bits inside, the end
     # of the quiet zone outside) blur in least; the median over the edge beats the noise.
     black = float(np.median(prof[:, 0]))
@@ -323,25 +332,16 @@ def _edge_line(grey: np.ndarray, p0: np.ndarray, p1: np.ndarray,
     if contrast < 20.0:
         return None
     f = np.clip((prof - black) / contrast, 0.0, 1.0)
-    if EDGE_METHOD == "area":
-        area = np.trapezoid(f, s, axis=1)
-        s_edge = s[-1] - area
-    else:
-        # 50 % crossing, linear between samples, first crossing from the inside.
-        above = f >= 0.5
-        j = np.argmax(above, axis=1)
-        j = np.clip(j, 1, len(s) - 1)
-        rows = np.arange(f.shape[0])
-        fa, fb = f[rows, j - 1], f[rows, j]
-        w = np.where(fb > fa, (0.5 - fa) / np.maximum(fb - fa, 1e-9), 0.5)
-        s_edge = s[j - 1] + np.clip(w, 0, 1) * (s[j] - s[j - 1])
+    area = np.trapezoid(f, s, axis=1)
+    s_edge = s[-1] - area
     edge_pts = base + s_edge[:, None] * n[None, :]
     vx, vy, x0, y0 = cv2.fitLine(edge_pts.astype(np.float32), cv2.DIST_L2, 0, 0.01, 0.01).ravel()
     return np.array([x0, y0], dtype=np.float64), np.array([vx, vy], dtype=np.float64)
 
 
-def _intersect(a: tuple[np.ndarray, np.ndarray],
-               b: tuple[np.ndarray, np.ndarray]) -> np.ndarray | None:
+def _intersect(
+    a: tuple[np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray]
+) -> np.ndarray | None:
     """Intersection of two lines given as (point, direction), or None if parallel."""
     (pa, da), (pb, db) = a, b
     A = np.column_stack([da, -db])

@@ -74,10 +74,12 @@ class TurtlebotParams:
     max_angular_velocity: float = 1.5
     #: Platform on the back of the base where objects are placed (task F), in ``R``:
     #: centre x (m, negative = behind the centre) and top surface height above the floor (m).
-    #: 0.22 m behind the arm's axis the cup still reaches 0.33 m above the floor, enough to
-    #: put a 0.12 m box on it.
+    #: 0.22 m behind the arm's axis the cup reaches 0.11-0.33 m above the floor, enough to
+    #: put a 0.12 m box on it. ``platform_y`` (m, negative = left) keeps it off the q1 = -pi/2
+    #: joint limit (directly behind the arm).
     platform_x: float = -0.17
-    platform_height: float = 0.16
+    platform_y: float = -0.045
+    platform_height: float = 0.13
     platform_size: tuple[float, float] = (0.10, 0.16)
     #: Camera (RealSense D435i colour) pose in ``R``: x forward, z up height, pitch down (rad).
     camera_x: float = 0.12

@@ -286,7 +286,7 @@ class KinematicSim(RobotInterface):
         plat_z = -p.platform_height
         on_platform = (
             abs(local[0] - p.platform_x) <= 0.5 * p.platform_size[0]
-            and abs(local[1]) <= 0.5 * p.platform_size[1]
+            and abs(local[1] - p.platform_y) <= 0.5 * p.platform_size[1]
         )
         if on_platform and limit <= plat_z < surface:
             surface, parent = plat_z, "base"

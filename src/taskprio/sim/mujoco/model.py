@@ -222,7 +222,8 @@ def _robot_xml(p: TurtlebotParams, s: ModelSettings) -> str:
       <geom name="post_r" type="cylinder" size="0.006 {(ph - 0.085) / 2:.9g}"
             pos="-0.02 -0.14 {(ph + 0.085) / 2 - 0.015:.9g}" mass="0.02" {vis}/>
       <geom name="platform" type="box" size="{psx / 2:.9g} {psy / 2:.9g} 0.01"
-            pos="{px:.9g} 0 {ph - 0.01:.9g}" mass="0.2" rgba="0.55 0.45 0.3 1" {body_col}/>
+            pos="{px:.9g} {-p.platform_y:.9g} {ph - 0.01:.9g}" mass="0.2" rgba="0.55 0.45 0.3 1"
+            {body_col}/>
       <geom name="arm_mount" type="box" size="0.05 0.05 {(mh - ph + 0.03) / 2:.9g}"
             pos="{mx:.9g} 0 {(mh + ph - 0.03) / 2:.9g}" mass="0.3" rgba="0.3 0.3 0.3 1" {vis}/>
       <geom name="realsense_body" type="box" size="0.013 0.045 0.0125"

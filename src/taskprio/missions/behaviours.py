@@ -1,0 +1,422 @@
+"""The report's generic behaviours (section 4), as small py_trees classes.
+
+Every behaviour gets the :class:`~taskprio.missions.context.MissionContext` of the run and
+acts on the robot only through it. Timeouts count the robot's (simulated) time, not the wall
+clock. A behaviour that fails writes why to the blackboard key ``failure_reason`` and to
+the mission's log.
+
+Blackboard keys: ``goal`` (a :class:`~taskprio.missions.context.Goal`), ``locations`` (the
+list GetLocation pops from), ``failure_reason`` (str), ``marker_pose`` and
+``marker_detected`` (task H).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import py_trees
+from py_trees.common import Access, Status
+
+from .context import Goal, MissionContext, MotionState, SubtaskRecord
+
+__all__ = [
+    "AdjustEE",
+    "AtLocation",
+    "GetLocation",
+    "GoToLocation",
+    "MissionBehaviour",
+    "PickObject",
+    "PlaceObject",
+    "SendFlag",
+    "SetGoal",
+    "SimTimeout",
+    "TurnArm",
+    "find_location",
+]
+
+
+class MissionBehaviour(py_trees.behaviour.Behaviour):
+    """Base of the mission behaviours: the context, a blackboard client and a record of each
+    finished run (outcome, simulated start and end time, reason)."""
+
+    #: Whether finishing this behaviour counts as a sub-task in the summary.
+    records_subtask = True
+
+    def __init__(self, name: str, ctx: MissionContext) -> None:
+        super().__init__(name)
+        self.ctx = ctx
+        self.blackboard = self.attach_blackboard_client(name=name)
+        self.blackboard.register_key("failure_reason", access=Access.WRITE)
+        self.start_time = 0.0
+        self.reason = ""
+        self.final_error: float | None = None
+
+    def initialise(self) -> None:
+        self.start_time = self.ctx.time
+        self.reason = ""
+        self.final_error = None
+        if self.records_subtask:
+            self.ctx.say(f"{self.name} ...")
+
+    def failure(self, reason: str) -> Status:
+        """Fail with ``reason`` (blackboard, log, summary)."""
+        self.reason = reason
+        self.blackboard.failure_reason = f"{self.name}: {reason}"
+        self.ctx.fail(f"{self.name}: {reason}")
+        return Status.FAILURE
+
+    def terminate(self, new_status: Status) -> None:
+        if not self.records_subtask or new_status not in (Status.SUCCESS, Status.FAILURE):
+            return
+        record = SubtaskRecord(self.name, new_status.value, self.start_time, self.ctx.time,
+                               self.reason, self.final_error)
+        self.ctx.subtasks.append(record)
+        if new_status == Status.SUCCESS:
+            self.ctx.say(f"{self.name}: SUCCESS in {record.end_s - record.start_s:.1f} s")
+
+
+class GoToLocation(MissionBehaviour):
+    """Run the task-priority controller until every error of the EE task is below the
+    tolerance (SUCCESS), RUNNING meanwhile; FAILURE after ``timeout`` simulated seconds.
+
+    The goal is read from the blackboard key ``goal_key`` when the behaviour starts. A goal
+    with ``controller="arm"`` runs the arm-alone controller (the base stays still).
+
+    Args:
+        name: sub-task name (e.g. ``"Move Down to Pick"``).
+        ctx: the mission context.
+        goal_key: blackboard key of the :class:`Goal`.
+        timeout: simulated seconds before giving up; default the scenario's.
+        tolerance: error threshold (m and rad); default the scenario's (0.01).
+    """
+
+    def __init__(self, name: str, ctx: MissionContext, goal_key: str = "goal",
+                 timeout: float | None = None, tolerance: float | None = None) -> None:
+        super().__init__(name, ctx)
+        self.goal_key = goal_key
+        self.blackboard.register_key(goal_key, access=Access.READ)
+        self.timeout = ctx.settings.subtask_timeout_s if timeout is None else timeout
+        self.tolerance = ctx.settings.tolerance if tolerance is None else tolerance
+        self.goal: Goal | None = None
+        self.state: MotionState | None = None
+
+    def read_goal(self) -> Goal:
+        """The goal this run drives to."""
+        return self.blackboard.get(self.goal_key)
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.goal = self.read_goal()
+        controller, self.ee_task = self.ctx.make_controller(self.goal)
+        self.state = MotionState(self.goal, controller)
+        self.ctx.motion = self.state
+
+    def update(self) -> Status:
+        assert self.goal is not None and self.state is not None
+        ctx, goal, state = self.ctx, self.goal, self.state
+        controller = state.controller
+        if goal.controller == "arm":
+            zeta = controller.step(ctx.arm_q)
+            ctx.robot.command_base_velocity(0.0, 0.0)
+            ctx.robot.command_arm_velocities(zeta)
+            ctx.last_zeta = np.concatenate([[0.0, 0.0], zeta])
+        else:
+            zeta = controller.step(ctx.q)
+            ctx.robot.command_zeta(zeta)
+            ctx.last_zeta = zeta
+        err = controller.last.errors[-1]
+        state.position_error = float(np.linalg.norm(err[:3]))
+        state.yaw_error = float(abs(err[3])) if err.shape[0] == 4 else 0.0
+        self.final_error = state.position_error
+        if self.obstacle_distance() is not None:
+            ctx.min_obstacle_distance = min(ctx.min_obstacle_distance, self.obstacle_distance())
+        if state.position_error < self.tolerance and state.yaw_error < self.tolerance:
+            ctx.robot.stop()
+            ctx.last_zeta = np.zeros(6)
+            return Status.SUCCESS
+        if ctx.time - self.start_time > self.timeout:
+            ctx.robot.stop()
+            ctx.last_zeta = np.zeros(6)
+            what = f"position error {state.position_error:.3f} m"
+            if goal.yaw is not None:
+                what += f", yaw error {state.yaw_error:.3f} rad"
+            active = [n for n, a in zip(controller.last.names, controller.last.activations,
+                                        strict=True) if a != 0 and n.startswith("JointLimit")]
+            hint = f"; joint limits active: {', '.join(active)}" if active else ""
+            return self.failure(f"timed out after {self.timeout:.0f} s with {what}{hint}")
+        return Status.RUNNING
+
+    def obstacle_distance(self) -> float | None:
+        """Distance of the base from the obstacle of task H, if there is one."""
+        if self.ctx.obstacle is None or self.goal is None or self.goal.controller != "whole":
+            return None
+        from taskprio import Configuration
+
+        return self.ctx.obstacle.distance(Configuration(self.ctx.whole, self.ctx.q))
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:  # pre-empted: leave nothing moving
+            self.ctx.robot.stop()
+            self.ctx.last_zeta = np.zeros(6)
+        if self.ctx.motion is self.state and new_status != Status.RUNNING:
+            self.ctx.motion = None
+        super().terminate(new_status)
+
+
+class AdjustEE(GoToLocation):
+    """Move the cup to the home position with the arm-alone controller (the base stays).
+
+    The home position is the cup position of the scenario's ``home_arm`` joints.
+    """
+
+    def read_goal(self) -> Goal:
+        home = self.ctx.arm.ee_position(np.array(self.ctx.scenario.home_arm))
+        return Goal(tuple(self.ctx.arm_to_world(home)), controller="arm", label="home")
+
+
+class AtLocation(MissionBehaviour):
+    """SUCCESS if the cup is already within the tolerance of the blackboard goal (forward
+    kinematics of the estimated configuration), FAILURE otherwise."""
+
+    records_subtask = False
+
+    def __init__(self, name: str, ctx: MissionContext, goal_key: str = "goal",
+                 tolerance: float | None = None) -> None:
+        super().__init__(name, ctx)
+        self.goal_key = goal_key
+        self.blackboard.register_key(goal_key, access=Access.READ)
+        self.tolerance = ctx.settings.tolerance if tolerance is None else tolerance
+
+    def update(self) -> Status:
+        goal: Goal = self.blackboard.get(self.goal_key)
+        err = float(np.linalg.norm(np.array(goal.position) - self.ctx.ee_position()))
+        if goal.yaw is not None:
+            yaw_err = abs(math.remainder(goal.yaw - self.ctx.ee_yaw(), 2 * math.pi))
+            if yaw_err >= self.tolerance:
+                return Status.FAILURE
+        return Status.SUCCESS if err < self.tolerance else Status.FAILURE
+
+
+class GetLocation(MissionBehaviour):
+    """Pop the next location from the blackboard list ``locations`` into ``goal``: SUCCESS,
+    or FAILURE when the list is empty."""
+
+    records_subtask = False
+
+    def __init__(self, name: str, ctx: MissionContext, controller: str = "whole") -> None:
+        super().__init__(name, ctx)
+        self.controller = controller
+        self.blackboard.register_key("locations", access=Access.WRITE)
+        self.blackboard.register_key("goal", access=Access.WRITE)
+
+    def update(self) -> Status:
+        locations = list(self.blackboard.get("locations"))
+        if not locations:
+            return Status.FAILURE
+        loc = locations.pop(0)
+        self.blackboard.locations = locations
+        yaw = loc[3] if len(loc) > 3 else None
+        self.blackboard.goal = Goal(tuple(loc[:3]), yaw, self.controller, label=self.name)
+        return Status.SUCCESS
+
+
+class SetGoal(MissionBehaviour):
+    """Write a goal computed when the behaviour runs (from the state, a detection...).
+
+    This is the report's ``SetBlackboardVariable`` for locations that depend on run-time
+    information; ``make_goal`` returns the :class:`Goal` (or raises ``ValueError`` with the
+    reason, which fails the behaviour).
+    """
+
+    records_subtask = False
+
+    def __init__(self, name: str, ctx: MissionContext, make_goal: Callable[[], Goal],
+                 key: str = "goal") -> None:
+        super().__init__(name, ctx)
+        self.make_goal = make_goal
+        self.key = key
+        self.blackboard.register_key(key, access=Access.WRITE)
+
+    def update(self) -> Status:
+        try:
+            goal = self.make_goal()
+        except ValueError as exc:
+            return self.failure(str(exc))
+        self.blackboard.set(self.key, goal)
+        return Status.SUCCESS
+
+
+class SendFlag(MissionBehaviour):
+    """Switch solution weighting of the whole-robot controller on (``lift_weights``) or
+    off. Takes effect for the motions that start afterwards."""
+
+    records_subtask = False
+
+    def __init__(self, name: str, ctx: MissionContext, weighting: bool) -> None:
+        super().__init__(name, ctx)
+        self.weighting = weighting
+
+    def update(self) -> Status:
+        self.ctx.weights = np.array(self.ctx.settings.lift_weights) if self.weighting else None
+        self.ctx.say(f"solution weighting {'on' if self.weighting else 'off'}")
+        return Status.SUCCESS
+
+
+class PickObject(MissionBehaviour):
+    """Switch the suction on and, until an object is held, lower the cup slowly with the
+    arm-alone controller (as a real cup is pressed onto an object). SUCCESS when an object
+    is held; FAILURE when the cup went ``max_depth`` lower without one, or on timeout.
+
+    Args:
+        speed: lowering speed, m/s.
+        max_depth: how far below the start height to look for the object, m.
+    """
+
+    def __init__(self, name: str, ctx: MissionContext, speed: float = 0.01,
+                 max_depth: float = 0.03, timeout: float = 10.0) -> None:
+        super().__init__(name, ctx)
+        self.speed, self.max_depth, self.timeout = speed, max_depth, timeout
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.ctx.robot.set_suction(True)
+        self.start = self.ctx.ee_position()
+        self.depth = 0.0
+        self.controller = None
+
+    def update(self) -> Status:
+        ctx = self.ctx
+        if ctx.robot.object_held:
+            ctx.robot.stop()
+            ctx.last_zeta = np.zeros(6)
+            ctx.say(f"{self.name}: holding {ctx.robot.held_object!r}")
+            return Status.SUCCESS
+        if self.depth >= self.max_depth or ctx.time - self.start_time > self.timeout:
+            ctx.robot.stop()
+            ctx.robot.set_suction(False)
+            return self.failure(f"no object under the cup within {self.max_depth * 100:.0f} cm "
+                                f"below {np.round(self.start, 3).tolist()}")
+        self.depth += self.speed * ctx.dt
+        target = self.start + np.array([0.0, 0.0, self.depth])  # z is down
+        if self.controller is None:
+            self.controller, self.task = ctx.make_controller(Goal(tuple(target),
+                                                                  controller="arm"))
+        self.task.target = ctx.world_to_arm(target)
+        dq = self.controller.step(ctx.arm_q)
+        ctx.robot.command_base_velocity(0.0, 0.0)
+        ctx.robot.command_arm_velocities(dq)
+        ctx.last_zeta = np.concatenate([[0.0, 0.0], dq])
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            self.ctx.robot.stop()
+        super().terminate(new_status)
+
+
+class PlaceObject(MissionBehaviour):
+    """Switch the suction off and wait ``settle`` simulated seconds for the object to land.
+
+    FAILURE if no object was held (nothing to place).
+    """
+
+    def __init__(self, name: str, ctx: MissionContext, settle: float = 1.0) -> None:
+        super().__init__(name, ctx)
+        self.settle = settle
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.had_object = self.ctx.robot.held_object
+        self.ctx.robot.stop()
+        self.ctx.robot.set_suction(False)
+
+    def update(self) -> Status:
+        if self.had_object is None:
+            return self.failure("the cup held no object to place")
+        if self.ctx.time - self.start_time < self.settle:
+            return Status.RUNNING
+        self.ctx.say(f"{self.name}: released {self.had_object!r}")
+        return Status.SUCCESS
+
+
+class TurnArm(MissionBehaviour):
+    """Turn the arm's base joint q1 to ``q1_target`` keeping q2 and q3 as they are (the
+    report's "turn the EE to the platform while holding the object")."""
+
+    def __init__(self, name: str, ctx: MissionContext, q1_target: float,
+                 timeout: float | None = None) -> None:
+        super().__init__(name, ctx)
+        self.q1_target = q1_target
+        self.timeout = ctx.settings.subtask_timeout_s if timeout is None else timeout
+
+    def initialise(self) -> None:
+        super().initialise()
+        from taskprio import TaskPriority
+        from taskprio.tasks import JointPositionTask
+
+        q = self.ctx.arm_q
+        s = self.ctx.settings
+        self.tasks = [
+            JointPositionTask("q1", self.q1_target, gain=s.position_gain, name="q1"),
+            JointPositionTask("q2", float(q[1]), gain=s.position_gain, name="q2"),
+            JointPositionTask("q3", float(q[2]), gain=s.position_gain, name="q3"),
+        ]
+        self.controller = TaskPriority(self.ctx.arm, [*self.ctx.joint_limits(), *self.tasks],
+                                       damping=s.damping, damping_region=s.damping_region,
+                                       max_velocity=np.array(s.max_velocity[2:]))
+
+    def update(self) -> Status:
+        ctx = self.ctx
+        dq = self.controller.step(ctx.arm_q)
+        err = abs(self.tasks[0].compute_error(
+            __import__("taskprio").Configuration(ctx.arm, ctx.arm_q))[0])
+        self.final_error = err
+        if err < ctx.settings.tolerance:
+            ctx.robot.stop()
+            ctx.last_zeta = np.zeros(6)
+            return Status.SUCCESS
+        if ctx.time - self.start_time > self.timeout:
+            ctx.robot.stop()
+            return self.failure(f"timed out with q1 error {err:.3f} rad")
+        ctx.robot.command_base_velocity(0.0, 0.0)
+        ctx.robot.command_arm_velocities(dq)
+        ctx.last_zeta = np.concatenate([[0.0, 0.0], dq])
+        return Status.RUNNING
+
+    def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID:
+            self.ctx.robot.stop()
+        super().terminate(new_status)
+
+
+class SimTimeout(py_trees.decorators.Decorator):
+    """Fail the child when it has been RUNNING for ``duration`` seconds of the robot's
+    clock (py_trees' own ``Timeout`` counts wall time)."""
+
+    def __init__(self, name: str, child: py_trees.behaviour.Behaviour, ctx: MissionContext,
+                 duration: float) -> None:
+        super().__init__(name=name, child=child)
+        self.ctx = ctx
+        self.duration = duration
+        self.start = 0.0
+
+    def initialise(self) -> None:
+        self.start = self.ctx.time
+
+    def update(self) -> Status:
+        if self.decorated.status == Status.RUNNING and self.ctx.time - self.start > self.duration:
+            self.ctx.fail(f"{self.decorated.name}: no result within {self.duration:.0f} s")
+            return Status.FAILURE
+        return self.decorated.status
+
+
+def find_location(name: str, ctx: MissionContext, goal_key: str = "goal",
+                  timeout: float | None = None) -> py_trees.composites.Selector:
+    """The report's FindLocation selector: AtLocation, else GoToLocation."""
+    return py_trees.composites.Selector(
+        name=f"FindLocation: {name}", memory=True,
+        children=[AtLocation(f"AtLocation: {name}", ctx, goal_key),
+                  GoToLocation(name, ctx, goal_key, timeout=timeout)],
+    )

@@ -1,0 +1,201 @@
+"""The behaviour trees of the report's missions (its figs. 4, 6 and 9)."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import py_trees
+from py_trees.behaviours import SetBlackboardVariable
+
+from .behaviours import (
+    AdjustEE,
+    GetLocation,
+    GoToLocation,
+    PickObject,
+    PlaceObject,
+    SendFlag,
+    SetGoal,
+    TurnArm,
+    find_location,
+)
+from .context import Goal, MissionContext
+
+__all__ = ["TREES", "build_tree"]
+
+Seq = py_trees.composites.Sequence
+
+
+def build_tree(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
+    """The root of the behaviour tree of ``ctx.scenario.name``."""
+    try:
+        make = TREES[ctx.scenario.name]
+    except KeyError:
+        raise ValueError(f"no behaviour tree for mission {ctx.scenario.name!r}; "
+                         f"missions: {', '.join(TREES)}") from None
+    return make(ctx)
+
+
+# ----------------------------------------------------------------------------- D*, D
+def locations_tree(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
+    """Fig. 4: Adjust_EE, then for every location GetLocation and FindLocation."""
+    locations = [tuple(loc) for loc in ctx.scenario.targets["locations"]]
+    label = "D" if ctx.scenario.name == "D" else "D*"
+    children: list[py_trees.behaviour.Behaviour] = [
+        AdjustEE("Adjust_EE", ctx),
+        SetBlackboardVariable("Set locations", "locations", locations, overwrite=True),
+    ]
+    for i in range(len(locations)):
+        name = f"{label} location {i + 1}"
+        children.append(Seq(name, memory=True, children=[
+            GetLocation(f"GetLocation {i + 1}", ctx),
+            find_location(f"GoToLocation {i + 1}", ctx),
+        ]))
+    return Seq(f"Task {label}", memory=True, children=children)
+
+
+# ----------------------------------------------------------------------------- helpers
+def _box(ctx: MissionContext):  # type: ignore[no-untyped-def]
+    return ctx.scenario.world.box(ctx.scenario.targets["object"])
+
+
+def _goal_at(ctx: MissionContext, label: str, point: Callable[[], np.ndarray],
+             controller: str) -> Callable[[], Goal]:
+    return lambda: Goal(tuple(point()), controller=controller, label=label)
+
+
+def move(ctx: MissionContext, name: str, point: Callable[[], np.ndarray],
+         controller: str = "arm") -> list[py_trees.behaviour.Behaviour]:
+    """SetGoal + GoToLocation, the building block of the pick and place trees."""
+    return [SetGoal(f"Set goal: {name}", ctx, _goal_at(ctx, name, point, controller)),
+            GoToLocation(name, ctx)]
+
+
+def pick_sequence(ctx: MissionContext, controller: str, known_top: np.ndarray,
+                  lift_weighting: bool = False) -> list[py_trees.behaviour.Behaviour]:
+    """Go to offset, move down, pick, move up (fig. 6)."""
+    clearance = ctx.scenario.targets["clearance"]
+    above = known_top - np.array([0.0, 0.0, clearance])
+    steps = [
+        *move(ctx, "Go To Offset", lambda: above, controller),
+        *move(ctx, "Move Down to Pick", lambda: known_top, controller),
+        PickObject("Pick_Object", ctx),
+    ]
+    lift = move(ctx, "Move Up with Object", lambda: above, controller)
+    if lift_weighting:
+        steps += [lift[0], SendFlag("SendFlag: weighting on", ctx, True), lift[1],
+                  SendFlag("SendFlag: weighting off", ctx, False)]
+    else:
+        steps += lift
+    return steps
+
+
+def place_points(ctx: MissionContext, surface_z: float) -> tuple[float, float]:
+    """Cup heights (world z) to hold the object ``place_clearance`` above a surface at
+    ``surface_z``, and ``clearance`` higher."""
+    box = _box(ctx)
+    t = ctx.scenario.targets
+    down = surface_z - box.size[2] - t["place_clearance"]
+    return down, down - t["clearance"]
+
+
+# ----------------------------------------------------------------------------- E, F
+def task_e(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
+    """Fig. 6: pick an object with the arm alone."""
+    top = _box(ctx).top_centre
+    return Seq("Task E", memory=True, children=[
+        AdjustEE("Adjust_EE", ctx), *pick_sequence(ctx, "arm", top)])
+
+
+def platform_q1(ctx: MissionContext) -> float:
+    """q1 that points the arm at the platform (q1 = -pi/2 is straight back)."""
+    p = ctx.robot.params
+    dx, dy = p.platform_x - p.arm_mount_x, p.platform_y
+    # The arm frame is the base frame yawed by arm_mount_yaw.
+    return math.atan2(dy, dx) - p.arm_mount_yaw
+
+
+def platform_steps(ctx: MissionContext) -> list[py_trees.behaviour.Behaviour]:
+    """Turn to the platform, lower the object on it, release, move up (fig. 7)."""
+    p = ctx.robot.params
+    down, up = place_points(ctx, -p.platform_height)
+
+    def on_platform(z: float) -> Callable[[], np.ndarray]:
+        return lambda: ctx.base_to_world([p.platform_x, p.platform_y, z])
+
+    # Carry the object high enough to pass over the base and the platform.
+    transfer = -p.platform_height - _box(ctx).size[2] - 0.07
+    return [
+        *move(ctx, "Lift for transfer",
+              lambda: np.array([*ctx.ee_position()[:2], transfer]), "arm"),
+        TurnArm("Turn to platform", ctx, platform_q1(ctx)),
+        *move(ctx, "Above platform", on_platform(up), "arm"),
+        *move(ctx, "Move down to platform", on_platform(down), "arm"),
+        PlaceObject("Place_Object on platform", ctx),
+        *move(ctx, "Move up from platform", on_platform(up), "arm"),
+    ]
+
+
+def task_f(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
+    """Fig. 9a: pick an object in front and place it on the robot's platform."""
+    top = _box(ctx).top_centre
+    return Seq("Task F", memory=True, children=[
+        AdjustEE("Adjust_EE", ctx), *pick_sequence(ctx, "arm", top), *platform_steps(ctx)])
+
+
+# ----------------------------------------------------------------------------- G
+def vicinity(ctx: MissionContext, xy: np.ndarray, height: float) -> np.ndarray:
+    """EE point ``vicinity_offset`` from ``xy`` (world), at cup height ``height`` (z)."""
+    off = np.array(ctx.scenario.targets["vicinity_offset"])
+    return np.array([xy[0] + off[0], xy[1] + off[1], height])
+
+
+def transport_and_return(ctx: MissionContext) -> list[py_trees.behaviour.Behaviour]:
+    """Drive to the place vicinity, place on the floor, move up, return to the start."""
+    t = ctx.scenario.targets
+    place = np.array(t["place"])
+    down, up = place_points(ctx, 0.0)
+    # The cup where Adjust_EE put it with the base at its start pose.
+    w = ctx.scenario.world
+    start_ee = ctx.whole.ee_position(np.array([*w.start_pose, *ctx.scenario.home_arm]))
+    return [
+        *move(ctx, "Go to place vicinity", lambda: vicinity(ctx, place, up), "whole"),
+        *move(ctx, "Move to place offset", lambda: np.array([*place, up]), "whole"),
+        *move(ctx, "Move down to place", lambda: np.array([*place, down]), "whole"),
+        PlaceObject("Place_Object", ctx),
+        *move(ctx, "Move up from place", lambda: np.array([*place, up]), "whole"),
+        *move(ctx, "Return to start", lambda: start_ee, "whole"),
+    ]
+
+
+def task_g(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
+    """Fig. 9b: pick, transport and place with dead reckoning and solution weighting."""
+    t = ctx.scenario.targets
+    box = _box(ctx)
+    known = np.array(t["known_object_position"])
+    top = np.array([known[0], known[1], box.top_centre[2]])
+    up = top[2] - t["clearance"]
+    return Seq("Task G", memory=True, children=[
+        AdjustEE("Adjust_EE", ctx),
+        *move(ctx, "Go to pick vicinity", lambda: vicinity(ctx, known, up), "whole"),
+        SetGoal("Set precise pick location", ctx,
+                lambda: Goal(tuple(top - [0, 0, t["clearance"]]), label="above object")),
+        find_location("Go To Offset", ctx),
+        *move(ctx, "Move Down to Pick", lambda: top, "whole"),
+        PickObject("Pick_Object", ctx),
+        SetGoal("Set lift offset", ctx, lambda: Goal(tuple(top - [0, 0, t["clearance"]]))),
+        SendFlag("SendFlag: weighting on", ctx, True),
+        GoToLocation("Lift object", ctx),
+        SendFlag("SendFlag: weighting off", ctx, False),
+        *transport_and_return(ctx),
+    ])
+
+
+TREES: dict[str, Callable[[MissionContext], py_trees.behaviour.Behaviour]] = {
+    "D*": locations_tree,
+    "D": locations_tree,
+    "E": task_e,
+    "F": task_f,
+    "G": task_g,
+}
