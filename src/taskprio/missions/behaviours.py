@@ -27,6 +27,7 @@ __all__ = [
     "GetLocation",
     "GoToLocation",
     "MissionBehaviour",
+    "ObstacleAvoidance",
     "PickObject",
     "PlaceObject",
     "SendFlag",
@@ -109,6 +110,8 @@ class GoToLocation(MissionBehaviour):
     def initialise(self) -> None:
         super().initialise()
         self.goal = self.read_goal()
+        self.goal_tolerance = (self.tolerance if self.goal.tolerance is None
+                               else self.goal.tolerance)
         controller, self.ee_task = self.ctx.make_controller(self.goal)
         self.state = MotionState(self.goal, controller)
         self.ctx.motion = self.state
@@ -126,13 +129,14 @@ class GoToLocation(MissionBehaviour):
             zeta = controller.step(ctx.q)
             ctx.robot.command_zeta(zeta)
             ctx.last_zeta = zeta
-        err = controller.last.errors[-1]
+        err = controller.last.error_of(self.ee_task.name)
         state.position_error = float(np.linalg.norm(err[:3]))
         state.yaw_error = float(abs(err[3])) if err.shape[0] == 4 else 0.0
         self.final_error = state.position_error
         if self.obstacle_distance() is not None:
             ctx.min_obstacle_distance = min(ctx.min_obstacle_distance, self.obstacle_distance())
-        if state.position_error < self.tolerance and state.yaw_error < self.tolerance:
+        tol = self.goal_tolerance
+        if state.position_error < tol and state.yaw_error < tol:
             ctx.robot.stop()
             ctx.last_zeta = np.zeros(6)
             return Status.SUCCESS
@@ -261,6 +265,35 @@ class SendFlag(MissionBehaviour):
     def update(self) -> Status:
         self.ctx.weights = np.array(self.ctx.settings.lift_weights) if self.weighting else None
         self.ctx.say(f"solution weighting {'on' if self.weighting else 'off'}")
+        return Status.SUCCESS
+
+
+class ObstacleAvoidance(MissionBehaviour):
+    """Switch the set-based obstacle task on the base on (around ``centre()``, a world
+    point computed when the behaviour runs) or off (``centre=None``). While on, it is the
+    top-priority task of every whole-robot motion that starts afterwards (task H)."""
+
+    records_subtask = False
+
+    def __init__(self, name: str, ctx: MissionContext,
+                 centre: Callable[[], np.ndarray] | None) -> None:
+        super().__init__(name, ctx)
+        self.centre = centre
+
+    def update(self) -> Status:
+        from taskprio.tasks import ObstacleTask
+
+        ctx, s = self.ctx, self.ctx.settings
+        if self.centre is None:
+            ctx.obstacle = None
+            ctx.say("obstacle avoidance off")
+            return Status.SUCCESS
+        c = np.asarray(self.centre(), dtype=float)
+        ctx.obstacle = ObstacleTask([c[0], c[1], 0.0], s.obstacle_activation,
+                                    s.obstacle_release, point="base", shape="cylinder",
+                                    gain=s.obstacle_gain, name="obstacle")
+        ctx.say(f"obstacle avoidance on around {np.round(c[:2], 3).tolist()} "
+                f"(activation {s.obstacle_activation} m, release {s.obstacle_release} m)")
         return Status.SUCCESS
 
 

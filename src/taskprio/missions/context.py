@@ -18,6 +18,7 @@ from taskprio.navigation.dead_reckoning import DeadReckoning
 from taskprio.robots import SwiftPro, TurtlebotSwiftPro
 from taskprio.sim.interface import RobotInterface
 from taskprio.tasks import (
+    BaseOrientationTask,
     ConfigurationTask,
     JointLimitTask,
     ObstacleTask,
@@ -45,6 +46,8 @@ class Goal:
     yaw: float | None = None
     controller: str = "whole"
     label: str = ""
+    heading: float | None = None  #: optional base heading (rad), a lower-priority task
+    tolerance: float | None = None  #: overrides the scenario's tolerance (e.g. a vicinity)
 
     def __post_init__(self) -> None:
         pos = tuple(float(v) for v in self.position)
@@ -122,6 +125,11 @@ class MissionContext:
     min_obstacle_distance: float = math.inf
     #: Mission-specific entries for ``summary.json`` (e.g. ``detection_error_m``).
     extra_summary: dict[str, object] = field(default_factory=dict)
+    #: Task H: images searched, the last detection (time, id, world pose, range), and the
+    #: estimated top centre of the object.
+    detections_seen: int = 0
+    last_detection: tuple[float, int, np.ndarray, float] | None = None
+    object_top_estimate: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         params = self.robot.params
@@ -231,6 +239,8 @@ class MissionContext:
             gains = [s.position_gain] * 3 + [s.yaw_gain]
             ee_task = ConfigurationTask([*target, yaw], gain=gains, name="ee_configuration")
         tasks.append(ee_task)
+        if goal.heading is not None and goal.controller == "whole":
+            tasks.append(BaseOrientationTask(goal.heading, gain=s.yaw_gain, name="heading"))
         weights = self.weights if goal.controller == "whole" else None
         controller = TaskPriority(model, tasks, damping=s.damping,
                                   damping_region=s.damping_region, max_velocity=max_velocity,

@@ -8,6 +8,7 @@ even when the run is interrupted (Ctrl-C), so it stays readable.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import sys
@@ -115,10 +116,8 @@ def run_mission(
         interrupted = True
         ctx.fail("interrupted by the user (Ctrl-C)")
     finally:
-        try:
+        with contextlib.suppress(Exception):  # never let cleanup hide the real error
             robot.stop()
-        except Exception:  # noqa: BLE001 - never let cleanup hide the real error
-            pass
         final_status = root.status
         root.stop(Status.INVALID)
         recorder.finish()
@@ -179,7 +178,7 @@ class _Recorder:
             cam = ctx.robot.camera_info()
             log.static_transforms(0.0, [(topics.BASE_FRAME, "realsense_color_optical",
                                          cam.base_T_camera)])
-        except Exception:  # noqa: BLE001 - robots without a camera
+        except Exception:  # robots without a camera
             self.has_camera = False
 
     def record(self, step: int) -> None:
@@ -234,23 +233,21 @@ class _Recorder:
     def log_camera(self) -> None:
         try:
             image = self.ctx.robot.camera_image()
-        except Exception:  # noqa: BLE001 - no renderer here: stop asking
+        except Exception:  # no renderer here: stop asking
             self.has_camera = False
             return
         self.logger.compressed_image(self.ctx.time, topics.CAMERA_COMPRESSED, image)
 
     def finish(self) -> None:
-        try:
+        with contextlib.suppress(Exception):  # the run may have died mid-way
             self.log_state()
-        except Exception:  # noqa: BLE001 - the run may have died mid-way
-            pass
 
     def write_video(self, run_dir: Path) -> None:
         import imageio.v2 as imageio
 
         try:
             imageio.mimsave(run_dir / "video.mp4", self.frames, fps=10, macro_block_size=8)
-        except Exception:  # noqa: BLE001 - no ffmpeg: fall back to a GIF
+        except Exception:  # no ffmpeg: fall back to a GIF
             imageio.mimsave(run_dir / "video.gif", self.frames[::2], duration=0.2)
 
 

@@ -448,4 +448,10 @@ class _Parser:
             out["search_timeout_s"] = self.number(t, s, "search_timeout_s", 30.0,
                                                   positive=True)
             out["detection_range"] = self.number(t, s, "detection_range", 2.0, positive=True)
+            if box.marker_id is None:
+                raise self.fail(f"boxes ({obj})", obj, "task H needs a marker_id on the object")
+            if abs(box.size[0] - box.size[1]) > 1e-9:
+                raise self.fail(f"boxes ({obj}).size", list(box.size),
+                                "task H needs a square footprint (ArUco_Offset)")
+            out["marker_size"] = box.marker_size
         return out

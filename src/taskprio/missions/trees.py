@@ -13,6 +13,7 @@ from .behaviours import (
     AdjustEE,
     GetLocation,
     GoToLocation,
+    ObstacleAvoidance,
     PickObject,
     PlaceObject,
     SendFlag,
@@ -199,3 +200,111 @@ TREES: dict[str, Callable[[MissionContext], py_trees.behaviour.Behaviour]] = {
     "F": task_f,
     "G": task_g,
 }
+
+
+# ----------------------------------------------------------------------------- H
+def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
+    """Fig. 9c: pick-transport-place with ArUco detection and obstacle avoidance.
+
+    Near the approximate location: detect, go to the pick vicinity, detect again for
+    precision, pick with the whole robot and the obstacle task on the base at the top,
+    put the object on the platform, drive to the place location, take the object from
+    the platform, place it (obstacle task around the place point), return to the start.
+    """
+    from .perception import ArUcoOffset, DetectArUco, SearchTurn
+
+    t = ctx.scenario.targets
+    box = _box(ctx)
+    known = np.array(t["known_object_position"])
+    ids = list(t["marker_ids"])
+    clearance = t["clearance"]
+    bb = py_trees.blackboard.Client(name="task H")
+    bb.register_key("object_top", access=py_trees.common.Access.READ)
+
+    def facing(target_xy: np.ndarray, distance: float, height: float) -> Callable[[], Goal]:
+        """EE goal ``distance`` short of ``target_xy`` on the line from the robot, base
+        facing the target."""
+        def make() -> Goal:
+            here = ctx.base_pose[:2]
+            d = np.asarray(target_xy) - here
+            n = float(np.linalg.norm(d))
+            u = d / n if n > 1e-6 else np.array([1.0, 0.0])
+            p = np.asarray(target_xy) - u * distance
+            return Goal((p[0], p[1], height), heading=math.atan2(u[1], u[0]),
+                        label="vicinity", tolerance=0.03)
+        return make
+
+    def detect(name: str) -> py_trees.behaviour.Behaviour:
+        return py_trees.composites.Selector(f"Find marker: {name}", memory=False, children=[
+            DetectArUco(f"Detect_ArUco: {name}", ctx, ids, t["marker_size"],
+                        max_range=t["detection_range"]),
+            SearchTurn(f"Search: {name}", ctx, t["search_turn_rate"], t["search_timeout_s"],
+                       ids),
+        ])
+
+    def object_xy() -> np.ndarray:
+        return np.asarray(bb.object_top)[:2]
+
+    def obstacle_on(centre: Callable[[], np.ndarray], name: str) -> ObstacleAvoidance:
+        return ObstacleAvoidance(name, ctx, centre)
+
+    def obstacle_off(name: str) -> ObstacleAvoidance:
+        return ObstacleAvoidance(name, ctx, None)
+
+    view_height = -0.28
+    place = np.array(t["place"])
+    down, up = place_points(ctx, 0.0)
+    p = ctx.robot.params
+    _, plat_up = place_points(ctx, -p.platform_height)
+    plat_top = -p.platform_height - box.size[2]
+    w = ctx.scenario.world
+    home_ee = ctx.whole.ee_position(np.array([*w.start_pose, *ctx.scenario.home_arm]))
+
+    def on_platform(z: float) -> Callable[[], np.ndarray]:
+        return lambda: ctx.base_to_world([p.platform_x, p.platform_y, z])
+
+    transfer = -p.platform_height - box.size[2] - 0.07
+    front_q1 = float(ctx.scenario.home_arm[0])
+    return Seq("Task H", memory=True, children=[
+        AdjustEE("Adjust_EE", ctx),
+        SetGoal("Set approximate location", ctx, facing(known, 1.0, view_height)),
+        GoToLocation("Go near approximate location", ctx),
+        AdjustEE("Arm out of camera view", ctx),
+        detect("approximate"),
+        ArUcoOffset("ArUco_Offset", ctx, box.size, clearance),
+        SetGoal("Set pick vicinity", ctx, lambda: facing(object_xy(), 0.6, view_height)()),
+        GoToLocation("Go to pick vicinity", ctx),
+        AdjustEE("Arm out of camera view (2)", ctx),
+        detect("precise"),
+        ArUcoOffset("ArUco_Offset (precise)", ctx, box.size, clearance),
+        obstacle_on(object_xy, "Obstacle avoidance on (object)"),
+        SetGoal("Set pick offset", ctx,
+                lambda: Goal(tuple(np.asarray(bb.object_top) - [0, 0, clearance]))),
+        GoToLocation("Go To Offset", ctx),
+        SetGoal("Set pick location", ctx, lambda: Goal(tuple(np.asarray(bb.object_top)))),
+        GoToLocation("Move Down to Pick", ctx),
+        PickObject("Pick_Object", ctx),
+        SetGoal("Set lift offset", ctx,
+                lambda: Goal(tuple(np.asarray(bb.object_top) - [0, 0, clearance]))),
+        GoToLocation("Move Up with Object", ctx),
+        obstacle_off("Obstacle avoidance off"),
+        *platform_steps(ctx),
+        SetGoal("Set place vicinity", ctx, facing(place, 0.45, view_height)),
+        GoToLocation("Go to place vicinity", ctx),
+        TurnArm("Turn to platform (retrieve)", ctx, platform_q1(ctx)),
+        *move(ctx, "Above object on platform", on_platform(plat_up + 0.0), "arm"),
+        *move(ctx, "Down to object on platform", on_platform(plat_top), "arm"),
+        PickObject("Pick_Object from platform", ctx),
+        *move(ctx, "Lift from platform", on_platform(transfer), "arm"),
+        TurnArm("Turn to front", ctx, front_q1),
+        obstacle_on(lambda: place, "Obstacle avoidance on (place)"),
+        *move(ctx, "Move to place offset", lambda: np.array([*place, up]), "whole"),
+        *move(ctx, "Move down to place", lambda: np.array([*place, down]), "whole"),
+        PlaceObject("Place_Object", ctx),
+        *move(ctx, "Move up from place", lambda: np.array([*place, up]), "whole"),
+        obstacle_off("Obstacle avoidance off (place)"),
+        *move(ctx, "Return to start", lambda: home_ee, "whole"),
+    ])
+
+
+TREES["H"] = task_h

@@ -4,6 +4,7 @@
   frame conventions, ``world_T_base``.
 * :mod:`taskprio.perception.aruco`: :class:`MarkerDetector` and the frame chain
   (:func:`marker_in_base`, :func:`marker_in_world`).
+* :mod:`taskprio.perception.defaults`: box and marker dimensions of the missions.
 * :mod:`taskprio.perception.markers`: marker images shared with the simulator.
 * :mod:`taskprio.perception.synthetic`: a small renderer of markers for tests.
 """
@@ -20,9 +21,17 @@ from taskprio.perception.camera import (
     intrinsics_from_fovy,
     world_T_base,
 )
+from taskprio.perception.defaults import (
+    DEFAULT_BOX_SIZE,
+    DEFAULT_MARKER_SIZE,
+    DEFAULT_QUIET_ZONE,
+)
 from taskprio.perception.markers import MARKER_DICTIONARY, aruco_dictionary, marker_image
 
 __all__ = [
+    "DEFAULT_BOX_SIZE",
+    "DEFAULT_MARKER_SIZE",
+    "DEFAULT_QUIET_ZONE",
     "MARKER_DICTIONARY",
     "MarkerDetection",
     "MarkerDetector",

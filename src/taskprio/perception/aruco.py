@@ -234,6 +234,7 @@ def refine_corners_by_edges(
     quiet_zone: float = 0.1,
     iterations: int = 3,
     max_shift_px: float = 2.0,
+    max_shift_modules: float = 0.5,
 ) -> np.ndarray:
     """Refine the 4 corners (4 x 2, px) of a marker's black square by fitting a straight
     line to each of its outer edges and intersecting adjacent lines.
@@ -245,8 +246,10 @@ def refine_corners_by_edges(
     area-sampled (anti-aliased) or symmetrically blurred step, unlike the 50 % crossing or
     ``cv2.cornerSubPix`` (which pulls corners about 0.15 px into the square). The profile
     reaches at most 0.8 module (cell) into the black border, so the bit pattern is never
-    seen. Assumes an undistorted image (straight edges); a corner that would move more
-    than ``max_shift_px`` from its input, or an edge without contrast, keeps the input.
+    seen. Assumes an undistorted image (straight edges); if a corner would move more
+    than ``max(max_shift_px, max_shift_modules * module)`` from its input (module: the
+    mean side of the quad over ``cells``, px), or an edge has no contrast, the corners of
+    the last accepted pass are returned.
 
     Args:
         grey: float32 grey image.
@@ -256,13 +259,20 @@ def refine_corners_by_edges(
             known to have, as a fraction of the marker side (0.1: a 5 cm marker on a 6 cm
             box face); the profile stays inside it.
         iterations: refinement passes (the second uses the refined edge directions).
-        max_shift_px: largest accepted move of a corner, px.
+        max_shift_px: largest accepted move of a corner, px, for small markers.
+        max_shift_modules: largest accepted move of a corner in modules (cells) of the
+            marker, for large ones. ArUco's corners (``CORNER_REFINE_SUBPIX``) can be 2 px
+            off on the MuJoCo renders when the box's silhouette is near the corner (about
+            half a module of a 7.5 cm marker at 1.25 m), so a fixed 2 px limit threw
+            away good refinements there.
 
     Returns:
         4 x 2 refined corners, px (OpenCV pixel centres).
     """
     c0 = np.asarray(corners, dtype=np.float64).reshape(4, 2)
     cur = c0.copy()
+    sides = np.linalg.norm(c0 - np.roll(c0, -1, axis=0), axis=1)
+    max_shift = max(float(max_shift_px), float(max_shift_modules) * float(np.mean(sides)) / cells)
     for _ in range(max(1, int(iterations))):
         lines = []
         for k in range(4):
@@ -277,7 +287,7 @@ def refine_corners_by_edges(
             if p is None:
                 return cur
             new[k] = p
-        if np.any(np.linalg.norm(new - c0, axis=1) > max_shift_px):
+        if np.any(np.linalg.norm(new - c0, axis=1) > max_shift):
             return cur
         cur = new
     return cur

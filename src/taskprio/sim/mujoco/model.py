@@ -75,10 +75,27 @@ class ModelSettings:
     suspension_preload: float = 20.0
     #: Wheel-floor friction coefficient.
     wheel_friction: float = 1.0
+    #: Time constant (s; at least twice the time step) and damping ratio of the wheel-floor
+    #: contacts.
+    wheel_solref: tuple[float, float] = (0.008, 1.0)
     #: Impedance of the wheel-floor contacts (stiff, so the rolling radius stays ``r``).
     wheel_solimp: str = "0.99 0.999 0.0005"
-    #: Pixels of one side of a box face texture.
+    #: Friction cone ("pyramidal" or "elliptic").
+    cone: str = "pyramidal"
+    #: Iterations of MuJoCo's no-slip post-solver (0: off).
+    noslip_iterations: int = 0
+    #: Ratio of frictional to normal constraint impedance.
+    impratio: float = 1.0
+    #: Whether the wheel spheres are made larger by half their static floor penetration,
+    #: so that the rolling radius (wheel centre to contact point) is ``params.wheel_radius``.
+    compensate_penetration: bool = False
+    #: Pixels of one side of a box face texture (markers are area-sampled into it, see
+    #: :func:`marker_face_image`).
     texture_pixels: int = 256
+
+
+#: Supersampling factor of the marker drawn into a face texture.
+_TEXTURE_SUPERSAMPLE = 8
 
 
 def _f(*values: float) -> str:
@@ -90,11 +107,17 @@ def marker_face_image(box: Box, face: str, pixels: int) -> np.ndarray:
 
     The face texture is stretched over the whole face, so a marker on a non-square face is
     drawn pre-squeezed to come out square. Faces without a marker are the box colour.
+
+    The marker is drawn at ``_TEXTURE_SUPERSAMPLE`` times the resolution and averaged
+    down (area sampling), so its edges fall where ``marker_size`` puts them to a small
+    fraction of a texel: snapping them to whole texels made markers up to half a texel
+    too large or small on each side, a scale error of about 0.2 % (3 mm in range at
+    1.5 m) for sizes that do not divide the texture evenly.
     """
     colour = np.array([round(255 * c) for c in box.rgba[:3]], dtype=np.uint8)
-    img = np.empty((pixels, pixels, 3), dtype=np.uint8)
-    img[:] = colour
     if box.marker_id is None or face not in box.marker_faces:
+        img = np.empty((pixels, pixels, 3), dtype=np.uint8)
+        img[:] = colour
         return img
     sx, sy, sz = box.size
     # (horizontal, vertical) extent of the face on the texture, m.
@@ -106,13 +129,17 @@ def marker_face_image(box: Box, face: str, pixels: int) -> np.ndarray:
         "top": (sy, sx),
         "bottom": (sy, sx),
     }[face]
-    w = max(4, round(pixels * box.marker_size / extent[0]))
-    h = max(4, round(pixels * box.marker_size / extent[1]))
+    ss = _TEXTURE_SUPERSAMPLE
+    big = pixels * ss
+    w = max(4 * ss, round(big * box.marker_size / extent[0]))
+    h = max(4 * ss, round(big * box.marker_size / extent[1]))
+    canvas = np.empty((big, big, 3), dtype=np.uint8)
+    canvas[:] = colour
     marker = marker_image(box.marker_id, pixels=240)
     marker = cv2.resize(marker, (w, h), interpolation=cv2.INTER_NEAREST)
-    r0, c0 = (pixels - h) // 2, (pixels - w) // 2
-    img[r0 : r0 + h, c0 : c0 + w] = marker[:, :, None]
-    return img
+    r0, c0 = (big - h) // 2, (big - w) // 2
+    canvas[r0 : r0 + h, c0 : c0 + w] = marker[:, :, None]
+    return cv2.resize(canvas, (pixels, pixels), interpolation=cv2.INTER_AREA)
 
 
 def _face_orientation(face: str, img: np.ndarray) -> np.ndarray:
@@ -202,7 +229,7 @@ def _robot_xml(p: TurtlebotParams, s: ModelSettings) -> str:
         <geom name="wheel_{side}_geom" type="sphere" size="{r:.9g}" mass="0.15"
               contype="{_WHEEL}" conaffinity="{_FLOOR}" group="{g}" rgba="0 0 0 0"
               friction="{s.wheel_friction} 0.005 0.0001" condim="3"
-              solref="{2 * s.timestep:.9g} 1" solimp="{s.wheel_solimp}"/>
+              solref="{_f(*s.wheel_solref)}" solimp="{s.wheel_solimp}"/>
         <geom name="wheel_{side}_tyre" type="cylinder" size="{r:.9g} 0.011"
               euler="1.5707963 0 0" mass="0" {vis} rgba="0.1 0.1 0.1 1"/>
       </body>""")
@@ -330,7 +357,8 @@ def build_mjcf(
     xml = f"""<mujoco model="taskprio_turtlebot_swiftpro">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{s.timestep:.9g}" integrator="implicitfast" solver="Newton"
-          iterations="{s.iterations}" ls_iterations="8" cone="pyramidal">
+          iterations="{s.iterations}" ls_iterations="8" cone="{s.cone}"
+          noslip_iterations="{s.noslip_iterations}" impratio="{s.impratio:.9g}">
     <flag warmstart="enable"/>
   </option>
   <visual>
