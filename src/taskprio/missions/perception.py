@@ -17,6 +17,7 @@ import numpy as np
 from py_trees.common import Access, Status
 
 from taskprio.perception import MarkerDetector, marker_in_world
+from taskprio.sim.interface import NotAvailableError
 
 from .behaviours import MissionBehaviour
 from .context import Goal, MissionContext
@@ -49,14 +50,18 @@ class DetectArUco(MissionBehaviour):
         self.ignored: set[int] = set()
 
     def setup(self, **kwargs: object) -> None:
-        camera = self.ctx.robot.camera_info()
-        self.detector = MarkerDetector(camera, self.marker_size, allowed_ids=self.marker_ids)
         self.blackboard.marker_detected = False
+        try:
+            camera = self.ctx.robot.camera_info()
+        except NotAvailableError:
+            return  # reported as the failure reason when the behaviour runs
+        self.detector = MarkerDetector(camera, self.marker_size, allowed_ids=self.marker_ids)
 
     def update(self) -> Status:
         ctx = self.ctx
         if self.detector is None:
-            self.setup()
+            return self.failure(f"cannot look for markers: {type(ctx.robot).__name__} has no "
+                                "camera (run task H in the MuJoCo simulator)")
         assert self.detector is not None
         if ctx.time - self.last_image < self.period - 1e-9:
             return Status.FAILURE

@@ -26,6 +26,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from taskprio.perception.defaults import DEFAULT_BOX_SIZE, DEFAULT_MARKER_SIZE
 from taskprio.robots.params import TURTLEBOT
 from taskprio.sim.world import Box, CylinderObstacle, Wall, World
 
@@ -341,7 +342,7 @@ class _Parser:
             name = b.get("name")
             if not isinstance(name, str) or not name:
                 raise self.fail(f"{s}.name", name, "must be a non-empty string")
-            size = self.vector(b, s, "size", 3, (0.06, 0.06, 0.06), positive=True)
+            size = self.vector(b, s, "size", 3, DEFAULT_BOX_SIZE, positive=True)
             pos = self.vector(b, s, "position", (2, 3), None)
             if len(pos) == 2:  # on the floor
                 pos = (pos[0], pos[1], -size[2] / 2)
@@ -360,7 +361,8 @@ class _Parser:
                     name=name, size=size, position=pos,
                     yaw=self.number(b, s, "yaw", 0.0),
                     marker_id=marker,
-                    marker_size=self.number(b, s, "marker_size", 0.05, positive=True),
+                    marker_size=self.number(b, s, "marker_size", DEFAULT_MARKER_SIZE,
+                                            positive=True),
                     marker_faces=tuple(faces),
                     mass=self.number(b, s, "mass", 0.05, positive=True),
                     rgba=self.vector(b, s, "rgba", 4, (0.85, 0.85, 0.85, 1.0)),

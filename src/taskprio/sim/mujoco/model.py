@@ -26,10 +26,12 @@ Geom groups: world geoms are group 0, the robot base's group 3 and the arm's gro
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
 import cv2
+import mujoco
 import numpy as np
 
 from taskprio.perception.markers import marker_image
@@ -37,9 +39,11 @@ from taskprio.robots.params import TurtlebotParams
 from taskprio.sim.mujoco.frames import ned_to_mj, quat_yaw_mj, yaw_ned_to_mj
 from taskprio.sim.world import Box, World
 
-__all__ = ["ModelSettings", "build_mjcf", "marker_face_image"]
+__all__ = ["ModelSettings", "build_mjcf", "marker_face_image", "wheel_penetration"]
 
 _FLOOR, _WHEEL, _BODY, _BOX, _STATIC = 1, 2, 4, 8, 16
+#: Mass of each wheel (with its share of the suspension), kg.
+_WHEEL_MASS = 0.15
 #: Geom groups of the robot's base and of its arm (both excluded from lidar rays; the base
 #: is not drawn in the robot's own camera images).
 ROBOT_GROUP = 3
@@ -67,27 +71,34 @@ class ModelSettings:
     #: Stiffness (N m/rad) and velocity gain (N m s/rad) of the arm's joint servos.
     arm_kp: float = 300.0
     arm_kv: float = 4.0
-    #: Velocity gain (N m s/rad) and torque limit (N m) of the wheel motors.
+    #: Velocity gain (N m s/rad) and torque limit (N m) of the wheel motors. The torque
+    #: limit is below what the wheel friction can take (``mu * N * r``), so only sudden
+    #: commands slip, a little.
     wheel_kv: float = 0.5
     wheel_torque: float = 1.5
+    #: Rotor inertia of each wheel motor seen at the wheel (through the gearbox), kg m^2.
+    wheel_armature: float = 0.0005
     #: Spring pressing each wheel on the floor: stiffness (N/m) and preload (N).
     suspension_k: float = 3000.0
     suspension_preload: float = 20.0
     #: Wheel-floor friction coefficient.
     wheel_friction: float = 1.0
-    #: Time constant (s; at least twice the time step) and damping ratio of the wheel-floor
-    #: contacts.
+    #: Time constant (s) and damping ratio of the wheel-floor contacts. MuJoCo raises the
+    #: time constant to twice the time step where it is shorter.
     wheel_solref: tuple[float, float] = (0.008, 1.0)
-    #: Impedance of the wheel-floor contacts (stiff, so the rolling radius stays ``r``).
-    wheel_solimp: str = "0.99 0.999 0.0005"
-    #: Friction cone ("pyramidal" or "elliptic").
+    #: Impedance of the wheel-floor contacts ``(d0, dmax, width)`` (MuJoCo ``solimp``;
+    #: midpoint 0.5, power 2): stiff, so the wheels sink only some micrometres.
+    wheel_solimp: tuple[float, float, float] = (0.99, 0.999, 0.0005)
+    #: Friction cone, ``"pyramidal"`` or ``"elliptic"``.
     cone: str = "pyramidal"
-    #: Iterations of MuJoCo's no-slip post-solver (0: off).
+    #: Iterations of MuJoCo's no-slip post-solver (0: off). It removes the creep of soft
+    #: friction constraints, so a wheel slips only where friction saturates.
     noslip_iterations: int = 0
-    #: Ratio of frictional to normal constraint impedance.
+    #: Ratio of frictional to normal constraint impedance (MuJoCo ``impratio``).
     impratio: float = 1.0
-    #: Whether the wheel spheres are made larger by half their static floor penetration,
-    #: so that the rolling radius (wheel centre to contact point) is ``params.wheel_radius``.
+    #: Whether the wheel spheres are made larger by half their static floor penetration:
+    #: MuJoCo's contact point lies half-way into the penetration, so the rolling radius
+    #: (wheel centre to contact point) is then exactly ``params.wheel_radius``.
     compensate_penetration: bool = False
     #: Pixels of one side of a box face texture (markers are area-sampled into it, see
     #: :func:`marker_face_image`).
@@ -204,7 +215,7 @@ def _box_xml(box: Box, settings: ModelSettings, assets: dict[str, bytes]) -> tup
     return asset, body
 
 
-def _robot_xml(p: TurtlebotParams, s: ModelSettings) -> str:
+def _robot_xml(p: TurtlebotParams, s: ModelSettings, penetration: float) -> str:
     a = p.arm
     r, b = p.wheel_radius, p.wheel_separation
     g = ROBOT_GROUP
@@ -219,17 +230,19 @@ def _robot_xml(p: TurtlebotParams, s: ModelSettings) -> str:
     arm_yaw_mj = yaw_ned_to_mj(p.arm_mount_yaw)
     cp = p.camera_pitch
     wheels = []
+    # Sphere radius and centre height: at rest the sphere sinks ``penetration`` into the
+    # floor with the suspension at 0, and the contact point (half-way into the
+    # penetration) lies ``r`` below the wheel centre.
+    sphere_r, centre_z = r + penetration / 2, r - penetration / 2
     for side, y in (("left", b / 2), ("right", -b / 2)):
         wheels.append(f"""
-      <body name="wheel_{side}" pos="0 {y:.9g} {r:.9g}">
+      <body name="wheel_{side}" pos="0 {y:.9g} {centre_z:.9g}">
         <joint name="suspension_{side}" type="slide" axis="0 0 1" stiffness="{s.suspension_k}"
                springref="{springref:.9g}" damping="40" range="-0.02 0.02" limited="true"/>
         <joint name="wheel_{side}_joint" type="hinge" axis="0 1 0" damping="0.001"
-               armature="0.0005"/>
-        <geom name="wheel_{side}_geom" type="sphere" size="{r:.9g}" mass="0.15"
-              contype="{_WHEEL}" conaffinity="{_FLOOR}" group="{g}" rgba="0 0 0 0"
-              friction="{s.wheel_friction} 0.005 0.0001" condim="3"
-              solref="{_f(*s.wheel_solref)}" solimp="{s.wheel_solimp}"/>
+               armature="{s.wheel_armature:.9g}"/>
+        <geom name="wheel_{side}_geom" type="sphere" size="{sphere_r:.9g}" mass="{_WHEEL_MASS}"
+              contype="0" conaffinity="0" group="{g}" rgba="0 0 0 0"/>
         <geom name="wheel_{side}_tyre" type="cylinder" size="{r:.9g} 0.011"
               euler="1.5707963 0 0" mass="0" {vis} rgba="0.1 0.1 0.1 1"/>
       </body>""")
@@ -310,6 +323,64 @@ def _robot_xml(p: TurtlebotParams, s: ModelSettings) -> str:
     </body>"""
 
 
+def _wheel_pairs(s: ModelSettings) -> str:
+    """Explicit wheel-floor contacts: their parameters are exactly the settings' (geom
+    contacts would mix them with the floor's)."""
+    mu = s.wheel_friction
+    return "\n    ".join(
+        f'<pair name="wheel_{side}_floor" geom1="floor" geom2="wheel_{side}_geom" condim="3" '
+        f'friction="{_f(mu, mu, 0.005, 0.0001, 0.0001)}" solref="{_f(*s.wheel_solref)}" '
+        f'solimp="{_f(*s.wheel_solimp)}"/>'
+        for side in ("left", "right")
+    )
+
+
+def _impedance(solimp: tuple[float, float, float], depth: float) -> float:
+    """MuJoCo's constraint impedance ``d`` at penetration ``depth`` (midpoint 0.5, power 2)."""
+    d0, dmax, width = solimp
+    x = min(max(depth / width, 0.0), 1.0) if width > 0 else 1.0
+    y = 2 * x * x if x <= 0.5 else 1 - 2 * (1 - x) ** 2
+    return d0 + y * (dmax - d0)
+
+
+@functools.lru_cache(maxsize=32)
+def _wheel_invweight(params: TurtlebotParams, s: ModelSettings) -> float:
+    """MuJoCo's translational inverse weight of the wheel bodies (``body_invweight0``, mean
+    of both; they differ by a few parts in 10^4 as the arm is off-centre), from a
+    model of the robot alone."""
+    xml, assets = _build(World(), params, s, 0.0)
+    model = mujoco.MjModel.from_xml_string(xml, assets)
+    ids = [model.body(f"wheel_{side}").id for side in ("left", "right")]
+    return float(np.mean(model.body_invweight0[ids, 0]))
+
+
+def wheel_penetration(params: TurtlebotParams, settings: ModelSettings | None = None) -> float:
+    """Depth (m) a wheel sinks into the floor at rest with the model's contact settings.
+
+    The base hangs on its planar joints, so each wheel is pressed down by its suspension
+    preload and its own weight, ``F``, whatever the base and the arm do. MuJoCo's soft
+    contact balances ``F`` when ``F (1 - d) w = K d^2 depth``: ``d`` the impedance at that
+    depth, ``w`` the wheel body's inverse weight, ``K = 1 / (dmax^2 tc^2 zeta^2)``.
+    """
+    s = settings or ModelSettings()
+    tc, zeta = s.wheel_solref
+    if not (tc > 0 and zeta > 0):
+        raise ValueError(f"wheel_solref must be positive (timeconst, dampratio), got {tc, zeta}")
+    tc = max(tc, 2 * s.timestep)  # as MuJoCo does (refsafe)
+    dmax = s.wheel_solimp[1]
+    stiffness = 1.0 / (dmax * dmax * tc * tc * zeta * zeta)
+    force = s.suspension_preload + _WHEEL_MASS * 9.81
+    w = _wheel_invweight(params, s)
+    depth = 0.0
+    for _ in range(100):  # fixed point: the impedance depends on the depth
+        d = _impedance(s.wheel_solimp, depth)
+        new = force * (1 - d) * w / (stiffness * d * d)
+        if abs(new - depth) < 1e-12:
+            break
+        depth = new
+    return new
+
+
 def build_mjcf(
     world: World, params: TurtlebotParams, settings: ModelSettings | None = None
 ) -> tuple[str, dict[str, bytes]]:
@@ -320,6 +391,15 @@ def build_mjcf(
     s = settings or ModelSettings()
     if not (math.isfinite(s.timestep) and 0 < s.timestep <= 0.02):
         raise ValueError(f"timestep must be in (0, 0.02] s, got {s.timestep}")
+    if s.cone not in ("pyramidal", "elliptic"):
+        raise ValueError(f"cone must be 'pyramidal' or 'elliptic', got {s.cone!r}")
+    penetration = wheel_penetration(params, s) if s.compensate_penetration else 0.0
+    return _build(world, params, s, penetration)
+
+
+def _build(
+    world: World, params: TurtlebotParams, s: ModelSettings, penetration: float
+) -> tuple[str, dict[str, bytes]]:
     a = params.arm
     assets: dict[str, bytes] = {}
     box_assets, box_bodies, welds = [], [], []
@@ -383,9 +463,12 @@ def build_mjcf(
     <geom name="floor" type="plane" size="0 0 0.05" material="floor_mat"
           contype="{_FLOOR}" conaffinity="{_WHEEL | _BOX}" group="0" friction="1 0.005 0.0001"/>
     {nl.join(statics)}
-    {_robot_xml(params, s)}
+    {_robot_xml(params, s, penetration)}
     {nl.join(box_bodies)}
   </worldbody>
+  <contact>
+    {_wheel_pairs(s)}
+  </contact>
   <tendon>
     <fixed name="swiftpro_q3" range="{q3_range}">
       <joint joint="swiftpro_q2" coef="1"/>
