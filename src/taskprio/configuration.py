@@ -22,43 +22,53 @@ class Configuration:
             ``ValueError`` naming the problem.
     """
 
-    __slots__ = ("_cache", "q", "robot")
+    __slots__ = ("_jacobian", "_points", "_position", "_yaw", "q", "robot")
 
     def __init__(self, robot: RobotModel, q: object) -> None:
         self.robot = robot
         self.q = robot.check_configuration(q)
-        self._cache: dict[object, object] = {}
-
-    def _get(self, key: object, compute):  # type: ignore[no-untyped-def]
-        try:
-            return self._cache[key]
-        except KeyError:
-            value = self._cache[key] = compute()
-            return value
+        self._position: np.ndarray | None = None
+        self._yaw: float | None = None
+        self._jacobian: np.ndarray | None = None
+        self._points: dict[tuple[str, str], np.ndarray] = {}
 
     @property
     def ee_position(self) -> np.ndarray:
         """Cup tip position, shape (3,), m (world frame for the whole robot)."""
-        return self._get("ee_position", lambda: self.robot.ee_position(self.q))
+        if self._position is None:
+            self._position = self.robot.ee_position(self.q)
+        return self._position
 
     @property
     def ee_yaw(self) -> float:
         """Cup yaw about z (down), rad."""
-        return self._get("ee_yaw", lambda: self.robot.ee_yaw(self.q))
+        if self._yaw is None:
+            self._yaw = self.robot.ee_yaw(self.q)
+        return self._yaw
 
     @property
     def jacobian(self) -> np.ndarray:
         """Cup Jacobian, 6 x nv."""
-        return self._get("jacobian", lambda: self.robot.jacobian(self.q))
+        if self._jacobian is None:
+            self._jacobian = self.robot.jacobian(self.q)
+        return self._jacobian
 
     def point_position(self, point: str) -> np.ndarray:
         """Position of a named point of the robot (``"ee"``, ``"base"``), m."""
         if point == "ee":
             return self.ee_position
-        return self._get(("pos", point), lambda: self.robot.point_position(self.q, point))
+        key = ("pos", point)
+        value = self._points.get(key)
+        if value is None:
+            value = self._points[key] = self.robot.point_position(self.q, point)
+        return value
 
     def point_jacobian(self, point: str) -> np.ndarray:
         """Linear Jacobian of a named point, 3 x nv."""
         if point == "ee":
             return self.jacobian[:3]
-        return self._get(("jac", point), lambda: self.robot.point_jacobian(self.q, point))
+        key = ("jac", point)
+        value = self._points.get(key)
+        if value is None:
+            value = self._points[key] = self.robot.point_jacobian(self.q, point)
+        return value

@@ -253,3 +253,14 @@ def test_bad_configuration_raises_naming_the_problem(robot):
         c.step([0, 0, 0, 0, np.nan, 0, 0])
     with pytest.raises(ValueError, match="non-finite"):
         c.step(np.array([0, 0, 0, 0, 0, np.inf, 0]))
+
+
+def test_textbook_kinematics_agree_with_the_fast_ones(robot, rng):
+    from taskprio.priority.reference import TextbookConfiguration
+
+    for q in random_q(rng, 50):
+        slow = TextbookConfiguration(robot, q)
+        np.testing.assert_allclose(slow.jacobian, robot.jacobian(q), atol=1e-12)
+        for point in ("base", "arm_base", "ee"):
+            np.testing.assert_allclose(slow.point_jacobian(point),
+                                       robot.point_jacobian(q, point), atol=1e-12)

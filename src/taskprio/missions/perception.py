@@ -119,7 +119,15 @@ class ArUcoOffset(MissionBehaviour):
         top = centre - np.array([0.0, 0.0, self.size[2] / 2])
         self.blackboard.object_top = top
         self.blackboard.goal = Goal(tuple(top - [0.0, 0.0, self.clearance]), label="above")
-        self.ctx.object_top_estimate = top
+        ctx = self.ctx
+        ctx.object_top_estimate = top
+        if ctx.robot.is_simulated:  # evaluation only: compare with the simulator's truth
+            name = ctx.scenario.targets["object"]
+            true_top = ctx.robot.object_position(name) - [0.0, 0.0, self.size[2] / 2]
+            error = float(np.linalg.norm(top - true_top))
+            ctx.extra_summary["detection_error_m"] = round(error, 4)
+            ctx.say(f"{self.name}: object top at {np.round(top, 3).tolist()} "
+                    f"(ground truth error {error * 100:.1f} cm)")
         return Status.SUCCESS
 
 

@@ -289,6 +289,7 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         GoToLocation("Move Up with Object", ctx),
         obstacle_off("Obstacle avoidance off"),
         *platform_steps(ctx),
+        AdjustEE("Arm home for driving", ctx),
         SetGoal("Set place vicinity", ctx, facing(place, 0.45, view_height)),
         GoToLocation("Go to place vicinity", ctx),
         TurnArm("Turn to platform (retrieve)", ctx, platform_q1(ctx)),

@@ -72,12 +72,16 @@ class ModelSettings:
     arm_kp: float = 300.0
     arm_kv: float = 4.0
     #: Velocity gain (N m s/rad) and torque limit (N m) of the wheel motors. The torque
-    #: limit is below what the wheel friction can take (``mu * N * r``), so only sudden
-    #: commands slip, a little.
-    wheel_kv: float = 0.5
-    wheel_torque: float = 1.5
-    #: Rotor inertia of each wheel motor seen at the wheel (through the gearbox), kg m^2.
-    wheel_armature: float = 0.0005
+    #: limit is just below what the wheel friction can take (``mu * N * r``, about
+    #: 0.75 N m), so the wheels slip only where the floor gives less grip. ``wheel_kv``
+    #: times the time step must stay well below the wheel's inertia: MuJoCo's implicit
+    #: integrator adds the actuator damping after the contact forces are solved, and a
+    #: large ratio shows up as wheel slip (odometry drift) that no real wheel has.
+    wheel_kv: float = 0.2
+    wheel_torque: float = 0.7
+    #: Rotor inertia of each wheel motor seen at the wheel (through the ~50:1 gearbox),
+    #: kg m^2; the speed servo's time constant is about this over ``wheel_kv`` (15 ms).
+    wheel_armature: float = 0.003
     #: Spring pressing each wheel on the floor: stiffness (N/m) and preload (N).
     suspension_k: float = 3000.0
     suspension_preload: float = 20.0
@@ -90,16 +94,16 @@ class ModelSettings:
     #: midpoint 0.5, power 2): stiff, so the wheels sink only some micrometres.
     wheel_solimp: tuple[float, float, float] = (0.99, 0.999, 0.0005)
     #: Friction cone, ``"pyramidal"`` or ``"elliptic"``.
-    cone: str = "pyramidal"
+    cone: str = "elliptic"
     #: Iterations of MuJoCo's no-slip post-solver (0: off). It removes the creep of soft
     #: friction constraints, so a wheel slips only where friction saturates.
-    noslip_iterations: int = 0
+    noslip_iterations: int = 3
     #: Ratio of frictional to normal constraint impedance (MuJoCo ``impratio``).
     impratio: float = 1.0
     #: Whether the wheel spheres are made larger by half their static floor penetration:
     #: MuJoCo's contact point lies half-way into the penetration, so the rolling radius
     #: (wheel centre to contact point) is then exactly ``params.wheel_radius``.
-    compensate_penetration: bool = False
+    compensate_penetration: bool = True
     #: Pixels of one side of a box face texture (markers are area-sampled into it, see
     #: :func:`marker_face_image`).
     texture_pixels: int = 256
@@ -239,7 +243,7 @@ def _robot_xml(p: TurtlebotParams, s: ModelSettings, penetration: float) -> str:
       <body name="wheel_{side}" pos="0 {y:.9g} {centre_z:.9g}">
         <joint name="suspension_{side}" type="slide" axis="0 0 1" stiffness="{s.suspension_k}"
                springref="{springref:.9g}" damping="40" range="-0.02 0.02" limited="true"/>
-        <joint name="wheel_{side}_joint" type="hinge" axis="0 1 0" damping="0.001"
+        <joint name="wheel_{side}_joint" type="hinge" axis="0 1 0" damping="0.0002"
                armature="{s.wheel_armature:.9g}"/>
         <geom name="wheel_{side}_geom" type="sphere" size="{sphere_r:.9g}" mass="{_WHEEL_MASS}"
               contype="0" conaffinity="0" group="{g}" rgba="0 0 0 0"/>
