@@ -261,7 +261,9 @@ def test_square_drive_on_mujoco_drifts_a_little() -> None:
         drift, yaw_drift, moved = _square_drift(sim)
     finally:
         sim.close()
-    assert 0.0 < drift < 0.10
-    assert yaw_drift < math.radians(10)
+    # Calibrated wheel contacts: measured 0.1 mm and 0.01 deg over the 4 m square; the
+    # wheels still slip a little, so the drift is not zero.
+    assert 0.0 < drift < 0.005
+    assert 0.0 < yaw_drift < math.radians(0.3)
     # The robot really drove a square: it came back near its start (within the drift).
     assert np.linalg.norm(moved[:2]) < 0.2

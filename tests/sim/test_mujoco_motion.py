@@ -30,9 +30,13 @@ def test_forward_command_moves_along_heading() -> None:
     left, right = sim.wheel_joint_positions()
     assert left > 0 and right > 0  # positive wheel angles roll forward
     np.testing.assert_allclose(sim.wheel_joint_velocities(), 0.3 / 0.035, rtol=0.01)
-    # Odometry from the wheel angles over-estimates the distance by the slip only.
+    # Odometry from the wheel angles matches the distance but for a little slip (measured
+    # 0.01 %): the rolling radius is calibrated.
     odo = 0.5 * (left + right) * sim.params.wheel_radius
-    assert odo == pytest.approx(dist, rel=0.03)
+    assert odo == pytest.approx(dist, rel=0.002)
+    assert (right - left) * sim.params.wheel_radius / sim.params.wheel_separation == (
+        pytest.approx(th0 - th, abs=1e-4)
+    )
 
 
 def test_positive_yaw_rate_turns_right_ned() -> None:

@@ -325,6 +325,7 @@ class PickObject(MissionBehaviour):
             ctx.robot.stop()
             ctx.last_zeta = np.zeros(6)
             ctx.say(f"{self.name}: holding {ctx.robot.held_object!r}")
+            ctx.picked.append(str(ctx.robot.held_object))
             return Status.SUCCESS
         if self.depth >= self.max_depth or ctx.time - self.start_time > self.timeout:
             ctx.robot.stop()

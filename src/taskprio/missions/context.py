@@ -128,6 +128,8 @@ class MissionContext:
     #: Task H: images searched, the last detection (time, id, world pose, range), and the
     #: estimated top centre of the object.
     detections_seen: int = 0
+    #: Names of the objects the cup picked, in order.
+    picked: list[str] = field(default_factory=list)
     last_detection: tuple[float, int, np.ndarray, float] | None = None
     object_top_estimate: np.ndarray | None = None
 

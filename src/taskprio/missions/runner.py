@@ -277,5 +277,11 @@ def _summary(ctx: MissionContext, scenario: Scenario, sim: str, final_status: St
         box = ctx.robot.object_position(scenario.targets["object"])
         summary["placed_error_m"] = round(float(np.linalg.norm(
             box[:2] - np.array(scenario.targets["place"]))), 4)
+    if ctx.robot.is_simulated:  # ground truth, for evaluation
+        summary["final_object_positions"] = {
+            b.name: [round(float(v), 4) for v in ctx.robot.object_position(b.name)]
+            for b in scenario.world.boxes
+        }
+    summary["picked_objects"] = list(ctx.picked)
     summary.update(ctx.extra_summary)
     return summary

@@ -11,15 +11,21 @@ Robot structure (MuJoCo frames, x forward, y left, z up):
 * ``wheel_left`` / ``wheel_right``: suspension slide (a preloaded spring presses the wheel
   on the floor, like the Kobuki's wheel drops) and a hinge about +y (positive rolls
   forward) driven by a velocity actuator. The base moves only through wheel friction, so
-  wheel slip and odometry drift are real.
+  wheel slip and odometry drift are real. Each wheel touches the floor at one point, a
+  sphere's, exactly ``wheel_separation / 2`` left or right of the base centre; the sphere
+  is larger than ``wheel_radius`` by half its (micrometre) penetration, so the rolling
+  radius is ``wheel_radius`` (:func:`wheel_penetration`). The wheel-floor contacts are
+  explicit ``<pair>``s (elliptic friction cone, MuJoCo's no-slip solver), so their
+  stiffness is not averaged with the floor's soft default.
 * Swift Pro: turntable ``q1`` (about z down), lower arm ``q2`` and upper arm ``j3``
   (about -y), wrist ``jw`` and cup ``q4`` (about z down). The fixed tendon
   ``swiftpro_q3 = q2 + j3`` is the report's *absolute* upper-arm angle q3; an equality on
   the tendon ``q2 + j3 + jw = 0`` plays the parallel linkage that keeps the cup vertical.
   The site ``ee`` is the tip of the suction cup.
 
-Contact filtering (``contype`` / ``conaffinity`` bits): floor 1, wheels 2, robot body 4,
-boxes 8, walls and posts 16. Wheels touch only the floor; the arm does not collide.
+Contact filtering (``contype`` / ``conaffinity`` bits): floor 1, robot body 4, boxes 8,
+walls and posts 16. Wheels touch only the floor, through the explicit pairs; the body
+never touches the floor and the arm does not collide.
 Geom groups: world geoms are group 0, the robot base's group 3 and the arm's group 4
 (the lidar ignores both; the robot's camera does not draw the base).
 """
@@ -41,7 +47,7 @@ from taskprio.sim.world import Box, World
 
 __all__ = ["ModelSettings", "build_mjcf", "marker_face_image", "wheel_penetration"]
 
-_FLOOR, _WHEEL, _BODY, _BOX, _STATIC = 1, 2, 4, 8, 16
+_FLOOR, _BODY, _BOX, _STATIC = 1, 4, 8, 16
 #: Mass of each wheel (with its share of the suspension), kg.
 _WHEEL_MASS = 0.15
 #: Geom groups of the robot's base and of its arm (both excluded from lidar rays; the base
@@ -465,7 +471,7 @@ def _build(
     <light name="sun" directional="true" pos="0 0 6" dir="0.2 0.1 -1" castshadow="false"
            diffuse="0.4 0.4 0.4"/>
     <geom name="floor" type="plane" size="0 0 0.05" material="floor_mat"
-          contype="{_FLOOR}" conaffinity="{_WHEEL | _BOX}" group="0" friction="1 0.005 0.0001"/>
+          contype="{_FLOOR}" conaffinity="{_BOX}" group="0" friction="1 0.005 0.0001"/>
     {nl.join(statics)}
     {_robot_xml(params, s, penetration)}
     {nl.join(box_bodies)}

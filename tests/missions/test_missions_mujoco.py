@@ -1,0 +1,74 @@
+"""Missions in MuJoCo: E, F, G (issue 4) and H with ArUco detection (issue 5). Slow."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from taskprio.logging import read_log, topics
+from taskprio.missions import load_scenario, run_mission
+from taskprio.sim.world import Box
+
+pytest.importorskip("taskprio.sim.mujoco")
+
+pytestmark = pytest.mark.slow
+
+
+def run(scenario, tmp_path, name, **kwargs):
+    return run_mission(scenario, sim="mujoco", out_dir=tmp_path / name, quiet=True, **kwargs)
+
+
+@pytest.mark.parametrize("mission", ["E", "F", "G"])
+def test_pick_missions_succeed_in_mujoco(mission, tmp_path):
+    result = run(load_scenario(mission=mission), tmp_path, mission)
+    s = result.summary
+    assert s["success"], s["failure_reason"]
+    assert s["max_joint_limit_violation_rad"] <= 1e-3
+    assert s["simulator"] == "mujoco"
+
+
+def test_task_h_picks_places_and_keeps_the_base_away(tmp_path):
+    scenario = load_scenario(mission="H")
+    result = run(scenario, tmp_path, "H", video=True)
+    s = result.summary
+    assert s["success"], s["failure_reason"]
+    assert s["placed_error_m"] < 0.02
+    assert s["detection_error_m"] < 0.02
+    r_alpha = scenario.controller.obstacle_activation
+    assert s["min_obstacle_distance_m"] > r_alpha - 0.01
+    log = read_log(result.run_dir / "run.mcap")
+    assert topics.CAMERA_COMPRESSED in log.topics()
+    distances = [m.message.data for m in log.messages if m.topic == topics.OBSTACLE_DISTANCE]
+    assert distances and min(distances) > r_alpha - 0.01
+    assert (result.run_dir / "video.mp4").stat().st_size > 10_000
+    assert json.loads((result.run_dir / "summary.json").read_text())["success"]
+
+
+def test_task_h_fails_cleanly_when_the_marker_is_hidden(tmp_path):
+    scenario = load_scenario(mission="H")
+    box = scenario.world.box("box")
+    hidden = replace(box, marker_faces=())
+    world = replace(scenario.world, boxes=(hidden,))
+    targets = dict(scenario.targets, search_timeout_s=12.0)
+    s = run(replace(scenario, world=world, targets=targets), tmp_path, "hidden").summary
+    assert not s["success"]
+    assert "marker [3] not detected after searching 12 s" in s["failure_reason"]
+
+
+def test_task_h_is_not_fooled_by_a_distractor_marker(tmp_path):
+    scenario = load_scenario(mission="H")
+    box = scenario.world.box("box")
+    # Another box with marker id 9, nearer the robot and in view.
+    decoy = Box(name="decoy", size=box.size, position=(1.2, -0.05, -0.06), marker_id=9,
+                marker_size=box.marker_size)
+    world = replace(scenario.world, boxes=(box, decoy))
+    result = run(replace(scenario, world=world), tmp_path, "decoy")
+    s = result.summary
+    assert s["success"], s["failure_reason"]
+    assert s["placed_error_m"] < 0.02
+    assert set(s["picked_objects"]) == {"box"}
+    decoy_final = np.array(s["final_object_positions"]["decoy"])
+    np.testing.assert_allclose(decoy_final, decoy.position, atol=0.01)  # never touched
