@@ -269,10 +269,8 @@ def _summary(ctx: MissionContext, scenario: Scenario, sim: str, final_status: St
         "clipped_commands": ctx.robot.clipped_commands,
         "subtasks": [r.as_dict() for r in ctx.subtasks],
     }
-    if ctx.obstacle is not None:
-        summary["min_obstacle_distance_m"] = (round(ctx.min_obstacle_distance, 4)
-                                              if math.isfinite(ctx.min_obstacle_distance)
-                                              else None)
+    if math.isfinite(ctx.min_obstacle_distance):  # the obstacle task was used
+        summary["min_obstacle_distance_m"] = round(ctx.min_obstacle_distance, 4)
     if "place" in scenario.targets and ctx.robot.is_simulated:
         box = ctx.robot.object_position(scenario.targets["object"])
         summary["placed_error_m"] = round(float(np.linalg.norm(

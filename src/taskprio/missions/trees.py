@@ -303,8 +303,9 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         *move(ctx, "Move down to place", lambda: np.array([*place, down]), "whole"),
         PlaceObject("Place_Object", ctx),
         *move(ctx, "Move up from place", lambda: np.array([*place, up]), "whole"),
-        obstacle_off("Obstacle avoidance off (place)"),
+        # Still guarded: the base must not sweep into the object it just placed.
         *move(ctx, "Return to start", lambda: home_ee, "whole"),
+        obstacle_off("Obstacle avoidance off (place)"),
     ])
 
 
