@@ -61,8 +61,8 @@ def test_task_h_fails_cleanly_when_the_marker_is_hidden(tmp_path):
 def test_task_h_is_not_fooled_by_a_distractor_marker(tmp_path):
     scenario = load_scenario(mission="H")
     box = scenario.world.box("box")
-    # Another box with marker id 9, nearer the robot and in view.
-    decoy = Box(name="decoy", size=box.size, position=(1.2, -0.05, -0.06), marker_id=9,
+    # Another box with marker id 9 beside the target, in view when the robot looks.
+    decoy = Box(name="decoy", size=box.size, position=(1.8, 0.1, -0.06), marker_id=9,
                 marker_size=box.marker_size)
     world = replace(scenario.world, boxes=(box, decoy))
     result = run(replace(scenario, world=world), tmp_path, "decoy")
@@ -70,5 +70,6 @@ def test_task_h_is_not_fooled_by_a_distractor_marker(tmp_path):
     assert s["success"], s["failure_reason"]
     assert s["placed_error_m"] < 0.02
     assert set(s["picked_objects"]) == {"box"}
+    assert 9 in s["ignored_marker_ids"]  # it was seen, and ignored
     decoy_final = np.array(s["final_object_positions"]["decoy"])
     np.testing.assert_allclose(decoy_final, decoy.position, atol=0.01)  # never touched

@@ -24,6 +24,7 @@ __all__ = [
     "EE_TARGET",
     "JOINT_STATES",
     "LIDAR",
+    "MISSION_EVENTS",
     "MISSION_STATUS",
     "OBSTACLE_DISTANCE",
     "ODOM",
@@ -75,6 +76,8 @@ EE_ERROR_NORM = "/taskprio/ee_error_norm"
 OBSTACLE_DISTANCE = "/taskprio/obstacle_distance"
 #: std_msgs/String: mission / behaviour-tree status text.
 MISSION_STATUS = "/taskprio/mission/status"
+#: std_msgs/String: mission events (sub-task starts and ends, detections, failure reasons).
+MISSION_EVENTS = "/taskprio/mission/events"
 #: Prefix of the per-task topics ``<prefix>/<name>/error`` and ``<prefix>/<name>/activation``.
 TASKS_PREFIX = "/taskprio/tasks"
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TextIO
 
@@ -128,6 +129,8 @@ class MissionContext:
     #: Task H: images searched, the last detection (time, id, world pose, range), and the
     #: estimated top centre of the object.
     detections_seen: int = 0
+    #: Where events go besides the display (the runner logs them), ``f(time, text)``.
+    event_sink: Callable[[float, str], None] | None = None
     #: Names of the objects the cup picked, in order.
     picked: list[str] = field(default_factory=list)
     last_detection: tuple[float, int, np.ndarray, float] | None = None
@@ -251,8 +254,10 @@ class MissionContext:
 
     # ------------------------------------------------------------- reporting
     def say(self, text: str) -> None:
-        """Record a mission event and show it on the progress display."""
+        """Record a mission event (log, progress display)."""
         self.events.append((self.time, text))
+        if self.event_sink is not None:
+            self.event_sink(self.time, text)
         if self.out is not None:
             print(f"[{self.time:7.2f} s] {text}", file=self.out, flush=True)
 

@@ -72,6 +72,9 @@ class DetectArUco(MissionBehaviour):
             if marker_id not in self.ignored:
                 self.ignored.add(marker_id)
                 ctx.say(f"{self.name}: ignoring marker id {marker_id} (not a target)")
+                ignored = ctx.extra_summary.setdefault("ignored_marker_ids", [])
+                if marker_id not in ignored:
+                    ignored.append(marker_id)
         ctx.detections_seen += 1
         visible = [d for d in detections if d.distance <= self.max_range]
         if not visible:

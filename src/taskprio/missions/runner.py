@@ -85,6 +85,8 @@ def run_mission(
     robot = make_sim(sim, scenario.world)
     stream = None if quiet else (out or sys.stdout)
     ctx = MissionContext(robot, scenario, out=stream)
+    logger = RunLogger(run_dir / "run.mcap")
+    ctx.event_sink = lambda t, text: logger.text(t, topics.MISSION_EVENTS, text)
     root = build_tree(ctx)
     tree = py_trees.trees.BehaviourTree(root)
     tree.setup()
@@ -93,7 +95,6 @@ def run_mission(
     ctx.say(f"mission {scenario.name} in the {sim} simulator, seed {scenario.world.seed}, "
             f"log in {run_dir}")
 
-    logger = RunLogger(run_dir / "run.mcap")
     recorder = _Recorder(ctx, logger, scenario, video and sim == "mujoco")
     interrupted = False
     statuses: dict[str, Status] = {}
@@ -121,6 +122,7 @@ def run_mission(
         final_status = root.status
         root.stop(Status.INVALID)
         recorder.finish()
+        ctx.event_sink = None
         logger.close()
     summary = _summary(ctx, scenario, sim, final_status, recorder, time.monotonic() - wall0,
                        interrupted)
