@@ -81,6 +81,17 @@ def test_point_jacobians_equal_finite_differences(robot, rng, point):
         np.testing.assert_allclose(J, fd, atol=1e-7)
 
 
+def test_base_point_jacobian_shortcut_equals_algorithm_1(robot, rng):
+    for q in random_q(rng, 50):
+        base = np.eye(4)
+        base[:2, 3] = q[:2]
+        J_dh = robot.base_chain.jacobian([q[2], 0.0], base=base, point=[q[0], q[1], 0.0])
+        J = robot.point_jacobian(q, "base")
+        np.testing.assert_allclose(J[:, 0], J_dh[:3, 1], atol=1e-12)
+        np.testing.assert_allclose(J[:, 1], J_dh[:3, 0], atol=1e-12)
+        np.testing.assert_allclose(J[:, 2:], 0.0)
+
+
 def test_link_positions_end_at_the_cup(robot, rng):
     q = random_q(rng)
     pts = robot.link_positions(q)

@@ -170,6 +170,7 @@ class TaskPriority:
         if np.any(arr <= 0):
             raise ValueError(f"max_velocity must be > 0 for every DOF, got {arr.tolist()}")
         self._max_velocity = arr
+        self._inv_max_velocity = (1.0 / arr).tolist()
 
     @property
     def weights(self) -> np.ndarray | None:
@@ -231,7 +232,15 @@ class TaskPriority:
             zeta = dls @ xdot if P is None else zeta + dls @ (xdot - J @ zeta)
             if pinv is not None:
                 pending = (pinv, Jbar)
-        zeta, s = scale_velocity(zeta, self._max_velocity)
+        s = 0.0  # Algorithm 3 on floats: s = max |zeta_i| / zeta_max_i
+        for z_i, inv_i in zip(zeta.tolist(), self._inv_max_velocity, strict=True):
+            r = abs(z_i) * inv_i
+            if r > s:
+                s = r
+        if s > 1.0:
+            zeta = zeta / s
+        else:
+            s = 1.0
         if not math.isfinite(zeta.sum()):  # cannot happen with validated inputs; never send NaN
             raise FloatingPointError(f"task-priority solution is not finite: {zeta.tolist()}")
         self.last = StepRecord(
@@ -258,12 +267,13 @@ class TaskPriority:
         tol = self.rank_tolerance
         m = Jt.shape[0]
         if m == 1:
-            row = Jt[0]
-            s2 = float(row @ row)
-            col = row.reshape(-1, 1)
+            s2 = 0.0
+            for v in Jt[0].tolist():
+                s2 += v * v
+            col = Jt.T
             den = s2 + self._lambda2(math.sqrt(s2))
-            dls = col / den if den > 0.0 else col * 0.0
-            return dls, (col / s2 if s2 > tol * tol else None)
+            dls = col * (1.0 / den) if den > 0.0 else col * 0.0
+            return dls, (col * (1.0 / s2) if s2 > tol * tol else None)
         A = Jt @ Jt.T
         if m == 3:
             # Closed form for the common 3-row task (EE position): no LAPACK call.

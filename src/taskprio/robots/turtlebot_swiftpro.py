@@ -163,9 +163,22 @@ class TurtlebotSwiftPro(RobotModel):
         ``"arm_base"``; base columns from Algorithm 1."""
         if point == "ee":
             return self.jacobian(q)[:3]
-        J = np.zeros((3, 6))
-        J[:, :2] = self._base_columns(q, self.point_position(q, point))[:3]
-        return J
+        x, y, th = float(q[0]), float(q[1]), float(q[2])
+        if point == "base":
+            # Algorithm 1 at the base centre: the revolute column vanishes (the point is on
+            # the yaw axis) and the prismatic one is the heading; tests check it equals the
+            # general DH evaluation below.
+            return np.array([[math.cos(th), 0.0, 0.0, 0.0, 0.0, 0.0],
+                             [math.sin(th), 0.0, 0.0, 0.0, 0.0, 0.0],
+                             [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
+        col_w, col_v = self.base_chain.jacobian_columns(
+            (th, 0.0), point=self.point_position(q, point), frames=self._base_frames(x, y, th)
+        )
+        return np.array([
+            [col_v[0], col_w[0], 0.0, 0.0, 0.0, 0.0],
+            [col_v[1], col_w[1], 0.0, 0.0, 0.0, 0.0],
+            [col_v[2], col_w[2], 0.0, 0.0, 0.0, 0.0],
+        ])
 
     def integrate(
         self, q: np.ndarray, zeta: np.ndarray, dt: float, method: str = "exact"
@@ -181,15 +194,6 @@ class TurtlebotSwiftPro(RobotModel):
         return out
 
     # -------------------------------------------------------------- helpers
-    def _base_columns(self, q: np.ndarray, point: np.ndarray) -> np.ndarray:
-        """Columns ``[v, w]`` (6 x 2) at ``point`` from the DH chain; DH joint 1 is the
-        revolute yaw (``w``), joint 2 the prismatic forward motion (``v``)."""
-        x, y, th = float(q[0]), float(q[1]), float(q[2])
-        col_w, col_v = self.base_chain.jacobian_columns(
-            (th, 0.0), point=point, frames=self._base_frames(x, y, th)
-        )
-        return np.array([col_v, col_w]).T
-
     def _base_frames(self, x: float, y: float, th: float) -> JointFrames:
         """DH frames of the base chain, remembered for the last base pose (the EE Jacobian
         and a base-point Jacobian of the same step share them)."""

@@ -75,17 +75,18 @@ class ObstacleTask(Task):
     @centre.setter
     def centre(self, value: np.ndarray) -> None:
         self._centre = self._vector("centre", value, 3)
+        self._centre_xyz = tuple(self._centre.tolist())
 
-    def _offset(self, configuration: Configuration) -> np.ndarray:
-        d = configuration.point_position(self.point) - self._centre
-        if self.shape == "cylinder":
-            d = np.array([d[0], d[1], 0.0])
-        return d
+    def _offset(self, configuration: Configuration) -> tuple[float, float, float]:
+        """``p - P`` (z zeroed for a cylinder), as floats."""
+        px, py, pz = configuration.point_position(self.point).tolist()
+        cx, cy, cz = self._centre_xyz
+        return (px - cx, py - cy, 0.0 if self.shape == "cylinder" else pz - cz)
 
     def distance(self, configuration: Configuration) -> float:
         """Distance of the point from the obstacle centre (x-y only for a cylinder), m."""
-        d = self._offset(configuration)
-        return math.sqrt(float(d @ d))
+        dx, dy, dz = self._offset(configuration)
+        return math.sqrt(dx * dx + dy * dy + dz * dz)
 
     def compute_activation(self, configuration: Configuration) -> float:
         d = self.distance(configuration)
@@ -99,10 +100,10 @@ class ObstacleTask(Task):
         return _ONE
 
     def compute_jacobian(self, configuration: Configuration) -> np.ndarray:
-        off = self._offset(configuration)
-        d = math.sqrt(float(off @ off))
+        dx, dy, dz = self._offset(configuration)
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
         # At the very centre any direction is "away": take the world x axis.
-        n = off / d if d > 1e-9 else np.array([1.0, 0.0, 0.0])
+        n = np.array([dx / d, dy / d, dz / d]) if d > 1e-9 else np.array([1.0, 0.0, 0.0])
         return (n @ configuration.point_jacobian(self.point)).reshape(1, -1)
 
     def reset(self) -> None:
