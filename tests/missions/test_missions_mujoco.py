@@ -41,6 +41,7 @@ def test_task_h_picks_places_and_keeps_the_base_away(tmp_path):
     assert s["min_obstacle_distance_m"] > r_alpha - 0.01
     log = read_log(result.run_dir / "run.mcap")
     assert topics.CAMERA_COMPRESSED in log.topics()
+    assert topics.ARUCO_POSE in log.topics() and topics.ARUCO_DETECTIONS in log.topics()
     distances = [m.message.data for m in log.messages if m.topic == topics.OBSTACLE_DISTANCE]
     assert distances and min(distances) > r_alpha - 0.01
     assert (result.run_dir / "video.mp4").stat().st_size > 10_000

@@ -11,6 +11,8 @@ import re
 
 __all__ = [
     "ARM_JOINTS",
+    "ARUCO_DETECTIONS",
+    "ARUCO_POSE",
     "BASE_FRAME",
     "CAMERA_COMPRESSED",
     "CMD_ARM",
@@ -76,6 +78,10 @@ EE_ERROR_NORM = "/taskprio/ee_error_norm"
 OBSTACLE_DISTANCE = "/taskprio/obstacle_distance"
 #: std_msgs/String: mission / behaviour-tree status text.
 MISSION_STATUS = "/taskprio/mission/status"
+#: geometry_msgs/PoseStamped: world pose of each detected ArUco marker (yaw: face normal).
+ARUCO_POSE = "/taskprio/aruco/marker_pose"
+#: std_msgs/String: every ArUco detection (id, world position, range).
+ARUCO_DETECTIONS = "/taskprio/aruco/detections"
 #: std_msgs/String: mission events (sub-task starts and ends, detections, failure reasons).
 MISSION_EVENTS = "/taskprio/mission/events"
 #: Prefix of the per-task topics ``<prefix>/<name>/error`` and ``<prefix>/<name>/activation``.

@@ -131,6 +131,9 @@ class MissionContext:
     detections_seen: int = 0
     #: Where events go besides the display (the runner logs them), ``f(time, text)``.
     event_sink: Callable[[float, str], None] | None = None
+    #: Where detections go (the runner logs them), ``f(time, marker_id, world_T_marker,
+    #: range_m)``.
+    detection_sink: Callable[[float, int, np.ndarray, float], None] | None = None
     #: Names of the objects the cup picked, in order.
     picked: list[str] = field(default_factory=list)
     last_detection: tuple[float, int, np.ndarray, float] | None = None

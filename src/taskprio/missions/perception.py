@@ -76,6 +76,11 @@ class DetectArUco(MissionBehaviour):
                 if marker_id not in ignored:
                     ignored.append(marker_id)
         ctx.detections_seen += 1
+        if ctx.detection_sink is not None:
+            for d in detections:
+                ctx.detection_sink(ctx.time, d.marker_id,
+                                   marker_in_world(d, self.detector.camera, ctx.base_pose),
+                                   d.distance)
         visible = [d for d in detections if d.distance <= self.max_range]
         if not visible:
             return Status.FAILURE

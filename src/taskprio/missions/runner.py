@@ -87,6 +87,8 @@ def run_mission(
     ctx = MissionContext(robot, scenario, out=stream)
     logger = RunLogger(run_dir / "run.mcap")
     ctx.event_sink = lambda t, text: logger.text(t, topics.MISSION_EVENTS, text)
+    ctx.detection_sink = lambda t, marker_id, pose, distance: _log_detection(
+        logger, t, marker_id, pose, distance)
     root = build_tree(ctx)
     tree = py_trees.trees.BehaviourTree(root)
     tree.setup()
@@ -122,7 +124,7 @@ def run_mission(
         final_status = root.status
         root.stop(Status.INVALID)
         recorder.finish()
-        ctx.event_sink = None
+        ctx.event_sink = ctx.detection_sink = None
         logger.close()
     summary = _summary(ctx, scenario, sim, final_status, recorder, time.monotonic() - wall0,
                        interrupted)
@@ -142,6 +144,16 @@ def run_mission(
     if interrupted:
         raise KeyboardInterrupt
     return MissionResult(summary, run_dir)
+
+
+def _log_detection(logger: RunLogger, t: float, marker_id: int, pose: np.ndarray,
+                   distance: float) -> None:
+    """A marker detection: its world pose (PoseStamped) and a line of text."""
+    yaw = math.atan2(pose[1, 2], pose[0, 2])  # heading of the face normal
+    logger.pose(t, topics.ARUCO_POSE, pose[:3, 3], yaw)
+    logger.text(t, topics.ARUCO_DETECTIONS,
+                f"id={marker_id} position={np.round(pose[:3, 3], 4).tolist()} "
+                f"range={distance:.3f}")
 
 
 def _log_status_changes(ctx: MissionContext, logger: RunLogger,
