@@ -235,13 +235,14 @@ def _plot_errors(run: RunData, out: Path) -> Path:
     ax.grid(True, alpha=0.3)
 
     ax = axes[1, 0]
-    ax.plot(run.t_ee_error, run.ee_error_norm, color="k", label="EE error norm")
+    ax.plot(*_break_gaps(run.t_ee_error, run.ee_error_norm), color="k", label="EE error norm")
     ax.set_ylabel("EE error norm [m]")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
     if run.obstacle_distance is not None and run.t_obstacle is not None:
         ax = axes[2, 0]
-        ax.plot(run.t_obstacle, run.obstacle_distance, color="tab:red", label="obstacle distance")
+        ax.plot(*_break_gaps(run.t_obstacle, run.obstacle_distance), color="tab:red",
+                label="obstacle distance")
         ax.set_ylabel("distance [m]")
         ax.grid(True, alpha=0.3)
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
@@ -317,3 +318,16 @@ def plot_run(run: RunData | StrPath, out_dir: StrPath) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     return [_plot_errors(data, out), _plot_velocities(data, out), _plot_xy(data, out)]
+
+
+def _break_gaps(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Insert NaN where samples stop for a while (no motion in progress, obstacle task off),
+    so the plot shows a gap instead of a straight line across it."""
+    if len(t) < 3:
+        return t, y
+    dt = np.diff(t)
+    gap = dt > 5.0 * float(np.median(dt))
+    if not np.any(gap):
+        return t, y
+    idx = np.flatnonzero(gap) + 1
+    return (np.insert(t.astype(float), idx, np.nan), np.insert(y.astype(float), idx, np.nan))
