@@ -44,6 +44,8 @@ class MissionBehaviour(py_trees.behaviour.Behaviour):
 
     #: Whether finishing this behaviour counts as a sub-task in the summary.
     records_subtask = True
+    #: Whether it commands motions (and so stops the robot when pre-empted).
+    moves_robot = False
 
     def __init__(self, name: str, ctx: MissionContext) -> None:
         super().__init__(name)
@@ -69,6 +71,8 @@ class MissionBehaviour(py_trees.behaviour.Behaviour):
         return Status.FAILURE
 
     def terminate(self, new_status: Status) -> None:
+        if new_status == Status.INVALID and self.moves_robot:
+            self.ctx.halt()  # pre-empted: leave nothing moving
         if not self.records_subtask or new_status not in (Status.SUCCESS, Status.FAILURE):
             return
         record = SubtaskRecord(self.name, new_status.value, self.start_time, self.ctx.time,
@@ -92,6 +96,8 @@ class GoToLocation(MissionBehaviour):
         timeout: simulated seconds before giving up; default the scenario's.
         tolerance: error threshold (m and rad); default the scenario's (0.01).
     """
+
+    moves_robot = True
 
     def __init__(self, name: str, ctx: MissionContext, goal_key: str = "goal",
                  timeout: float | None = None, tolerance: float | None = None) -> None:
@@ -121,14 +127,9 @@ class GoToLocation(MissionBehaviour):
         ctx, goal, state = self.ctx, self.goal, self.state
         controller = state.controller
         if goal.controller == "arm":
-            zeta = controller.step(ctx.arm_q)
-            ctx.robot.command_base_velocity(0.0, 0.0)
-            ctx.robot.command_arm_velocities(zeta)
-            ctx.last_zeta = np.concatenate([[0.0, 0.0], zeta])
+            ctx.command_arm_only(controller.step(ctx.arm_q))
         else:
-            zeta = controller.step(ctx.q)
-            ctx.robot.command_zeta(zeta)
-            ctx.last_zeta = zeta
+            ctx.command_whole(controller.step(ctx.q))
         err = controller.last.error_of(self.ee_task.name)
         state.position_error = float(np.linalg.norm(err[:3]))
         state.yaw_error = float(abs(err[3])) if err.shape[0] == 4 else 0.0
@@ -137,12 +138,10 @@ class GoToLocation(MissionBehaviour):
             ctx.min_obstacle_distance = min(ctx.min_obstacle_distance, self.obstacle_distance())
         tol = self.goal_tolerance
         if state.position_error < tol and state.yaw_error < tol:
-            ctx.robot.stop()
-            ctx.last_zeta = np.zeros(6)
+            ctx.halt()
             return Status.SUCCESS
         if ctx.time - self.start_time > self.timeout:
-            ctx.robot.stop()
-            ctx.last_zeta = np.zeros(6)
+            ctx.halt()
             what = f"position error {state.position_error:.3f} m"
             if goal.yaw is not None:
                 what += f", yaw error {state.yaw_error:.3f} rad"
@@ -161,9 +160,6 @@ class GoToLocation(MissionBehaviour):
         return self.ctx.obstacle.distance(Configuration(self.ctx.whole, self.ctx.q))
 
     def terminate(self, new_status: Status) -> None:
-        if new_status == Status.INVALID:  # pre-empted: leave nothing moving
-            self.ctx.robot.stop()
-            self.ctx.last_zeta = np.zeros(6)
         if self.ctx.motion is self.state and new_status != Status.RUNNING:
             self.ctx.motion = None
         super().terminate(new_status)
@@ -307,6 +303,8 @@ class PickObject(MissionBehaviour):
         max_depth: how far below the start height to look for the object, m.
     """
 
+    moves_robot = True
+
     def __init__(self, name: str, ctx: MissionContext, speed: float = 0.01,
                  max_depth: float = 0.03, timeout: float = 10.0) -> None:
         super().__init__(name, ctx)
@@ -322,13 +320,12 @@ class PickObject(MissionBehaviour):
     def update(self) -> Status:
         ctx = self.ctx
         if ctx.robot.object_held:
-            ctx.robot.stop()
-            ctx.last_zeta = np.zeros(6)
+            ctx.halt()
             ctx.say(f"{self.name}: holding {ctx.robot.held_object!r}")
             ctx.picked.append(str(ctx.robot.held_object))
             return Status.SUCCESS
         if self.depth >= self.max_depth or ctx.time - self.start_time > self.timeout:
-            ctx.robot.stop()
+            ctx.halt()
             ctx.robot.set_suction(False)
             return self.failure(f"no object under the cup within {self.max_depth * 100:.0f} cm "
                                 f"below {np.round(self.start, 3).tolist()}")
@@ -338,16 +335,8 @@ class PickObject(MissionBehaviour):
             self.controller, self.task = ctx.make_controller(Goal(tuple(target),
                                                                   controller="arm"))
         self.task.target = ctx.world_to_arm(target)
-        dq = self.controller.step(ctx.arm_q)
-        ctx.robot.command_base_velocity(0.0, 0.0)
-        ctx.robot.command_arm_velocities(dq)
-        ctx.last_zeta = np.concatenate([[0.0, 0.0], dq])
+        ctx.command_arm_only(self.controller.step(ctx.arm_q))
         return Status.RUNNING
-
-    def terminate(self, new_status: Status) -> None:
-        if new_status == Status.INVALID:
-            self.ctx.robot.stop()
-        super().terminate(new_status)
 
 
 class PlaceObject(MissionBehaviour):
@@ -363,7 +352,7 @@ class PlaceObject(MissionBehaviour):
     def initialise(self) -> None:
         super().initialise()
         self.had_object = self.ctx.robot.held_object
-        self.ctx.robot.stop()
+        self.ctx.halt()
         self.ctx.robot.set_suction(False)
 
     def update(self) -> Status:
@@ -378,6 +367,8 @@ class PlaceObject(MissionBehaviour):
 class TurnArm(MissionBehaviour):
     """Turn the arm's base joint q1 to ``q1_target`` keeping q2 and q3 as they are (the
     report's "turn the EE to the platform while holding the object")."""
+
+    moves_robot = True
 
     def __init__(self, name: str, ctx: MissionContext, q1_target: float,
                  timeout: float | None = None) -> None:
@@ -404,25 +395,16 @@ class TurnArm(MissionBehaviour):
     def update(self) -> Status:
         ctx = self.ctx
         dq = self.controller.step(ctx.arm_q)
-        err = abs(self.tasks[0].compute_error(
-            __import__("taskprio").Configuration(ctx.arm, ctx.arm_q))[0])
+        err = abs(float(self.controller.last.error_of("q1")[0]))
         self.final_error = err
         if err < ctx.settings.tolerance:
-            ctx.robot.stop()
-            ctx.last_zeta = np.zeros(6)
+            ctx.halt()
             return Status.SUCCESS
         if ctx.time - self.start_time > self.timeout:
-            ctx.robot.stop()
+            ctx.halt()
             return self.failure(f"timed out with q1 error {err:.3f} rad")
-        ctx.robot.command_base_velocity(0.0, 0.0)
-        ctx.robot.command_arm_velocities(dq)
-        ctx.last_zeta = np.concatenate([[0.0, 0.0], dq])
+        ctx.command_arm_only(dq)
         return Status.RUNNING
-
-    def terminate(self, new_status: Status) -> None:
-        if new_status == Status.INVALID:
-            self.ctx.robot.stop()
-        super().terminate(new_status)
 
 
 class SimTimeout(py_trees.decorators.Decorator):

@@ -211,6 +211,23 @@ class MissionContext:
         px, py, pz = (float(v) for v in p_base)
         return np.array([x + c * px - s * py, y + s * px + c * py, pz])
 
+    # ------------------------------------------------------------- commands
+    def command_arm_only(self, dq: np.ndarray) -> None:
+        """Arm joint rates with the base held still (the arm-alone controller's output)."""
+        self.robot.command_base_velocity(0.0, 0.0)
+        self.robot.command_arm_velocities(dq)
+        self.last_zeta = np.concatenate([[0.0, 0.0], dq])
+
+    def command_whole(self, zeta: np.ndarray) -> None:
+        """Quasi-velocities ``[v, w, dq1..dq4]`` of the whole robot."""
+        self.robot.command_zeta(zeta)
+        self.last_zeta = np.asarray(zeta, dtype=float)
+
+    def halt(self) -> None:
+        """Stop every motion."""
+        self.robot.stop()
+        self.last_zeta = np.zeros(6)
+
     # ------------------------------------------------------------- controllers
     def joint_limits(self) -> list[Task]:
         """Fresh set-based joint-limit tasks for the four arm joints."""

@@ -144,6 +144,7 @@ class SearchTurn(MissionBehaviour):
     with the reason after ``timeout`` simulated seconds."""
 
     records_subtask = False
+    moves_robot = True
 
     def __init__(self, name: str, ctx: MissionContext, rate: float, timeout: float,
                  marker_ids: list[int]) -> None:
@@ -158,18 +159,11 @@ class SearchTurn(MissionBehaviour):
             self.search_start = ctx.time
             ctx.say(f"{self.name}: marker {self.marker_ids} not in view, turning to look")
         if ctx.time - self.search_start > self.timeout:
-            ctx.robot.stop()
-            ctx.last_zeta = np.zeros(6)
+            ctx.halt()
             return self.failure(f"marker {self.marker_ids} not detected after searching "
                                 f"{self.timeout:.0f} s (turned {math.degrees(self.turned):.0f}"
                                 " deg)")
-        ctx.robot.command_base_velocity(0.0, self.rate)
-        ctx.robot.command_arm_velocities(np.zeros(4))
-        ctx.last_zeta = np.array([0.0, self.rate, 0, 0, 0, 0])
+        ctx.command_whole(np.array([0.0, self.rate, 0.0, 0.0, 0.0, 0.0]))
         self.turned += self.rate * ctx.dt
         return Status.RUNNING
 
-    def terminate(self, new_status: Status) -> None:
-        if new_status != Status.RUNNING:
-            self.ctx.robot.stop()
-            self.ctx.last_zeta = np.zeros(6)
