@@ -10,7 +10,7 @@ the direction of ``zeta``.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,9 +68,10 @@ class TaskPriority:
         robot: a :class:`~taskprio.robots.model.RobotModel` (arm alone or whole robot).
         tasks: tasks in decreasing priority (first = highest).
         damping: ``lambda`` of the damped least-squares inverse (>= 0).
-        damping_region: singular value below which damping is applied; the damping rises
-            smoothly from 0 at ``damping_region`` to ``damping`` at a singular value of 0
-            (the "tuned" DLS of the report, exact away from singularities). ``None`` applies
+        damping_region: smallest singular value of a task's (projected, weighted) Jacobian
+            below which damping is applied; the damping rises smoothly from 0 at
+            ``damping_region`` to ``damping`` when that singular value reaches 0 (the
+            report's "tuned" DLS: exact inversion away from singularities). ``None`` applies
             the constant ``damping`` everywhere, as the report's plain DLS.
         max_velocity: per-DOF limits of ``|zeta_i|`` for velocity scaling (scalar or nv
             values, > 0); default the robot's ``max_velocity``.
@@ -327,8 +328,3 @@ def _inverse3(a: list[list[float]], shift: float) -> list[list[float]]:
         [c01 * inv_det, c11 * inv_det, c12 * inv_det],
         [c02 * inv_det, c12 * inv_det, c22 * inv_det],
     ]
-
-
-def task_names(tasks: Sequence[Task]) -> list[str]:
-    """Names of ``tasks`` (helper for logs)."""
-    return [t.name for t in tasks]
