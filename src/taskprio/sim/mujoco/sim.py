@@ -12,6 +12,7 @@ import math
 import mujoco
 import numpy as np
 
+from taskprio.perception.camera import camera_info_from_params
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 from taskprio.sim.interface import CameraInfo, LaserScan, RobotInterface
 from taskprio.sim.mujoco.frames import FLIP, mj_to_ned, yaw_mj_to_ned, yaw_ned_to_mj
@@ -280,17 +281,7 @@ class MujocoSim(RobotInterface):
         pixel-centre convention. ``base_T_camera`` is the optical frame (x right, y down,
         z forward) in the base frame ``R`` (x forward, y right, z down), m.
         """
-        p = self.params
-        w, h = p.camera_width, p.camera_height_px
-        f = (h / 2) / math.tan(math.radians(p.camera_fovy_deg) / 2)
-        K = np.array([[f, 0.0, (w - 1) / 2], [0.0, f, (h - 1) / 2], [0.0, 0.0, 1.0]])
-        c, s = math.cos(p.camera_pitch), math.sin(p.camera_pitch)
-        T = np.eye(4)
-        T[:3, 0] = [0.0, 1.0, 0.0]  # x right
-        T[:3, 1] = [-s, 0.0, c]  # y down (tilted with the pitch)
-        T[:3, 2] = [c, 0.0, s]  # z forward, pitched down
-        T[:3, 3] = [p.camera_x, 0.0, -p.camera_height]
-        return CameraInfo(width=w, height=h, K=K, dist=np.zeros(5), base_T_camera=T)
+        return camera_info_from_params(self.params)
 
     def _renderer(self, width: int, height: int) -> mujoco.Renderer:
         if not self.render_enabled:
