@@ -123,3 +123,16 @@ def test_bad_goals_raise():
         Goal((0.0, np.nan, 0.0))
     with pytest.raises(ValueError, match="controller"):
         Goal((0.0, 0.0, 0.0), controller="legs")
+
+
+def test_face_location_turns_the_base_in_place_towards_a_point_behind(ctx):
+    from taskprio.missions.behaviours import FaceLocation
+
+    start = ctx.robot.ground_truth_pose()
+    arm0 = ctx.robot.arm_joint_positions()
+    face = FaceLocation("face", ctx, lambda: np.array([-1.0, -1.0]))
+    assert tick_until_done(ctx, face) == Status.SUCCESS
+    pose = ctx.robot.ground_truth_pose()
+    assert abs(np.remainder(pose[2] - np.arctan2(-1.0, -1.0) + np.pi, 2 * np.pi) - np.pi) < 0.05
+    np.testing.assert_allclose(pose[:2], start[:2], atol=1e-9)  # turned in place
+    np.testing.assert_allclose(ctx.robot.arm_joint_positions(), arm0, atol=0.02)

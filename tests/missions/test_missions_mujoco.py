@@ -74,3 +74,25 @@ def test_task_h_is_not_fooled_by_a_distractor_marker(tmp_path):
     assert 9 in s["ignored_marker_ids"]  # it was seen, and ignored
     decoy_final = np.array(s["final_object_positions"]["decoy"])
     np.testing.assert_allclose(decoy_final, decoy.position, atol=0.01)  # never touched
+
+
+def test_task_h_elsewhere_object_behind_the_start_and_place_to_the_side(tmp_path):
+    scenario = load_scenario(mission="H")
+    box = scenario.world.box("box")
+    moved = replace(box, position=(-1.0, 0.9, box.position[2]))  # behind-right of the start
+    world = replace(scenario.world, boxes=(moved,))
+    targets = dict(scenario.targets, known_object_position=(-0.9, 0.8), place=(0.7, 1.2))
+    s = run(replace(scenario, world=world, targets=targets), tmp_path, "elsewhere").summary
+    assert s["success"], s["failure_reason"]
+    assert s["placed_error_m"] < 0.02
+
+
+def test_task_g_elsewhere(tmp_path):
+    scenario = load_scenario(mission="G")
+    box = scenario.world.box("box")
+    moved = replace(box, position=(1.2, -0.6, box.position[2]))
+    world = replace(scenario.world, boxes=(moved,))
+    targets = dict(scenario.targets, known_object_position=(1.2, -0.6), place=(-0.5, 0.6))
+    s = run(replace(scenario, world=world, targets=targets), tmp_path, "g-elsewhere").summary
+    assert s["success"], s["failure_reason"]
+    assert s["placed_error_m"] < 0.02

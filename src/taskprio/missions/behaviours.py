@@ -24,6 +24,7 @@ from .context import Goal, MissionContext, MotionState, SubtaskRecord
 __all__ = [
     "AdjustEE",
     "AtLocation",
+    "FaceLocation",
     "GetLocation",
     "GoToLocation",
     "MissionBehaviour",
@@ -404,6 +405,54 @@ class TurnArm(MissionBehaviour):
             ctx.halt()
             return self.failure(f"timed out with q1 error {err:.3f} rad")
         ctx.command_arm_only(dq)
+        return Status.RUNNING
+
+
+class FaceLocation(MissionBehaviour):
+    """Turn the base in place towards a world point (``target()``, x-y) with the
+    whole-robot controller: the base heading task, the arm held where it is. SUCCESS when
+    the heading error is below ``tolerance`` rad. Drives to far or rear goals start with it,
+    so that the EE task then pulls the non-holonomic base forwards."""
+
+    moves_robot = True
+
+    def __init__(self, name: str, ctx: MissionContext, target: Callable[[], np.ndarray],
+                 tolerance: float = 0.05, timeout: float | None = None) -> None:
+        super().__init__(name, ctx)
+        self.target = target
+        self.tolerance = tolerance
+        self.timeout = ctx.settings.subtask_timeout_s if timeout is None else timeout
+
+    def initialise(self) -> None:
+        super().initialise()
+        from taskprio import TaskPriority
+        from taskprio.tasks import BaseOrientationTask, JointPositionTask
+
+        s = self.ctx.settings
+        xy = np.asarray(self.target(), dtype=float)[:2]
+        d = xy - self.ctx.base_pose[:2]
+        heading = math.atan2(d[1], d[0]) if float(np.hypot(*d)) > 1e-6 else self.ctx.base_pose[2]
+        self.heading_task = BaseOrientationTask(heading, gain=s.yaw_gain, name="heading")
+        holds = [JointPositionTask(j, float(qj), gain=s.position_gain, name=f"hold {j}")
+                 for j, qj in zip(("q1", "q2", "q3", "q4"), self.ctx.arm_q, strict=True)]
+        self.controller = TaskPriority(self.ctx.whole,
+                                       [*self.ctx.joint_limits(), self.heading_task, *holds],
+                                       damping=s.damping, damping_region=s.damping_region,
+                                       max_velocity=np.array(s.max_velocity))
+
+    def update(self) -> Status:
+        ctx = self.ctx
+        zeta = self.controller.step(ctx.q)
+        zeta[0] = 0.0  # in place: the heading task alone asks for no forward motion
+        err = abs(float(self.controller.last.error_of("heading")[0]))
+        self.final_error = err
+        if err < self.tolerance:
+            ctx.halt()
+            return Status.SUCCESS
+        if ctx.time - self.start_time > self.timeout:
+            ctx.halt()
+            return self.failure(f"timed out with heading error {err:.3f} rad")
+        ctx.command_whole(zeta)
         return Status.RUNNING
 
 

@@ -11,6 +11,7 @@ from py_trees.behaviours import SetBlackboardVariable
 
 from .behaviours import (
     AdjustEE,
+    FaceLocation,
     GetLocation,
     GoToLocation,
     ObstacleAvoidance,
@@ -161,11 +162,13 @@ def transport_and_return(ctx: MissionContext) -> list[py_trees.behaviour.Behavio
     w = ctx.scenario.world
     start_ee = ctx.whole.ee_position(np.array([*w.start_pose, *ctx.scenario.home_arm]))
     return [
+        FaceLocation("Face place location", ctx, lambda: place),
         *move(ctx, "Go to place vicinity", lambda: vicinity(ctx, place, up), "whole"),
         *move(ctx, "Move to place offset", lambda: np.array([*place, up]), "whole"),
         *move(ctx, "Move down to place", lambda: np.array([*place, down]), "whole"),
         PlaceObject("Place_Object", ctx),
         *move(ctx, "Move up from place", lambda: np.array([*place, up]), "whole"),
+        FaceLocation("Face start", ctx, lambda: start_ee),
         *move(ctx, "Return to start", lambda: start_ee, "whole"),
     ]
 
@@ -179,6 +182,7 @@ def task_g(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     up = top[2] - t["clearance"]
     return Seq("Task G", memory=True, children=[
         AdjustEE("Adjust_EE", ctx),
+        FaceLocation("Face pick location", ctx, lambda: known),
         *move(ctx, "Go to pick vicinity", lambda: vicinity(ctx, known, up), "whole"),
         SetGoal("Set precise pick location", ctx,
                 lambda: Goal(tuple(top - [0, 0, t["clearance"]]), label="above object")),
@@ -267,6 +271,7 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     front_q1 = float(ctx.scenario.home_arm[0])
     return Seq("Task H", memory=True, children=[
         AdjustEE("Adjust_EE", ctx),
+        FaceLocation("Face approximate location", ctx, lambda: known),
         SetGoal("Set approximate location", ctx, facing(known, 1.0, view_height)),
         GoToLocation("Go near approximate location", ctx),
         AdjustEE("Arm out of camera view", ctx),
@@ -290,6 +295,7 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         obstacle_off("Obstacle avoidance off"),
         *platform_steps(ctx),
         AdjustEE("Arm home for driving", ctx),
+        FaceLocation("Face place location", ctx, lambda: place),
         SetGoal("Set place vicinity", ctx, facing(place, 0.45, view_height)),
         GoToLocation("Go to place vicinity", ctx),
         TurnArm("Turn to platform (retrieve)", ctx, platform_q1(ctx)),
@@ -304,6 +310,7 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         PlaceObject("Place_Object", ctx),
         *move(ctx, "Move up from place", lambda: np.array([*place, up]), "whole"),
         # Still guarded: the base must not sweep into the object it just placed.
+        FaceLocation("Face start", ctx, lambda: home_ee),
         *move(ctx, "Return to start", lambda: home_ee, "whole"),
         obstacle_off("Obstacle avoidance off (place)"),
     ])
