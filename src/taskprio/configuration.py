@@ -22,11 +22,13 @@ class Configuration:
             ``ValueError`` naming the problem.
     """
 
-    __slots__ = ("_jacobian", "_points", "_position", "_yaw", "q", "robot")
+    __slots__ = ("_jacobian", "_points", "_position", "_yaw", "q", "q_list", "robot")
 
     def __init__(self, robot: RobotModel, q: object) -> None:
         self.robot = robot
         self.q = robot.check_configuration(q)
+        #: ``q`` as Python floats (indexing a list is much cheaper than a numpy array).
+        self.q_list: list[float] = self.q.tolist()
         self._position: np.ndarray | None = None
         self._yaw: float | None = None
         self._jacobian: np.ndarray | None = None

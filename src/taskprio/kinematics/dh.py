@@ -189,7 +189,10 @@ class DHChain:
         if frames is None:
             frames = self.joint_frames(joints, base)
         axes, origins, o_n = frames
-        px, py, pz = o_n if point is None else (float(v) for v in point)
+        if point is None:
+            px, py, pz = o_n
+        else:
+            px, py, pz = point.tolist() if isinstance(point, np.ndarray) else point
         columns = []
         for i in range(self.n):
             zx, zy, zz = axes[i]

@@ -29,7 +29,7 @@ def arm_reach(q2: float, q3: float, p: SwiftProParams = SWIFTPRO) -> float:
 
 def arm_ee_position(q: np.ndarray, p: SwiftProParams = SWIFTPRO) -> np.ndarray:
     """Tip of the suction cup in frame ``A``, eq. (5)-(7), m."""
-    q1, q2, q3 = float(q[0]), float(q[1]), float(q[2])
+    q1, q2, q3 = (q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q])[:3]
     r = arm_reach(q2, q3, p)
     z = p.cup_drop - p.base_height - p.lower_arm * math.cos(q2) - p.upper_arm * math.sin(q3)
     return np.array([r * math.cos(q1), r * math.sin(q1), z])
@@ -41,7 +41,7 @@ def arm_link_positions(q: np.ndarray, p: SwiftProParams = SWIFTPRO) -> np.ndarra
 
     Eq. (41)-(42) of the report print ``L_2`` where the shoulder's ``L_1`` is meant.
     """
-    q1, q2, q3 = float(q[0]), float(q[1]), float(q[2])
+    q1, q2, q3 = (q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q])[:3]
     c1, s1 = math.cos(q1), math.sin(q1)
     radial = [
         0.0,
@@ -68,7 +68,7 @@ def arm_ee_jacobian(q: np.ndarray, p: SwiftProParams = SWIFTPRO) -> np.ndarray:
     only ``q1 + q4`` turns it about z. (Eq. 9's rows ``[0 0 -1 0]`` and ``[0 -1 0 0]`` are
     the rotation rates of the links, not of the cup.)
     """
-    q1, q2, q3 = float(q[0]), float(q[1]), float(q[2])
+    q1, q2, q3 = (q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q])[:3]
     c1, s1 = math.cos(q1), math.sin(q1)
     r = arm_reach(q2, q3, p)
     dr2 = -p.lower_arm * math.cos(q2)

@@ -68,7 +68,7 @@ class TurtlebotSwiftPro(RobotModel):
     # -------------------------------------------------------------- kinematics
     def ee_position(self, q: np.ndarray) -> np.ndarray:
         """Cup tip in the world, eq. (10)-(12), m."""
-        x, y, th, q1, q2, q3 = (float(v) for v in q[:6])
+        x, y, th, q1, q2, q3 = _floats(q, 6)
         arm = self.params.arm
         reach = (
             arm.upper_arm * math.cos(q3)
@@ -91,12 +91,13 @@ class TurtlebotSwiftPro(RobotModel):
 
     def ee_yaw(self, q: np.ndarray) -> float:
         """``theta + mount_yaw + q1 + q4`` (``theta - pi/2 + q1 + q4``), rad, not wrapped."""
-        return float(q[2]) + self.params.arm_mount_yaw + float(q[3]) + float(q[6])
+        _, _, th, q1, _, _, q4 = _floats(q, 7)
+        return th + self.params.arm_mount_yaw + q1 + q4
 
     def link_positions(self, q: np.ndarray) -> np.ndarray:
         """World points, 6 x 3: base centre (floor), arm base, shoulder, elbow, wrist, cup tip
         (appendix A, eq. 30-46)."""
-        x, y, th = float(q[0]), float(q[1]), float(q[2])
+        x, y, th = _floats(q, 3)
         arm_points = arm_link_positions(q[3:7], self.params.arm)
         pts = [np.array([x, y, 0.0])]
         pts += [self._arm_to_world(x, y, th, p) for p in arm_points]
@@ -110,7 +111,7 @@ class TurtlebotSwiftPro(RobotModel):
         :func:`~taskprio.kinematics.swiftpro.arm_ee_jacobian`) rotated into the world by the
         arm frame's yaw ``theta - pi/2``. Written on floats: this is the controller's hot path.
         """
-        x, y, th, q1, q2, q3 = (float(v) for v in q[:6])
+        x, y, th, q1, q2, q3 = _floats(q, 6)
         arm = self.params.arm
         c1, s1 = math.cos(q1), math.sin(q1)
         reach = (
@@ -155,7 +156,8 @@ class TurtlebotSwiftPro(RobotModel):
         if point == "ee":
             return self.ee_position(q)
         if point == "base":
-            return np.array([float(q[0]), float(q[1]), 0.0])
+            x, y = _floats(q, 2)
+            return np.array([x, y, 0.0])
         return self.arm_frame(q)[:3, 3]
 
     def point_jacobian(self, q: np.ndarray, point: str) -> np.ndarray:
@@ -163,7 +165,7 @@ class TurtlebotSwiftPro(RobotModel):
         ``"arm_base"``; base columns from Algorithm 1."""
         if point == "ee":
             return self.jacobian(q)[:3]
-        x, y, th = float(q[0]), float(q[1]), float(q[2])
+        x, y, th = _floats(q, 3)
         if point == "base":
             # Algorithm 1 at the base centre: the revolute column vanishes (the point is on
             # the yaw axis) and the prismatic one is the heading; tests check it equals the
@@ -217,6 +219,11 @@ class TurtlebotSwiftPro(RobotModel):
                 -p.arm_mount_height + a[2],
             ]
         )
+
+
+def _floats(q: np.ndarray, n: int) -> list[float]:
+    """The first ``n`` entries of ``q`` as Python floats (one conversion, not n)."""
+    return (q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q])[:n]
 
 
 def _translation(x: float, y: float) -> list[list[float]]:

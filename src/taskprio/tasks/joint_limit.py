@@ -99,7 +99,7 @@ class JointLimitTask(Task):
 
     def compute_activation(self, configuration: Configuration) -> float:
         iq, _, lower, upper = self._resolve(configuration)
-        q = float(configuration.q[iq])
+        q = configuration.q_list[iq]
         a = self.activation
         if a == 0.0:
             if q >= upper - self.alpha:
