@@ -6,6 +6,7 @@
                           [--video] [--quiet]
     taskprio plot RUN_DIR [--out DIR]
     taskprio scenario NAME            # print the default scenario file of a mission
+    taskprio mjcf NAME --out DIR      # the MuJoCo model of a mission's world (or --empty)
     taskprio bench [--json FILE]      # time one controller step (Task H hierarchy)
 
 Exit status: 0 on success, 1 when a mission fails, 2 on bad input (a bad scenario file,
@@ -51,6 +52,13 @@ def _parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("scenario", help="print the default scenario file of a mission")
     s.add_argument("name", help=f"mission: {', '.join(MISSIONS)}")
+
+    x = sub.add_parser("mjcf", help="write the MuJoCo model (MJCF + textures) of a mission's "
+                                    "world, to open in MuJoCo's viewer")
+    x.add_argument("name", nargs="?", help=f"mission: {', '.join(MISSIONS)}")
+    x.add_argument("--scenario", type=Path, help="scenario TOML file (default: the report's)")
+    x.add_argument("--empty", action="store_true", help="the robot alone in an empty world")
+    x.add_argument("--out", type=Path, required=True, help="folder to write into")
 
     b = sub.add_parser("bench", help="time one controller step against textbook Algorithm 2")
     b.add_argument("--json", type=Path, help="write the figures to this JSON file")
@@ -112,6 +120,29 @@ def _scenario(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _mjcf(args: argparse.Namespace) -> int:
+    from taskprio.missions import ScenarioError, load_scenario
+    from taskprio.sim.mujoco.model import write_mjcf
+    from taskprio.sim.world import World
+
+    if args.empty:
+        world, name = World(), "turtlebot_swiftpro"
+    elif args.name is None and args.scenario is None:
+        print("taskprio: error: give a mission NAME, --scenario FILE or --empty",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    else:
+        try:
+            scenario = load_scenario(args.scenario, mission=args.name)
+        except ScenarioError as exc:
+            print(f"taskprio: error: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        world, name = scenario.world, f"world_{scenario.name.replace('*', 'star')}"
+    path = write_mjcf(world, args.out, name)
+    print(path)
+    return EXIT_OK
+
+
 def _bench(args: argparse.Namespace) -> int:
     from taskprio.benchmark import main as bench_main
 
@@ -126,7 +157,7 @@ def main(argv: list[str] | None = None) -> int:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # argparse: --help is 0, a usage error is 2
         return int(exc.code or 0)
-    handler = {"mission": _mission, "plot": _plot, "scenario": _scenario,
+    handler = {"mission": _mission, "plot": _plot, "scenario": _scenario, "mjcf": _mjcf,
                "bench": _bench}[args.command]
     return handler(args)
 

@@ -73,3 +73,28 @@ def test_bad_start_arm_raises_value_error() -> None:
 def test_bad_timestep_raises_value_error() -> None:
     with pytest.raises(ValueError, match="timestep"):
         MujocoSim(World(), timestep=0.0, render=False)
+
+
+def test_shipped_mjcf_matches_the_generator_and_loads(tmp_path) -> None:
+    import mujoco
+
+    from taskprio.sim.mujoco.model import SHIPPED_MODEL, write_mjcf
+
+    shipped = SHIPPED_MODEL.read_text()
+    fresh = write_mjcf(World(), tmp_path, "fresh").read_text()
+    body = shipped.split("-->", 1)[1] if shipped.lstrip().startswith("<!--") else shipped
+    assert body.strip() == fresh.strip(), (
+        "regenerate with: taskprio mjcf --empty --out src/taskprio/sim/mujoco/assets")
+    model = mujoco.MjModel.from_xml_path(str(SHIPPED_MODEL))
+    assert model.nu >= 6  # two wheels and the arm joints are actuated
+
+
+def test_mission_world_mjcf_is_written_with_its_textures(tmp_path) -> None:
+    import mujoco
+
+    from taskprio.cli import main
+
+    assert main(["mjcf", "H", "--out", str(tmp_path)]) == 0
+    path = tmp_path / "world_H.xml"
+    assert path.exists() and any(tmp_path.glob("*.png"))
+    mujoco.MjModel.from_xml_path(str(path))

@@ -35,6 +35,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import cv2
 import mujoco
@@ -45,7 +46,14 @@ from taskprio.robots.params import TurtlebotParams
 from taskprio.sim.mujoco.frames import ned_to_mj, quat_yaw_mj, yaw_ned_to_mj
 from taskprio.sim.world import Box, World
 
-__all__ = ["ModelSettings", "build_mjcf", "marker_face_image", "wheel_penetration"]
+__all__ = [
+    "SHIPPED_MODEL",
+    "ModelSettings",
+    "build_mjcf",
+    "marker_face_image",
+    "wheel_penetration",
+    "write_mjcf",
+]
 
 _FLOOR, _BODY, _BOX, _STATIC = 1, 4, 8, 16
 #: Mass of each wheel (with its share of the suspension), kg.
@@ -516,3 +524,28 @@ def _build(
 </mujoco>
 """
     return xml, assets
+
+
+#: The robot in an empty world, shipped with the package (kept equal to the generator).
+SHIPPED_MODEL = Path(__file__).parent / "assets" / "turtlebot_swiftpro.xml"
+
+
+def write_mjcf(world: World, folder: str | Path, name: str = "world",
+               params: TurtlebotParams | None = None,
+               settings: ModelSettings | None = None) -> Path:
+    """Write the MJCF of ``world`` and its textures into ``folder`` (created), so that the
+    scene opens in MuJoCo's own viewer (``python -m mujoco.viewer --mjcf FILE``).
+
+    Returns:
+        The path of ``<name>.xml``.
+    """
+    from taskprio.robots.params import TURTLEBOT
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    xml, assets = build_mjcf(world, params or TURTLEBOT, settings)
+    for filename, data in assets.items():
+        (folder / filename).write_bytes(data)
+    path = folder / f"{name}.xml"
+    path.write_text(xml)
+    return path
