@@ -34,9 +34,9 @@ $(STAMP): pyproject.toml
 
 setup: system-deps $(STAMP)
 
-# The main job, headless: mission H in MuJoCo; the run folder is printed at the end.
+# The main job, headless: mission H in MuJoCo, with a video; the run folder is printed.
 demo: setup
-	$(VENV)/bin/taskprio mission H --sim mujoco --out runs/demo
+	$(VENV)/bin/taskprio mission H --sim mujoco --out runs/demo --video
 
 lint: setup
 	$(VENV)/bin/ruff check src tests benchmarks
