@@ -64,6 +64,22 @@ class MissionBehaviour(py_trees.behaviour.Behaviour):
         if self.records_subtask:
             self.ctx.say(f"{self.name} ...")
 
+    def motion_timeout(self, timeout: float | None) -> float:
+        """``timeout`` (simulated s), or the scenario's sub-task timeout when ``None``."""
+        return self.ctx.settings.subtask_timeout_s if timeout is None else timeout
+
+    def settle(self, converged: bool, describe: Callable[[], str]) -> Status | None:
+        """How a motion ends: SUCCESS (robot halted) once ``converged``, FAILURE (halted,
+        with ``describe()`` in the reason) after ``self.timeout`` simulated seconds, else
+        ``None`` (keep going)."""
+        if converged:
+            self.ctx.halt()
+            return Status.SUCCESS
+        if self.ctx.time - self.start_time > self.timeout:
+            self.ctx.halt()
+            return self.failure(f"timed out after {self.timeout:.0f} s with {describe()}")
+        return None
+
     def failure(self, reason: str) -> Status:
         """Fail with ``reason`` (blackboard, log, summary)."""
         self.reason = reason
@@ -105,7 +121,7 @@ class GoToLocation(MissionBehaviour):
         super().__init__(name, ctx)
         self.goal_key = goal_key
         self.blackboard.register_key(goal_key, access=Access.READ)
-        self.timeout = ctx.settings.subtask_timeout_s if timeout is None else timeout
+        self.timeout = self.motion_timeout(timeout)
         self.tolerance = ctx.settings.tolerance if tolerance is None else tolerance
         self.goal: Goal | None = None
         self.state: MotionState | None = None
@@ -135,22 +151,21 @@ class GoToLocation(MissionBehaviour):
         state.position_error = float(np.linalg.norm(err[:3]))
         state.yaw_error = float(abs(err[3])) if err.shape[0] == 4 else 0.0
         self.final_error = state.position_error
-        if self.obstacle_distance() is not None:
-            ctx.min_obstacle_distance = min(ctx.min_obstacle_distance, self.obstacle_distance())
-        tol = self.goal_tolerance
-        if state.position_error < tol and state.yaw_error < tol:
-            ctx.halt()
-            return Status.SUCCESS
-        if ctx.time - self.start_time > self.timeout:
-            ctx.halt()
+        distance = self.obstacle_distance()
+        if distance is not None:
+            ctx.min_obstacle_distance = min(ctx.min_obstacle_distance, distance)
+
+        def describe() -> str:
             what = f"position error {state.position_error:.3f} m"
             if goal.yaw is not None:
                 what += f", yaw error {state.yaw_error:.3f} rad"
             active = [n for n, a in zip(controller.last.names, controller.last.activations,
                                         strict=True) if a != 0 and n.startswith("JointLimit")]
-            hint = f"; joint limits active: {', '.join(active)}" if active else ""
-            return self.failure(f"timed out after {self.timeout:.0f} s with {what}{hint}")
-        return Status.RUNNING
+            return what + (f"; joint limits active: {', '.join(active)}" if active else "")
+
+        tol = self.goal_tolerance
+        done = self.settle(state.position_error < tol and state.yaw_error < tol, describe)
+        return Status.RUNNING if done is None else done
 
     def obstacle_distance(self) -> float | None:
         """Distance of the base from the obstacle of task H, if there is one."""
@@ -375,7 +390,7 @@ class TurnArm(MissionBehaviour):
                  timeout: float | None = None) -> None:
         super().__init__(name, ctx)
         self.q1_target = q1_target
-        self.timeout = ctx.settings.subtask_timeout_s if timeout is None else timeout
+        self.timeout = self.motion_timeout(timeout)
 
     def initialise(self) -> None:
         super().initialise()
@@ -398,14 +413,11 @@ class TurnArm(MissionBehaviour):
         dq = self.controller.step(ctx.arm_q)
         err = abs(float(self.controller.last.error_of("q1")[0]))
         self.final_error = err
-        if err < ctx.settings.tolerance:
-            ctx.halt()
-            return Status.SUCCESS
-        if ctx.time - self.start_time > self.timeout:
-            ctx.halt()
-            return self.failure(f"timed out with q1 error {err:.3f} rad")
-        ctx.command_arm_only(dq)
-        return Status.RUNNING
+        done = self.settle(err < ctx.settings.tolerance, lambda: f"q1 error {err:.3f} rad")
+        if done is None:
+            ctx.command_arm_only(dq)
+            return Status.RUNNING
+        return done
 
 
 class FaceLocation(MissionBehaviour):
@@ -421,7 +433,7 @@ class FaceLocation(MissionBehaviour):
         super().__init__(name, ctx)
         self.target = target
         self.tolerance = tolerance
-        self.timeout = ctx.settings.subtask_timeout_s if timeout is None else timeout
+        self.timeout = self.motion_timeout(timeout)
 
     def initialise(self) -> None:
         super().initialise()
@@ -446,14 +458,11 @@ class FaceLocation(MissionBehaviour):
         zeta[0] = 0.0  # in place: the heading task alone asks for no forward motion
         err = abs(float(self.controller.last.error_of("heading")[0]))
         self.final_error = err
-        if err < self.tolerance:
-            ctx.halt()
-            return Status.SUCCESS
-        if ctx.time - self.start_time > self.timeout:
-            ctx.halt()
-            return self.failure(f"timed out with heading error {err:.3f} rad")
-        ctx.command_whole(zeta)
-        return Status.RUNNING
+        done = self.settle(err < self.tolerance, lambda: f"heading error {err:.3f} rad")
+        if done is None:
+            ctx.command_whole(zeta)
+            return Status.RUNNING
+        return done
 
 
 class SimTimeout(py_trees.decorators.Decorator):

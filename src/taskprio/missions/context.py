@@ -121,14 +121,10 @@ class MissionContext:
     motion: MotionState | None = None
     subtasks: list[SubtaskRecord] = field(default_factory=list)
     failure_reason: str = ""
-    events: list[tuple[float, str]] = field(default_factory=list)
     last_zeta: np.ndarray = field(default_factory=lambda: np.zeros(6))
     min_obstacle_distance: float = math.inf
     #: Mission-specific entries for ``summary.json`` (e.g. ``detection_error_m``).
     extra_summary: dict[str, object] = field(default_factory=dict)
-    #: Task H: images searched, the last detection (time, id, world pose, range), and the
-    #: estimated top centre of the object.
-    detections_seen: int = 0
     #: Where events go besides the display (the runner logs them), ``f(time, text)``.
     event_sink: Callable[[float, str], None] | None = None
     #: Where detections go (the runner logs them), ``f(time, marker_id, world_T_marker,
@@ -136,8 +132,6 @@ class MissionContext:
     detection_sink: Callable[[float, int, np.ndarray, float], None] | None = None
     #: Names of the objects the cup picked, in order.
     picked: list[str] = field(default_factory=list)
-    last_detection: tuple[float, int, np.ndarray, float] | None = None
-    object_top_estimate: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         params = self.robot.params
@@ -274,8 +268,7 @@ class MissionContext:
 
     # ------------------------------------------------------------- reporting
     def say(self, text: str) -> None:
-        """Record a mission event (log, progress display)."""
-        self.events.append((self.time, text))
+        """Report a mission event (log, progress display)."""
         if self.event_sink is not None:
             self.event_sink(self.time, text)
         if self.out is not None:

@@ -75,7 +75,6 @@ class DetectArUco(MissionBehaviour):
                 ignored = ctx.extra_summary.setdefault("ignored_marker_ids", [])
                 if marker_id not in ignored:
                     ignored.append(marker_id)
-        ctx.detections_seen += 1
         if ctx.detection_sink is not None:
             for d in detections:
                 ctx.detection_sink(ctx.time, d.marker_id,
@@ -88,7 +87,6 @@ class DetectArUco(MissionBehaviour):
         pose = marker_in_world(best, self.detector.camera, ctx.base_pose)
         self.blackboard.marker_pose = pose
         self.blackboard.marker_detected = True
-        ctx.last_detection = (ctx.time, best.marker_id, pose, best.distance)
         ctx.say(f"{self.name}: marker {best.marker_id} at {np.round(pose[:3, 3], 3).tolist()} "
                 f"({best.distance:.2f} m away)")
         return Status.SUCCESS
@@ -128,7 +126,6 @@ class ArUcoOffset(MissionBehaviour):
         self.blackboard.object_top = top
         self.blackboard.goal = Goal(tuple(top - [0.0, 0.0, self.clearance]), label="above")
         ctx = self.ctx
-        ctx.object_top_estimate = top
         if ctx.robot.is_simulated:  # evaluation only: compare with the simulator's truth
             name = ctx.scenario.targets["object"]
             true_top = ctx.robot.object_position(name) - [0.0, 0.0, self.size[2] / 2]

@@ -55,7 +55,17 @@ def scale_velocity(zeta: np.ndarray, max_velocity: np.ndarray) -> tuple[np.ndarr
     Returns:
         ``(scaled zeta, s)``.
     """
-    s = max(abs(z) / m for z, m in zip(zeta.tolist(), max_velocity.tolist(), strict=True))
+    return _scale(zeta, (1.0 / np.asarray(max_velocity, dtype=float)).tolist())
+
+
+def _scale(zeta: np.ndarray, inv_max: list[float]) -> tuple[np.ndarray, float]:
+    """:func:`scale_velocity` with the limits given as their inverses (Python floats):
+    the form the controller step precomputes."""
+    s = 0.0
+    for z_i, inv_i in zip(zeta.tolist(), inv_max, strict=True):
+        r = abs(z_i) * inv_i
+        if r > s:
+            s = r
     if s > 1.0:
         return zeta / s, s
     return zeta, 1.0
@@ -233,15 +243,7 @@ class TaskPriority:
             zeta = dls @ xdot if P is None else zeta + dls @ (xdot - J @ zeta)
             if pinv is not None:
                 pending = (pinv, Jbar)
-        s = 0.0  # Algorithm 3 on floats: s = max |zeta_i| / zeta_max_i
-        for z_i, inv_i in zip(zeta.tolist(), self._inv_max_velocity, strict=True):
-            r = abs(z_i) * inv_i
-            if r > s:
-                s = r
-        if s > 1.0:
-            zeta = zeta / s
-        else:
-            s = 1.0
+        zeta, s = _scale(zeta, self._inv_max_velocity)  # Algorithm 3
         if not math.isfinite(zeta.sum()):  # cannot happen with validated inputs; never send NaN
             raise FloatingPointError(f"task-priority solution is not finite: {zeta.tolist()}")
         self.last = StepRecord(

@@ -13,7 +13,7 @@ from taskprio.tasks.joint_position import JointPositionTask
 from taskprio.tasks.obstacle import ObstacleTask
 from taskprio.tasks.orientation import OrientationTask
 from taskprio.tasks.position import PositionTask
-from taskprio.tasks.task import Task
+from taskprio.tasks.task import TargetTask, Task
 
 JointLimit = JointLimitTask
 Obstacle = ObstacleTask
@@ -28,5 +28,6 @@ __all__ = [
     "ObstacleTask",
     "OrientationTask",
     "PositionTask",
+    "TargetTask",
     "Task",
 ]

@@ -6,12 +6,12 @@ import numpy as np
 
 from taskprio.configuration import Configuration
 from taskprio.kinematics.unicycle import wrap_angle
-from taskprio.tasks.task import Task
+from taskprio.tasks.task import TargetTask
 
 __all__ = ["BaseOrientationTask"]
 
 
-class BaseOrientationTask(Task):
+class BaseOrientationTask(TargetTask):
     """Turn the base to heading ``target`` (rad, world yaw about z down).
 
     Error ``wrap(theta_d - theta)``; Jacobian ``[0, 1, 0, 0, 0, 0]`` (the yaw rate ``w``).
@@ -19,25 +19,8 @@ class BaseOrientationTask(Task):
     """
 
     dim = 1
-
-    def __init__(
-        self,
-        target: float,
-        gain: float | np.ndarray = 1.0,
-        feedforward: np.ndarray | None = None,
-        name: str | None = None,
-    ) -> None:
-        super().__init__(gain, feedforward, name)
-        self.target = target
-
-    @property
-    def target(self) -> float:
-        """Desired heading, rad."""
-        return self._target
-
-    @target.setter
-    def target(self, value: float) -> None:
-        self._target = self._scalar("target heading", value)
+    target_size = 0
+    target_label = "target heading"
 
     def compute_error(self, configuration: Configuration) -> np.ndarray:
         self._require_base(configuration)

@@ -6,14 +6,14 @@ import numpy as np
 
 from taskprio.configuration import Configuration
 from taskprio.kinematics.unicycle import wrap_angle
-from taskprio.tasks.task import Task
+from taskprio.tasks.task import TargetTask
 
 __all__ = ["ConfigurationTask"]
 
 _ROWS = [0, 1, 2, 5]
 
 
-class ConfigurationTask(Task):
+class ConfigurationTask(TargetTask):
     """Drive the cup to ``target = [x, y, z, yaw]`` (m, m, m, rad).
 
     Rows: the three linear rows and the angular-z row of the cup Jacobian (the cup stays
@@ -22,25 +22,8 @@ class ConfigurationTask(Task):
     """
 
     dim = 4
-
-    def __init__(
-        self,
-        target: np.ndarray,
-        gain: float | np.ndarray = 1.0,
-        feedforward: np.ndarray | None = None,
-        name: str | None = None,
-    ) -> None:
-        super().__init__(gain, feedforward, name)
-        self.target = target  # type: ignore[assignment]
-
-    @property
-    def target(self) -> np.ndarray:
-        """Desired ``[x, y, z, yaw]``."""
-        return self._target
-
-    @target.setter
-    def target(self, value: np.ndarray) -> None:
-        self._target = self._vector("target [x, y, z, yaw]", value)
+    target_size = 4
+    target_label = "target [x, y, z, yaw]"
 
     def compute_error(self, configuration: Configuration) -> np.ndarray:
         e = np.empty(4)

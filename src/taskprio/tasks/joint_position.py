@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 from taskprio.configuration import Configuration
-from taskprio.tasks.task import Task
+from taskprio.tasks.task import TargetTask
 
 __all__ = ["JointPositionTask"]
 
 
-class JointPositionTask(Task):
+class JointPositionTask(TargetTask):
     """Drive arm joint ``joint`` (name ``"q1".."q4"`` or index 0..3) to ``target`` (rad).
 
     Error ``target - q_i``; the Jacobian is a single 1 in the joint's column of ``zeta``.
@@ -26,23 +26,13 @@ class JointPositionTask(Task):
         feedforward: np.ndarray | None = None,
         name: str | None = None,
     ) -> None:
-        super().__init__(gain, feedforward, name or f"JointPosition[{joint}]")
         self.joint = joint
-        self.target = target
-
-    @property
-    def target(self) -> float:
-        """Desired joint angle, rad."""
-        return self._target
-
-    @target.setter
-    def target(self, value: float) -> None:
-        self._target = self._scalar("target", value)
+        super().__init__(target, gain, feedforward, name or f"JointPosition[{joint}]")
 
     def compute_error(self, configuration: Configuration) -> np.ndarray:
         robot = configuration.robot
         i = robot.arm_q_index[robot.joint_index(self.joint)]
-        return np.array([self._target - configuration.q[i]])
+        return np.array([self._target - configuration.q_list[i]])
 
     def compute_jacobian(self, configuration: Configuration) -> np.ndarray:
         robot = configuration.robot

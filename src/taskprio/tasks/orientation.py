@@ -6,12 +6,12 @@ import numpy as np
 
 from taskprio.configuration import Configuration
 from taskprio.kinematics.unicycle import wrap_angle
-from taskprio.tasks.task import Task
+from taskprio.tasks.task import TargetTask
 
 __all__ = ["OrientationTask"]
 
 
-class OrientationTask(Task):
+class OrientationTask(TargetTask):
     """Turn the cup to ``target_yaw`` (rad, about the reference z axis, down).
 
     The Swift Pro keeps the cup vertical, so its orientation is a yaw alone; the report's
@@ -20,6 +20,8 @@ class OrientationTask(Task):
     """
 
     dim = 1
+    target_size = 0
+    target_label = "target yaw"
 
     def __init__(
         self,
@@ -28,17 +30,7 @@ class OrientationTask(Task):
         feedforward: np.ndarray | None = None,
         name: str | None = None,
     ) -> None:
-        super().__init__(gain, feedforward, name)
-        self.target = target_yaw
-
-    @property
-    def target(self) -> float:
-        """Desired cup yaw, rad."""
-        return self._target
-
-    @target.setter
-    def target(self, value: float) -> None:
-        self._target = self._scalar("target yaw", value)
+        super().__init__(target_yaw, gain, feedforward, name)
 
     def compute_error(self, configuration: Configuration) -> np.ndarray:
         return np.array([wrap_angle(self._target - configuration.ee_yaw)])

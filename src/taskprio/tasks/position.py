@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 
 from taskprio.configuration import Configuration
-from taskprio.tasks.task import Task
+from taskprio.tasks.task import TargetTask
 
 __all__ = ["PositionTask"]
 
 
-class PositionTask(Task):
+class PositionTask(TargetTask):
     """Drive the cup tip to ``target`` (m, the robot's reference frame: world NED for the
     whole robot, arm frame for the arm alone). Error ``target - p``, Jacobian ``J_v`` (3 rows).
 
@@ -25,25 +25,7 @@ class PositionTask(Task):
     """
 
     dim = 3
-
-    def __init__(
-        self,
-        target: np.ndarray,
-        gain: float | np.ndarray = 1.0,
-        feedforward: np.ndarray | None = None,
-        name: str | None = None,
-    ) -> None:
-        super().__init__(gain, feedforward, name)
-        self.target = target  # type: ignore[assignment]
-
-    @property
-    def target(self) -> np.ndarray:
-        """Desired cup position, m."""
-        return self._target
-
-    @target.setter
-    def target(self, value: np.ndarray) -> None:
-        self._target = self._vector("target", value)
+    target_size = 3
 
     def compute_error(self, configuration: Configuration) -> np.ndarray:
         return self._target - configuration.ee_position

@@ -9,7 +9,7 @@ import numpy as np
 
 from taskprio.configuration import Configuration
 
-__all__ = ["Task"]
+__all__ = ["TargetTask", "Task"]
 
 
 class Task(ABC):
@@ -120,3 +120,32 @@ class Task(ABC):
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r})"
+
+
+class TargetTask(Task):
+    """An equality task that tracks a target; ``target`` is checked on every assignment,
+    so a mission can move it at run time (a NaN or a wrong size raises ``ValueError``).
+
+    Subclasses set :attr:`target_size` (0 for a scalar target) and :attr:`target_label`
+    (how error messages name the target).
+    """
+
+    target_size: int = 0
+    target_label: str = "target"
+
+    def __init__(self, target: float | np.ndarray, gain: float | np.ndarray = 1.0,
+                 feedforward: np.ndarray | None = None, name: str | None = None) -> None:
+        super().__init__(gain, feedforward, name)
+        self.target = target
+
+    @property
+    def target(self):  # type: ignore[no-untyped-def]
+        """The desired value of the task variable (its units: see the task)."""
+        return self._target
+
+    @target.setter
+    def target(self, value: float | np.ndarray) -> None:
+        if self.target_size == 0:
+            self._target = self._scalar(self.target_label, value)
+        else:
+            self._target = self._vector(self.target_label, value, self.target_size)
