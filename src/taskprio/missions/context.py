@@ -27,7 +27,7 @@ from taskprio.tasks import (
     Task,
 )
 
-from .scenario import Scenario
+from .scenario import ControllerSettings, Scenario
 
 __all__ = ["Goal", "MissionContext", "SubtaskRecord"]
 
@@ -150,7 +150,7 @@ class MissionContext:
         return self.robot.time
 
     @property
-    def settings(self):  # type: ignore[no-untyped-def]
+    def settings(self) -> ControllerSettings:
         """The scenario's :class:`~taskprio.missions.scenario.ControllerSettings`."""
         return self.scenario.controller
 

@@ -62,7 +62,7 @@ def _box(ctx: MissionContext):  # type: ignore[no-untyped-def]
     return ctx.scenario.world.box(ctx.scenario.targets["object"])
 
 
-def _goal_at(ctx: MissionContext, label: str, point: Callable[[], np.ndarray],
+def _goal_at(label: str, point: Callable[[], np.ndarray],
              controller: str) -> Callable[[], Goal]:
     return lambda: Goal(tuple(point()), controller=controller, label=label)
 
@@ -70,7 +70,7 @@ def _goal_at(ctx: MissionContext, label: str, point: Callable[[], np.ndarray],
 def move(ctx: MissionContext, name: str, point: Callable[[], np.ndarray],
          controller: str = "arm") -> list[py_trees.behaviour.Behaviour]:
     """SetGoal + GoToLocation, the building block of the pick and place trees."""
-    return [SetGoal(f"Set goal: {name}", ctx, _goal_at(ctx, name, point, controller)),
+    return [SetGoal(f"Set goal: {name}", ctx, _goal_at(name, point, controller)),
             GoToLocation(name, ctx)]
 
 
