@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+from taskprio.interface import CameraInfo
 from taskprio.perception import (
     MarkerDetection,
     MarkerDetector,
@@ -29,7 +30,6 @@ from taskprio.perception.synthetic import (
     render_markers,
 )
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
-from taskprio.sim.interface import CameraInfo
 
 CAM = camera_info_from_params()
 SIZE = 0.05  # m, black square of the markers on the 6 cm boxes

@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
+from taskprio.interface import CommandError
 from taskprio.kinematics.unicycle import integrate_unicycle
-from taskprio.sim.interface import CommandError
 from taskprio.sim.world import Box, Wall, World
 
 mujoco_sim = pytest.importorskip("taskprio.sim.mujoco")

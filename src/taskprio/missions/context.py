@@ -1,6 +1,6 @@
 """What every behaviour of a mission shares: the robot, the state estimate, the controllers.
 
-Behaviours talk to the robot only through :class:`~taskprio.sim.interface.RobotInterface`
+Behaviours talk to the robot only through :class:`~taskprio.interface.RobotInterface`
 (via this context) and to the controller through :class:`~taskprio.TaskPriority`.
 """
 
@@ -15,9 +15,9 @@ from typing import TextIO
 import numpy as np
 
 from taskprio import TaskPriority
+from taskprio.interface import RobotInterface
 from taskprio.navigation.dead_reckoning import DeadReckoning
 from taskprio.robots import SwiftPro, TurtlebotSwiftPro
-from taskprio.sim.interface import RobotInterface
 from taskprio.tasks import (
     BaseOrientationTask,
     ConfigurationTask,

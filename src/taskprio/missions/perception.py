@@ -16,8 +16,8 @@ import math
 import numpy as np
 from py_trees.common import Access, Status
 
+from taskprio.interface import NotAvailableError
 from taskprio.perception import MarkerDetector, marker_in_world
-from taskprio.sim.interface import NotAvailableError
 
 from .behaviours import MissionBehaviour
 from .context import Goal, MissionContext

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from taskprio.interface import CameraInfo
 from taskprio.perception.camera import world_T_base
 from taskprio.perception.markers import MARKER_DICTIONARY, aruco_dictionary
-from taskprio.sim.interface import CameraInfo
 
 __all__ = [
     "MarkerDetection",

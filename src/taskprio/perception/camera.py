@@ -32,8 +32,8 @@ import math
 
 import numpy as np
 
+from taskprio.interface import CameraInfo
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
-from taskprio.sim.interface import CameraInfo
 
 __all__ = [
     "base_T_camera_from_params",

@@ -8,7 +8,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["JointLimits", "RobotModel"]
+from taskprio.validation import check_vector
+
+__all__ = ["JointLimits", "RobotModel", "check_vector"]
 
 
 class JointLimits(NamedTuple):
@@ -106,21 +108,3 @@ class RobotModel(ABC):
     def _check_point(self, point: str) -> None:
         if point not in self.points:
             raise ValueError(f"unknown point {point!r}; known points: {list(self.points)}")
-
-
-def check_vector(what: str, value: object, size: int, names: tuple[str, ...] = ()) -> np.ndarray:
-    """Convert ``value`` to a finite float vector of length ``size`` or raise ``ValueError``."""
-    # Fast path of the controller loop: a sum is finite iff every entry is finite.
-    if (type(value) is np.ndarray and value.shape == (size,) and value.dtype == np.float64
-            and math.isfinite(value.sum())):
-        return value
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{what} must be {size} numbers, got {value!r}") from exc
-    if arr.shape != (size,):
-        raise ValueError(f"{what} must have shape ({size},), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        bad = [names[i] if i < len(names) else str(i) for i in np.flatnonzero(~np.isfinite(arr))]
-        raise ValueError(f"{what} has non-finite entries {bad}: {arr.tolist()}")
-    return arr

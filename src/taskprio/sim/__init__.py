@@ -8,7 +8,7 @@ simulator is always available; the MuJoCo one is imported lazily by :func:`make_
 
 from __future__ import annotations
 
-from taskprio.sim.interface import (
+from taskprio.interface import (
     CameraInfo,
     CommandError,
     LaserScan,

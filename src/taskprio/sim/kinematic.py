@@ -1,6 +1,6 @@
 """A fast, deterministic kinematic simulator of the Turtlebot 2 + Swift Pro.
 
-:class:`KinematicSim` implements :class:`~taskprio.sim.interface.RobotInterface` without
+:class:`KinematicSim` implements :class:`~taskprio.interface.RobotInterface` without
 dynamics: the base follows the unicycle model exactly (circular arcs at constant wheel
 speeds), the arm joints integrate their commanded rates and stop at their limits (like the
 real arm's mechanical stops), and the suction cup attaches a box whose top face it touches.
@@ -35,10 +35,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from taskprio.interface import LaserScan, RobotInterface
 from taskprio.kinematics.unicycle import body_velocity, integrate_unicycle, wrap_angle
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 from taskprio.robots.turtlebot_swiftpro import TurtlebotSwiftPro
-from taskprio.sim.interface import LaserScan, RobotInterface
 from taskprio.sim.world import Box, World
 
 __all__ = ["KinematicSim"]
@@ -91,7 +91,7 @@ class KinematicSim(RobotInterface):
         world: the scene and the robot's start state (NED).
         params: robot parameters.
         lidar: whether the robot has a lidar (``lidar_scan`` raises
-            :class:`~taskprio.sim.interface.NotAvailableError` otherwise).
+            :class:`~taskprio.interface.NotAvailableError` otherwise).
         lidar_plane_only: see only objects that cross the lidar height (default: all).
         pick_tolerance: largest vertical gap between the cup tip and a box's top face at
             which the pump picks the box, m.

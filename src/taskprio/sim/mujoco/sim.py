@@ -12,9 +12,9 @@ import math
 import mujoco
 import numpy as np
 
+from taskprio.interface import CameraInfo, LaserScan, RobotInterface
 from taskprio.perception.camera import camera_info_from_params
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
-from taskprio.sim.interface import CameraInfo, LaserScan, RobotInterface
 from taskprio.sim.mujoco.frames import FLIP, mj_to_ned, yaw_mj_to_ned, yaw_ned_to_mj
 from taskprio.sim.mujoco.model import ARM_GROUP, ROBOT_GROUP, ModelSettings, build_mjcf
 from taskprio.sim.world import World
