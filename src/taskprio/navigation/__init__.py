@@ -1,7 +1,50 @@
-"""Navigation: dead reckoning of the base from its wheel encoders."""
+"""Navigation: dead reckoning, scan matching, pose-graph SLAM, occupancy grids, cost maps,
+frontier exploration, OMPL global planning and the DWA local controller.
+
+Pure maths on numpy/scipy, gtsam, OMPL and small-gicp: nothing here knows a simulator,
+ROS or a mission. Each module is usable on its own.
+"""
 
 from __future__ import annotations
 
+from taskprio.navigation.costmap import CostMap
 from taskprio.navigation.dead_reckoning import DeadReckoning
+from taskprio.navigation.dwa import DwaCommand, DwaConfig, DwaStatus, DynamicWindow
+from taskprio.navigation.frontiers import (
+    Frontier,
+    FrontierExplorer,
+    explored_fraction,
+    find_frontiers,
+)
+from taskprio.navigation.occupancy_grid import OccupancyGrid
+from taskprio.navigation.planner import PathPlanner, Plan, PlanStatus, path_blocked
+from taskprio.navigation.pose_graph import PoseGraph, PoseGraphError
+from taskprio.navigation.scan_matching import ScanMatch, ScanMatchError, match_scans, scan_points
+from taskprio.navigation.slam import Keyframe, PoseGraphSlam, SlamConfig
 
-__all__ = ["DeadReckoning"]
+__all__ = [
+    "CostMap",
+    "DeadReckoning",
+    "DwaCommand",
+    "DwaConfig",
+    "DwaStatus",
+    "DynamicWindow",
+    "Frontier",
+    "FrontierExplorer",
+    "Keyframe",
+    "OccupancyGrid",
+    "PathPlanner",
+    "Plan",
+    "PlanStatus",
+    "PoseGraph",
+    "PoseGraphError",
+    "PoseGraphSlam",
+    "ScanMatch",
+    "ScanMatchError",
+    "SlamConfig",
+    "explored_fraction",
+    "find_frontiers",
+    "match_scans",
+    "path_blocked",
+    "scan_points",
+]

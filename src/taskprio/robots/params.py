@@ -72,6 +72,11 @@ class TurtlebotParams:
     #: The spec sheet allows 0.7 m/s and pi rad/s; these leave margin for wheel slip.
     max_linear_velocity: float = 0.5
     max_angular_velocity: float = 1.5
+    #: Acceleration limits of the base for local planning (DWA): forward m/s^2, yaw rad/s^2.
+    #: Close to the Kobuki velocity smoother's defaults (0.3 m/s^2, 3.5 rad/s^2), a little
+    #: more forward so a 0.5 m/s drive still brakes within about 0.3 m.
+    max_linear_acceleration: float = 0.4
+    max_angular_acceleration: float = 3.0
     #: Platform on the back of the base where objects are placed (task F), in ``R``:
     #: centre x (m, negative = behind the centre) and top surface height above the floor (m).
     #: 0.22 m behind the arm's axis the cup reaches 0.11-0.33 m above the floor, enough to

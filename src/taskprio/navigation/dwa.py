@@ -1,0 +1,298 @@
+"""Dynamic Window Approach: the local controller that follows a global path.
+
+Every control period :meth:`DynamicWindow.step` samples forward speeds and yaw rates
+reachable within one period from the current ones (the *dynamic window*, bounded by the
+Kobuki's speed and acceleration limits of :mod:`taskprio.robots.params`), rolls each pair
+out as a circular arc over ``horizon`` seconds, drops arcs that bring the round footprint
+closer than ``safety_margin`` to any point of the latest scan, and scores the rest:
+
+* **heading**: how well the arc's final heading points at a carrot ``lookahead`` metres
+  ahead on the path,
+* **clearance**: the arc's smallest distance to the scan points (capped),
+* **progress**: how much closer the arc's end is to the carrot,
+* **velocity**: forward speed (prefer moving).
+
+At the end of the path it stops within ``goal_tolerance`` and, if a goal heading was given,
+turns in place to it. It reports :attr:`DwaStatus.STUCK` (and commands zero) when no arc is
+admissible or when the remaining path length has not shrunk by ``min_progress`` in
+``stuck_time`` seconds; the caller then replans or gives up.
+
+Frames: poses ``(x, y, theta)`` in the map frame (m, rad; theta about the map z axis, so
+a positive yaw rate turns from x towards y), velocities ``(v, w)`` in m/s and rad/s.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from taskprio.interface import LaserScan
+from taskprio.navigation.scan_matching import ScanMatchError, scan_points
+from taskprio.robots.params import TURTLEBOT, TurtlebotParams
+from taskprio.validation import check_vector
+
+__all__ = ["DwaCommand", "DwaConfig", "DwaStatus", "DynamicWindow"]
+
+
+class DwaStatus(enum.Enum):
+    """What :meth:`DynamicWindow.step` found."""
+
+    MOVING = "moving"
+    GOAL_REACHED = "goal_reached"
+    STUCK = "stuck"
+
+
+@dataclass(frozen=True)
+class DwaCommand:
+    """One DWA decision: the velocity to command now and why.
+
+    Attributes:
+        v, w: forward speed (m/s) and yaw rate (rad/s), finite and within the limits.
+        status: moving, goal reached (v = w = 0) or stuck (v = w = 0).
+        clearance: smallest predicted distance of the footprint to the scan along the
+            chosen arc, m (inf without obstacles).
+        message: why the robot is stuck (empty otherwise).
+    """
+
+    v: float
+    w: float
+    status: DwaStatus
+    clearance: float = math.inf
+    message: str = ""
+
+
+@dataclass(frozen=True)
+class DwaConfig:
+    """Tuning of :class:`DynamicWindow` (SI units)."""
+
+    dt: float = 0.1
+    horizon: float = 1.6
+    rollout_steps: int = 16
+    v_samples: int = 11
+    w_samples: int = 21
+    safety_margin: float = 0.03
+    clearance_cap: float = 0.4
+    lookahead: float = 0.5
+    goal_tolerance: float = 0.05
+    yaw_tolerance: float = 0.05
+    weight_heading: float = 1.0
+    weight_clearance: float = 0.5
+    weight_progress: float = 1.5
+    weight_velocity: float = 0.3
+    stuck_time: float = 6.0
+    min_progress: float = 0.05
+
+
+class DynamicWindow:
+    """DWA path follower (see the module docstring).
+
+    Args:
+        params: robot parameters: footprint radius, speed and acceleration limits, lidar.
+        config: tuning.
+        max_linear_velocity, max_angular_velocity: tighter speed limits (m/s, rad/s) if
+            wanted; never above the robot's.
+    """
+
+    def __init__(
+        self,
+        params: TurtlebotParams = TURTLEBOT,
+        config: DwaConfig | None = None,
+        max_linear_velocity: float | None = None,
+        max_angular_velocity: float | None = None,
+    ) -> None:
+        self.params = params
+        self.config = config or DwaConfig()
+        self.radius = float(params.body_radius)
+        self.v_max = min(params.max_linear_velocity, max_linear_velocity or math.inf)
+        self.w_max = min(params.max_angular_velocity, max_angular_velocity or math.inf)
+        self.a_v = float(params.max_linear_acceleration)
+        self.a_w = float(params.max_angular_acceleration)
+        if not (self.v_max > 0 and self.w_max > 0 and self.a_v > 0 and self.a_w > 0):
+            raise ValueError(
+                f"speed and acceleration limits must be positive, got v_max={self.v_max}, "
+                f"w_max={self.w_max}, a_v={self.a_v}, a_w={self.a_w}"
+            )
+        self._sensor = (params.lidar_x, 0.0, 0.0)
+        self._path = np.zeros((0, 2))
+        self._goal_yaw: float | None = None
+        self._velocity = np.zeros(2)
+        self._index = 0
+        self._cum = np.zeros(1)
+        self._best_remaining = math.inf
+        self._best_time = 0.0
+        self._time = 0.0
+
+    # ------------------------------------------------------------------ path
+    def set_path(self, path: np.ndarray, goal_yaw: float | None = None) -> None:
+        """Follow ``path`` (``n x 2`` map waypoints, n >= 1) and end at ``goal_yaw`` (rad,
+        ``None``: any heading). Resets the stuck detector, keeps the current velocity."""
+        p = np.asarray(path, dtype=float).reshape(-1, 2)
+        if len(p) == 0 or not np.all(np.isfinite(p)):
+            raise ValueError(f"path must be n >= 1 finite (x, y) waypoints, got shape {p.shape}")
+        if goal_yaw is not None and not math.isfinite(goal_yaw):
+            raise ValueError(f"goal_yaw must be finite, got {goal_yaw!r}")
+        self._path = p
+        self._goal_yaw = goal_yaw
+        seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+        self._cum = np.concatenate([[0.0], np.cumsum(seg)])
+        self._index = 0
+        self._best_remaining = math.inf
+        self._best_time = self._time
+
+    @property
+    def path_index(self) -> int:
+        """Index of the waypoint the robot was last projected on."""
+        return self._index
+
+    def reset_velocity(self, v: float = 0.0, w: float = 0.0) -> None:
+        """Tell the controller the base's current velocity (e.g. after a stop)."""
+        self._velocity = np.array([float(v), float(w)])
+
+    # ------------------------------------------------------------------ control
+    def step(self, pose: object, scan: LaserScan | np.ndarray | None) -> DwaCommand:
+        """One control period: the command for the base at ``pose`` given the latest scan
+        (a :class:`LaserScan` taken at ``pose``, or obstacle points ``n x 2`` already in the
+        map frame, or ``None`` for none).
+
+        Raises:
+            ValueError: non-finite pose; RuntimeError: no path set.
+        """
+        x = check_vector("pose", pose, 3, ("x", "y", "theta"))
+        if len(self._path) == 0:
+            raise RuntimeError("DynamicWindow.step called before set_path")
+        cfg = self.config
+        self._time += cfg.dt
+        obstacles = self._obstacles(x, scan)
+        tree = cKDTree(obstacles) if len(obstacles) else None
+
+        remaining = self._remaining(x[:2])
+        goal = self._path[-1]
+        to_goal = float(np.linalg.norm(goal - x[:2]))
+        if to_goal <= cfg.goal_tolerance or (self._index == len(self._path) - 1
+                                               and to_goal <= 2 * cfg.goal_tolerance
+                                               and self._velocity[0] < 0.05):
+            return self._finish(x)
+
+        if remaining < self._best_remaining - cfg.min_progress:
+            self._best_remaining, self._best_time = remaining, self._time
+        elif self._time - self._best_time > cfg.stuck_time:
+            return self._stuck(f"no progress along the path for {cfg.stuck_time} s "
+                               f"({remaining:.2f} m left)")
+
+        v0, w0 = self._velocity
+        vs = np.linspace(max(0.0, v0 - self.a_v * cfg.dt), min(self.v_max, v0 + self.a_v * cfg.dt),
+                         cfg.v_samples)
+        ws = np.linspace(max(-self.w_max, w0 - self.a_w * cfg.dt),
+                         min(self.w_max, w0 + self.a_w * cfg.dt), cfg.w_samples)
+        vv, ww = (a.reshape(-1) for a in np.meshgrid(vs, ws, indexing="ij"))
+        traj = _rollout(x, vv, ww, cfg.horizon, cfg.rollout_steps)  # m x k x 3
+        if tree is not None:
+            d, _ = tree.query(traj[:, :, :2].reshape(-1, 2), distance_upper_bound=2.0)
+            clear = (d.reshape(len(vv), -1) - self.radius).min(axis=1)
+            # The first step is checked too: a pose already too close may only move away.
+            now, _ = tree.query(x[:2])
+            now_clear = float(now) - self.radius
+        else:
+            clear = np.full(len(vv), np.inf)
+            now_clear = math.inf
+        admissible = clear >= cfg.safety_margin
+        if now_clear < cfg.safety_margin:
+            # Already inside the margin: accept arcs that do not get closer.
+            admissible = clear >= now_clear - 1e-3
+        if not admissible.any():
+            return self._stuck(f"no collision-free velocity (clearance {now_clear:.3f} m)",
+                               now_clear)
+
+        carrot = self._carrot(x[:2])
+        end = traj[:, -1, :]
+        bearing = np.arctan2(carrot[1] - end[:, 1], carrot[0] - end[:, 0])
+        err = np.abs(_wrap(bearing - end[:, 2]))
+        dist_end = np.linalg.norm(carrot - end[:, :2], axis=1)
+        if dist_end.min() < 1e-6 or np.linalg.norm(carrot - x[:2]) < cfg.lookahead * 0.5:
+            err = np.where(dist_end < 0.02, 0.0, err)
+        heading = 1.0 - err / math.pi
+        progress = (np.linalg.norm(carrot - x[:2]) - dist_end) / max(self.v_max * cfg.horizon,
+                                                                      1e-9)
+        clearance = np.minimum(clear, cfg.clearance_cap) / cfg.clearance_cap
+        velocity = vv / self.v_max
+        score = (cfg.weight_heading * heading + cfg.weight_clearance * clearance
+                 + cfg.weight_progress * progress + cfg.weight_velocity * velocity)
+        # Slow down towards the goal: no arc may overshoot the remaining distance.
+        stop_dist = vv ** 2 / (2 * self.a_v)
+        score = np.where(stop_dist > to_goal + cfg.goal_tolerance, score - 1.0, score)
+        score = np.where(admissible, score, -np.inf)
+        best = int(np.argmax(score))
+        v, w = float(vv[best]), float(ww[best])
+        self._velocity = np.array([v, w])
+        return DwaCommand(v, w, DwaStatus.MOVING, float(clear[best]))
+
+    # ------------------------------------------------------------------ helpers
+    def _obstacles(self, pose: np.ndarray, scan: LaserScan | np.ndarray | None) -> np.ndarray:
+        if scan is None:
+            return np.zeros((0, 2))
+        if isinstance(scan, LaserScan):
+            c, s = math.cos(pose[2]), math.sin(pose[2])
+            try:
+                pts = scan_points(scan, self._sensor, max_range=3.0, min_points=1)
+            except ScanMatchError:
+                return np.zeros((0, 2))  # nothing within range
+            return pts @ np.array([[c, -s], [s, c]]).T + pose[:2]
+        pts = np.asarray(scan, dtype=float).reshape(-1, 2)
+        return pts[np.all(np.isfinite(pts), axis=1)]
+
+    def _project(self, xy: np.ndarray) -> int:
+        lo = self._index
+        hi = min(len(self._path), lo + 30)
+        d = np.linalg.norm(self._path[lo:hi] - xy, axis=1)
+        self._index = lo + int(np.argmin(d))
+        return self._index
+
+    def _remaining(self, xy: np.ndarray) -> float:
+        i = self._project(xy)
+        return float(np.linalg.norm(self._path[i] - xy) + self._cum[-1] - self._cum[i])
+
+    def _carrot(self, xy: np.ndarray) -> np.ndarray:
+        target = self._cum[self._index] + self.config.lookahead
+        j = int(np.searchsorted(self._cum, target))
+        return self._path[min(j, len(self._path) - 1)]
+
+    def _finish(self, pose: np.ndarray) -> DwaCommand:
+        cfg = self.config
+        v0, w0 = self._velocity
+        if self._goal_yaw is not None:
+            err = _wrap(self._goal_yaw - pose[2])
+            if abs(err) > cfg.yaw_tolerance or abs(w0) > 0.3:
+                v = max(0.0, v0 - self.a_v * cfg.dt)
+                w_des = float(np.clip(2.0 * err, -self.w_max, self.w_max))
+                w = float(np.clip(w_des, w0 - self.a_w * cfg.dt, w0 + self.a_w * cfg.dt))
+                self._velocity = np.array([v, w])
+                return DwaCommand(v, w, DwaStatus.MOVING)
+        self._velocity = np.zeros(2)
+        return DwaCommand(0.0, 0.0, DwaStatus.GOAL_REACHED)
+
+    def _stuck(self, message: str, clearance: float = math.inf) -> DwaCommand:
+        self._velocity = np.zeros(2)
+        return DwaCommand(0.0, 0.0, DwaStatus.STUCK, clearance, message)
+
+
+def _rollout(pose: np.ndarray, v: np.ndarray, w: np.ndarray, horizon: float,
+             steps: int) -> np.ndarray:
+    """Poses along constant-(v, w) arcs: ``m x steps x 3`` at ``horizon / steps`` spacing."""
+    t = (np.arange(1, steps + 1) * (horizon / steps))[None, :]
+    v, w = v[:, None], w[:, None]
+    th = pose[2] + w * t
+    small = np.abs(w) < 1e-6
+    safe_w = np.where(small, 1.0, w)
+    x = np.where(small, pose[0] + v * t * math.cos(pose[2]),
+                 pose[0] + v / safe_w * (np.sin(th) - math.sin(pose[2])))
+    y = np.where(small, pose[1] + v * t * math.sin(pose[2]),
+                 pose[1] - v / safe_w * (np.cos(th) - math.cos(pose[2])))
+    return np.stack([x, y, th], axis=2)
+
+
+def _wrap(a: np.ndarray | float) -> np.ndarray | float:
+    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi

@@ -1,0 +1,207 @@
+"""A log-odds occupancy grid built from planar scans.
+
+Cells are square (``resolution`` m, 5 cm by default) and indexed ``[row, col]`` with rows
+along the map's x axis and columns along y: cell ``(i, j)`` covers
+``x in [x0 + i r, x0 + (i + 1) r)``, ``y in [y0 + j r, y0 + (j + 1) r)``. Each cell holds the
+log-odds of being occupied; 0 is unknown (p = 0.5).
+
+:meth:`OccupancyGrid.integrate_scan` casts every ray at once (numpy): cells a ray crosses
+before its end point get ``log_odds_free`` (once per scan, however many rays cross them),
+end cells get ``log_odds_occupied``; values are clamped. :meth:`OccupancyGrid.rebuild`
+clears the grid and integrates keyframes again, which is what a caller does after SLAM
+moved the keyframes (loop closure).
+
+Frames: the map frame of SLAM (x, y in m); poses ``(x, y, theta)``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+import numpy as np
+
+from taskprio.interface import LaserScan
+from taskprio.navigation.scan_matching import compose
+from taskprio.validation import check_vector
+
+__all__ = ["OccupancyGrid"]
+
+
+class OccupancyGrid:
+    """Log-odds occupancy grid over a fixed rectangle of the map frame.
+
+    Args:
+        origin: map ``(x, y)`` of the grid's corner (the low x, low y corner), m.
+        size: extent ``(x, y)`` covered, m.
+        resolution: cell edge, m.
+        log_odds_occupied, log_odds_free: increments for a hit / a pass-through.
+        clamp: log-odds are kept in ``[-clamp, clamp]``.
+        occupied_threshold, free_threshold: probabilities above / below which a cell counts
+            as occupied / free (between: unknown).
+    """
+
+    def __init__(
+        self,
+        origin: tuple[float, float] = (-10.0, -10.0),
+        size: tuple[float, float] = (20.0, 20.0),
+        resolution: float = 0.05,
+        log_odds_occupied: float = 0.85,
+        log_odds_free: float = -0.4,
+        clamp: float = 5.0,
+        occupied_threshold: float = 0.65,
+        free_threshold: float = 0.35,
+    ) -> None:
+        self.origin = check_vector("grid origin", origin, 2, ("x", "y"))
+        ext = check_vector("grid size", size, 2, ("x", "y"))
+        if not (math.isfinite(resolution) and resolution > 0):
+            raise ValueError(f"grid resolution must be finite and > 0, got {resolution!r}")
+        if np.any(ext < resolution):
+            raise ValueError(f"grid size {ext.tolist()} must be at least one cell ({resolution})")
+        if not (log_odds_occupied > 0 > log_odds_free and clamp > 0):
+            raise ValueError(
+                "need log_odds_occupied > 0 > log_odds_free and clamp > 0, got "
+                f"{log_odds_occupied}, {log_odds_free}, {clamp}"
+            )
+        if not 0 < free_threshold <= 0.5 <= occupied_threshold < 1:
+            raise ValueError(
+                f"need 0 < free_threshold <= 0.5 <= occupied_threshold < 1, got "
+                f"{free_threshold}, {occupied_threshold}"
+            )
+        self.resolution = float(resolution)
+        self.shape = (round(ext[0] / resolution), round(ext[1] / resolution))
+        self.log_odds = np.zeros(self.shape)
+        self.l_occ, self.l_free, self.clamp = float(log_odds_occupied), float(log_odds_free), clamp
+        self._l_occ_thr = math.log(occupied_threshold / (1 - occupied_threshold))
+        self._l_free_thr = math.log(free_threshold / (1 - free_threshold))
+        #: Scans integrated since the last reset.
+        self.scans_integrated = 0
+
+    # ------------------------------------------------------------------ geometry
+    def world_to_cell(self, points: np.ndarray) -> np.ndarray:
+        """Integer ``[row, col]`` of map points (n x 2); may lie outside the grid."""
+        pts = np.asarray(points, dtype=float).reshape(-1, 2)
+        return np.floor((pts - self.origin) / self.resolution).astype(np.int64)
+
+    def cell_to_world(self, cells: np.ndarray) -> np.ndarray:
+        """Map coordinates of the centres of cells (n x 2 ``[row, col]``)."""
+        c = np.asarray(cells, dtype=float).reshape(-1, 2)
+        return self.origin + (c + 0.5) * self.resolution
+
+    def in_bounds(self, cells: np.ndarray) -> np.ndarray:
+        """Whether each ``[row, col]`` lies inside the grid."""
+        c = np.asarray(cells).reshape(-1, 2)
+        return (c[:, 0] >= 0) & (c[:, 0] < self.shape[0]) & (c[:, 1] >= 0) & (
+            c[:, 1] < self.shape[1])
+
+    @property
+    def extent(self) -> tuple[float, float, float, float]:
+        """``(x_min, x_max, y_min, y_max)`` of the grid, m."""
+        x0, y0 = self.origin
+        return (x0, x0 + self.shape[0] * self.resolution, y0, y0 + self.shape[1] * self.resolution)
+
+    # ------------------------------------------------------------------ state
+    def probability(self) -> np.ndarray:
+        """Occupancy probability of every cell."""
+        return 1.0 / (1.0 + np.exp(-self.log_odds))
+
+    def occupied(self) -> np.ndarray:
+        """Boolean mask of cells believed occupied."""
+        return self.log_odds > self._l_occ_thr
+
+    def free(self) -> np.ndarray:
+        """Boolean mask of cells believed free."""
+        return self.log_odds < self._l_free_thr
+
+    def unknown(self) -> np.ndarray:
+        """Boolean mask of cells neither free nor occupied."""
+        return ~(self.occupied() | self.free())
+
+    def reset(self) -> None:
+        """Forget everything (all cells unknown)."""
+        self.log_odds[:] = 0.0
+        self.scans_integrated = 0
+
+    # ------------------------------------------------------------------ updates
+    def integrate_scan(
+        self,
+        pose: object,
+        scan: LaserScan,
+        sensor_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        max_range: float = 8.0,
+        miss_range: float | None = None,
+    ) -> None:
+        """Integrate one scan taken at the base ``pose`` (map frame).
+
+        Args:
+            pose: base pose ``(x, y, theta)`` in the map.
+            scan: the scan; invalid readings are skipped (REP 117).
+            sensor_pose: lidar pose in the base frame.
+            max_range: hits farther than this only clear the cells up to ``max_range``.
+            miss_range: rays without a return clear cells up to this distance (``None``:
+                they are ignored, since "no return" may also be a bad reading).
+        """
+        base = check_vector("scan pose", pose, 3, ("x", "y", "theta"))
+        sensor = check_vector("sensor pose", sensor_pose, 3, ("x", "y", "theta"))
+        ranges = np.asarray(scan.ranges, dtype=float).reshape(-1)
+        angles = scan.angle_min + scan.angle_increment * np.arange(ranges.size)
+        with np.errstate(invalid="ignore"):
+            hit = np.isfinite(ranges) & (ranges >= scan.range_min) & (ranges <= scan.range_max)
+        ends = np.where(hit, np.minimum(ranges, max_range), np.nan)
+        is_hit = hit & (ranges <= max_range)
+        if miss_range is not None:
+            miss = np.isinf(ranges) & (ranges > 0)
+            ends = np.where(miss, miss_range, ends)
+        use = np.isfinite(ends)
+        if not use.any():
+            return
+        r, a, is_hit = ends[use], angles[use], is_hit[use]
+        origin = compose(base, sensor)[:2]
+        world_dirs = np.stack([np.cos(a), np.sin(a)], axis=1)
+        c, s = math.cos(base[2] + sensor[2]), math.sin(base[2] + sensor[2])
+        world_dirs = world_dirs @ np.array([[c, -s], [s, c]]).T
+        self._cast(origin, world_dirs, r, is_hit)
+        self.scans_integrated += 1
+
+    def _cast(
+        self, origin: np.ndarray, dirs: np.ndarray, r: np.ndarray, is_hit: np.ndarray
+    ) -> None:
+        res = self.resolution
+        step = 0.5 * res
+        n_steps = math.ceil(float(r.max()) / step) + 1
+        t = np.arange(n_steps) * step  # samples along every ray
+        # Free samples stop one half cell short of the end point.
+        before = t[None, :] < (r[:, None] - 0.5 * res)
+        pts = origin + t[None, :, None] * dirs[:, None, :]
+        cells = np.floor((pts[before] - self.origin) / res).astype(np.int64)
+        flat_free = self._flat(cells)
+        end_pts = origin + r[:, None] * dirs
+        flat_hit = self._flat(self.world_to_cell(end_pts[is_hit]))
+        flat_free = np.setdiff1d(np.unique(flat_free), flat_hit, assume_unique=False)
+        lo = self.log_odds.reshape(-1)
+        lo[flat_free] += self.l_free
+        lo[np.unique(flat_hit)] += self.l_occ
+        np.clip(lo, -self.clamp, self.clamp, out=lo)
+
+    def _flat(self, cells: np.ndarray) -> np.ndarray:
+        ok = self.in_bounds(cells)
+        c = cells[ok]
+        return c[:, 0] * self.shape[1] + c[:, 1]
+
+    def rebuild(
+        self,
+        poses: Iterable[object],
+        scans: Iterable[LaserScan],
+        sensor_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+        max_range: float = 8.0,
+        miss_range: float | None = None,
+    ) -> None:
+        """Clear the grid and integrate ``scans`` taken at ``poses`` (keyframes)."""
+        self.reset()
+        for pose, scan in zip(poses, scans, strict=True):
+            self.integrate_scan(pose, scan, sensor_pose, max_range, miss_range)
+
+    def occupied_points(self) -> np.ndarray:
+        """Map coordinates of the centres of occupied cells (n x 2)."""
+        return self.cell_to_world(np.argwhere(self.occupied()))
+

@@ -1,0 +1,235 @@
+"""Global path planning with OMPL over an inflated cost map.
+
+:class:`PathPlanner` plans the robot centre's path in the plane (a round robot: the heading
+does not change what it collides with) with RRTConnect, shortcuts and smooths it with
+OMPL's path simplifier, and returns it densely interpolated together with the goal heading
+(the local controller turns to it at the end). Validity is the cost map's
+``traversable`` layer, checked along edges at half a cell.
+
+Failures are named, not raised (:class:`PlanStatus`): a start in collision, a goal in
+collision or outside the map, a goal in another traversable region than the start
+(answered at once, without running OMPL), or no path found within the time limit. A start
+that is clear of obstacles but inside the safety margin (the robot pressed to a wall) is
+planned from the nearest traversable cell within ``start_escape_radius``.
+
+:func:`path_blocked` tells whether a path (or its remainder) crosses cells that are no
+longer traversable in a newer cost map, so the caller replans.
+
+Frames: the cost map's map frame, m; headings in rad.
+"""
+
+from __future__ import annotations
+
+import enum
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from taskprio.navigation.costmap import CostMap
+from taskprio.validation import check_vector
+
+__all__ = ["PathPlanner", "Plan", "PlanStatus", "path_blocked", "path_length"]
+
+_SEEDED = False
+
+
+class PlanStatus(enum.Enum):
+    """Outcome of :meth:`PathPlanner.plan`."""
+
+    OK = "ok"
+    START_IN_COLLISION = "start_in_collision"
+    GOAL_IN_COLLISION = "goal_in_collision"
+    GOAL_UNREACHABLE = "goal_unreachable"
+    NO_PATH = "no_path"
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned path.
+
+    Attributes:
+        status: :attr:`PlanStatus.OK` or the named failure.
+        path: waypoints ``n x 2`` (map frame, m), start first, goal last; empty on failure.
+        goal_yaw: heading wanted at the goal, rad (``None``: any).
+        planning_time: seconds spent in OMPL.
+        message: what went wrong, in words (empty when OK).
+    """
+
+    status: PlanStatus
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    goal_yaw: float | None = None
+    planning_time: float = 0.0
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        """Whether a path was found."""
+        return self.status is PlanStatus.OK
+
+    @property
+    def length(self) -> float:
+        """Length of the path, m."""
+        return path_length(self.path)
+
+
+def path_length(path: np.ndarray) -> float:
+    """Length of a polyline ``n x 2``, m."""
+    p = np.asarray(path, dtype=float).reshape(-1, 2)
+    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
+
+
+def _densify(path: np.ndarray, spacing: float) -> np.ndarray:
+    out = [path[0]]
+    for a, b in itertools.pairwise(path):
+        n = max(math.ceil(np.linalg.norm(b - a) / spacing), 1)
+        out.extend(a + (b - a) * (k / n) for k in range(1, n + 1))
+    return np.array(out)
+
+
+def path_blocked(costmap: CostMap, path: np.ndarray, start_index: int = 0) -> int | None:
+    """Index of the first waypoint from ``start_index`` on (and of the segment after it)
+    whose cells are no longer traversable in ``costmap``, or ``None`` if the rest of the
+    path is clear."""
+    p = np.asarray(path, dtype=float).reshape(-1, 2)
+    if len(p) == 0 or start_index >= len(p):
+        return None
+    rest = p[start_index:]
+    step = 0.5 * costmap.resolution
+    for k in range(len(rest)):
+        seg_end = rest[min(k + 1, len(rest) - 1)]
+        n = max(math.ceil(np.linalg.norm(seg_end - rest[k]) / step), 1)
+        pts = rest[k] + (seg_end - rest[k]) * (np.arange(n + 1)[:, None] / n)
+        if not costmap.is_traversable(pts).all():
+            return start_index + k
+    return None
+
+
+class PathPlanner:
+    """OMPL RRTConnect + simplification over a :class:`CostMap`.
+
+    Args:
+        time_limit: seconds OMPL may search for a first path.
+        simplify_time: seconds for shortcutting and smoothing.
+        waypoint_spacing: spacing of the returned waypoints, m.
+        start_escape_radius: how far a start inside the safety margin may be moved to the
+            nearest traversable cell, m.
+        seed: OMPL's random seed, ``None`` for random. OMPL has one generator per process
+            and accepts a seed only before its first use, so the first planner's seed wins.
+    """
+
+    def __init__(
+        self,
+        time_limit: float = 1.0,
+        simplify_time: float = 0.1,
+        waypoint_spacing: float = 0.1,
+        start_escape_radius: float = 0.2,
+        seed: int | None = 1,
+    ) -> None:
+        for name, value in (("time_limit", time_limit), ("simplify_time", simplify_time),
+                            ("waypoint_spacing", waypoint_spacing)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        self.time_limit = float(time_limit)
+        self.simplify_time = float(simplify_time)
+        self.waypoint_spacing = float(waypoint_spacing)
+        self.start_escape_radius = float(start_escape_radius)
+        self.seed = seed
+
+    def plan(
+        self,
+        costmap: CostMap,
+        start: object,
+        goal: object,
+        goal_yaw: float | None = None,
+    ) -> Plan:
+        """A path from ``start`` to ``goal`` (map ``(x, y)``, m) over ``costmap``.
+
+        Raises:
+            ValueError: if ``start`` or ``goal`` is not two finite numbers or ``goal_yaw``
+                is not finite. Everything else is a named :class:`PlanStatus`.
+        """
+        s = check_vector("start", np.asarray(start, dtype=float).reshape(-1)[:2], 2, ("x", "y"))
+        g = check_vector("goal", np.asarray(goal, dtype=float).reshape(-1)[:2], 2, ("x", "y"))
+        if goal_yaw is not None and not math.isfinite(goal_yaw):
+            raise ValueError(f"goal_yaw must be finite, got {goal_yaw!r}")
+        prefix = []
+        if not costmap.is_traversable(s)[0]:
+            if costmap.is_lethal(s)[0] or costmap.clearance(s)[0] <= 0.0:
+                return Plan(PlanStatus.START_IN_COLLISION, goal_yaw=goal_yaw,
+                            message=f"start {s.tolist()} overlaps an obstacle "
+                            f"(clearance {costmap.clearance(s)[0]:.3f} m)")
+            near = costmap.nearest_traversable(s, self.start_escape_radius)
+            if near is None:
+                return Plan(PlanStatus.START_IN_COLLISION, goal_yaw=goal_yaw,
+                            message=f"no traversable cell within {self.start_escape_radius} m "
+                            f"of start {s.tolist()}")
+            prefix, s = [s], near
+        if not costmap.is_traversable(g)[0]:
+            return Plan(PlanStatus.GOAL_IN_COLLISION, goal_yaw=goal_yaw,
+                        message=f"goal {g.tolist()} is not traversable (clearance "
+                        f"{costmap.clearance(g)[0]:.3f} m, or unknown / outside the map)")
+        if not costmap.connected(s, g):
+            return Plan(PlanStatus.GOAL_UNREACHABLE, goal_yaw=goal_yaw,
+                        message=f"goal {g.tolist()} lies in another free region than the start")
+        path, elapsed = self._solve(costmap, s, g)
+        if path is None:
+            return Plan(PlanStatus.NO_PATH, goal_yaw=goal_yaw, planning_time=elapsed,
+                        message=f"OMPL found no path in {self.time_limit} s")
+        if prefix:
+            path = np.vstack([prefix, path])
+        return Plan(PlanStatus.OK, _densify(path, self.waypoint_spacing), goal_yaw, elapsed)
+
+    def _solve(
+        self, costmap: CostMap, s: np.ndarray, g: np.ndarray
+    ) -> tuple[np.ndarray | None, float]:
+        import time
+
+        from ompl import base as ob
+        from ompl import geometric as og
+        from ompl import util as ou
+
+        global _SEEDED
+        ou.setLogLevel(ou.LOG_WARN)
+        if self.seed is not None and not _SEEDED:
+            # OMPL takes one seed per process, before its first random number.
+            ou.RNG.setSeed(int(self.seed))
+            _SEEDED = True
+        space = ob.RealVectorStateSpace(2)
+        bounds = ob.RealVectorBounds(2)
+        x0, y0 = costmap.origin
+        bounds.setLow(0, x0)
+        bounds.setHigh(0, x0 + costmap.shape[0] * costmap.resolution)
+        bounds.setLow(1, y0)
+        bounds.setHigh(1, y0 + costmap.shape[1] * costmap.resolution)
+        space.setBounds(bounds)
+        ss = og.SimpleSetup(space)
+        trav, res, shape = costmap.traversable, costmap.resolution, costmap.shape
+
+        def valid(state: object) -> bool:
+            # The same cell arithmetic as CostMap.cells (floor of a true division).
+            i = math.floor((state[0] - x0) / res)
+            j = math.floor((state[1] - y0) / res)
+            return 0 <= i < shape[0] and 0 <= j < shape[1] and bool(trav[i, j])
+
+        ss.setStateValidityChecker(valid)
+        # The resolution is a fraction of the space's largest extent (its diagonal).
+        extent = space.getMaximumExtent()
+        ss.getSpaceInformation().setStateValidityCheckingResolution(0.25 * res / extent)
+        a, b = space.allocState(), space.allocState()
+        a[0], a[1] = float(s[0]), float(s[1])
+        b[0], b[1] = float(g[0]), float(g[1])
+        ss.setStartAndGoalStates(a, b, 0.5 * res)
+        ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
+        t0 = time.perf_counter()
+        solved = ss.solve(self.time_limit)
+        if not solved or not ss.haveExactSolutionPath():
+            return None, time.perf_counter() - t0
+        ss.simplifySolution(self.simplify_time)
+        elapsed = time.perf_counter() - t0
+        path = ss.getSolutionPath()
+        pts = np.array([[path.getState(k)[0], path.getState(k)[1]]
+                        for k in range(path.getStateCount())])
+        pts[0], pts[-1] = s, g
+        return pts, elapsed

@@ -1,0 +1,346 @@
+"""2-D scan matching (ICP) of planar laser scans.
+
+:func:`scan_points` turns a :class:`~taskprio.interface.LaserScan` into points in the base
+frame; :func:`match_scans` finds the rigid motion that aligns a *source* point set with a
+*target* one and reports how well they agree (:class:`ScanMatch`), so callers can reject a
+bad match instead of trusting it.
+
+Two methods:
+
+* ``"gicp"`` (default): generalised ICP from ``small-gicp``. A planar scan has no extent in
+  z, so each point is duplicated at ``z = +-0.1 m``; the covariances then become "flat
+  along the wall" in the plane and the 3-D solver behaves as a 2-D plane-to-plane ICP. The
+  resulting 3-D transform is projected back to ``(x, y, yaw)``.
+* ``"point_to_line"``: numpy + :class:`scipy.spatial.cKDTree` point-to-line ICP with
+  Gauss-Newton steps and Huber weights, line normals from the target's neighbours.
+
+Both were measured on synthetic rooms (``benchmarks/navigation.py``): GICP is both more
+accurate in the worst case and faster, so it is the default.
+
+Frames and conventions: a pose or motion is ``(x, y, theta)`` in metres and radians, theta
+about the frame's z axis (down in this project's NED frames; the maths is the usual
+right-handed 2-D one in the x-y coordinates). ``match_scans`` returns
+``target_T_source``: a point ``p`` of the source maps to ``R(theta) p + t`` in the target
+frame.
+
+Invalid ranges follow ROS REP 117: ``inf`` (no return) and ``NaN`` (erroneous reading) are
+dropped, as are ranges outside ``[range_min, range_max]``; a scan with fewer than
+``min_points`` valid ranges raises :class:`ScanMatchError` naming what was wrong.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from taskprio.interface import LaserScan
+from taskprio.validation import check_vector, short_repr
+
+__all__ = [
+    "ScanMatch",
+    "ScanMatchError",
+    "compose",
+    "invert",
+    "match_scans",
+    "relative",
+    "scan_points",
+    "transform_points",
+]
+
+METHODS = ("gicp", "point_to_line")
+
+#: Half the z spread used to give planar points a 3-D neighbourhood for GICP, m.
+_Z_SPREAD = 0.1
+#: GICP convergence thresholds (rad, m): small-gicp's defaults (1e-3 m) stop at a few mm.
+_GICP_EPS_ROT = 1e-5
+_GICP_EPS_TRANS = 1e-5
+
+
+class ScanMatchError(ValueError):
+    """A scan or point set cannot be matched (too few valid points, bad values)."""
+
+
+@dataclass(frozen=True)
+class ScanMatch:
+    """Result of :func:`match_scans`.
+
+    Attributes:
+        transform: ``target_T_source`` as ``(x, y, theta)`` (m, m, rad).
+        fitness: fraction of source points whose nearest target point lies within
+            ``inlier_distance`` after alignment (1 = every point explained).
+        rmse: root-mean-square distance of those inliers, m.
+        converged: whether the solver met its convergence test.
+        iterations: solver iterations used.
+        num_source, num_target: points used after filtering.
+        inlier_distance: the distance that defined inliers, m.
+    """
+
+    transform: np.ndarray
+    fitness: float
+    rmse: float
+    converged: bool
+    iterations: int
+    num_source: int
+    num_target: int
+    inlier_distance: float
+
+    def acceptable(self, min_fitness: float = 0.6, max_rmse: float = 0.05) -> bool:
+        """Whether the match is good enough to use: converged, enough inliers, small error."""
+        return bool(self.converged and self.fitness >= min_fitness and self.rmse <= max_rmse)
+
+
+# ---------------------------------------------------------------------- pose algebra
+def compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a (+) b``: the pose ``b`` given in frame ``a``, expressed in ``a``'s parent frame."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return np.array(
+        [a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], _wrap(a[2] + b[2])]
+    )
+
+
+def invert(a: np.ndarray) -> np.ndarray:
+    """Inverse of the pose ``a``: ``compose(a, invert(a)) == 0``."""
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return np.array([-c * a[0] - s * a[1], s * a[0] - c * a[1], _wrap(-a[2])])
+
+
+def relative(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a^-1 (+) b``: the pose ``b`` seen from ``a`` (both in the same frame)."""
+    return compose(invert(a), b)
+
+
+def transform_points(pose: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Points (n x 2) given in the frame ``pose`` mapped to its parent frame."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    rot = np.array([[c, -s], [s, c]])
+    return points @ rot.T + np.asarray(pose[:2])
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+
+
+# ---------------------------------------------------------------------- scans
+def scan_points(
+    scan: LaserScan,
+    sensor_pose: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0),
+    max_range: float | None = None,
+    min_points: int = 1,
+) -> np.ndarray:
+    """The valid returns of ``scan`` as points (n x 2, m) in the frame that holds the sensor
+    at ``sensor_pose`` (the base frame, with the lidar's mounting offset there).
+
+    Args:
+        scan: the scan; ``inf``/``NaN``/out-of-range readings are dropped (REP 117).
+        sensor_pose: pose of the lidar in the output frame ``(x, y, theta)``.
+        max_range: also drop returns beyond this distance, m (``None``: ``range_max``).
+        min_points: raise :class:`ScanMatchError` if fewer valid returns remain.
+    """
+    ranges = np.asarray(scan.ranges, dtype=float).reshape(-1)
+    if not (math.isfinite(scan.angle_min) and math.isfinite(scan.angle_increment)):
+        raise ScanMatchError(
+            f"scan angles must be finite, got angle_min={scan.angle_min!r}, "
+            f"angle_increment={scan.angle_increment!r}"
+        )
+    upper = scan.range_max if max_range is None else min(scan.range_max, float(max_range))
+    with np.errstate(invalid="ignore"):
+        valid = np.isfinite(ranges) & (ranges >= scan.range_min) & (ranges <= upper)
+    if int(valid.sum()) < min_points:
+        n_nan = int(np.isnan(ranges).sum())
+        n_inf = int(np.isinf(ranges).sum())
+        raise ScanMatchError(
+            f"scan has {int(valid.sum())} valid ranges of {ranges.size} (NaN: {n_nan}, "
+            f"no return: {n_inf}, outside [{scan.range_min}, {upper}]: "
+            f"{ranges.size - int(valid.sum()) - n_nan - n_inf}); at least {min_points} needed"
+        )
+    angles = scan.angle_min + scan.angle_increment * np.flatnonzero(valid)
+    r = ranges[valid]
+    local = np.stack([r * np.cos(angles), r * np.sin(angles)], axis=1)
+    pose = check_vector("sensor_pose", sensor_pose, 3, ("x", "y", "theta"))
+    return transform_points(pose, local)
+
+
+def _check_points(what: str, points: object, min_points: int) -> np.ndarray:
+    try:
+        arr = np.asarray(points, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ScanMatchError(f"{what} must be an n x 2 array, got {short_repr(points)}") from exc
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ScanMatchError(f"{what} must be an n x 2 array, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ScanMatchError(f"{what} has non-finite coordinates: {short_repr(arr)}")
+    if len(arr) < min_points:
+        raise ScanMatchError(f"{what} has {len(arr)} points; at least {min_points} needed")
+    return arr
+
+
+# ---------------------------------------------------------------------- matching
+def match_scans(
+    target: np.ndarray,
+    source: np.ndarray,
+    initial: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0),
+    *,
+    method: str = "gicp",
+    max_correspondence_distance: float = 0.5,
+    inlier_distance: float = 0.05,
+    max_iterations: int = 40,
+    downsampling_resolution: float = 0.02,
+    min_points: int = 20,
+) -> ScanMatch:
+    """Align ``source`` points (n x 2) with ``target`` points (m x 2).
+
+    Args:
+        target, source: point sets in their own frames, m (e.g. from :func:`scan_points`).
+        initial: guess of ``target_T_source`` ``(x, y, theta)`` (odometry, or the current
+            pose estimate); ICP converges to the nearest local optimum of it.
+        method: ``"gicp"`` (small-gicp) or ``"point_to_line"`` (numpy/scipy).
+        max_correspondence_distance: pairs farther apart are ignored while solving, m.
+        inlier_distance: pairs closer than this count as inliers for ``fitness``/``rmse``, m.
+        max_iterations: solver iterations at most.
+        downsampling_resolution: voxel size the GICP method thins the clouds to, m.
+        min_points: fewest points accepted in each set.
+
+    Returns:
+        A :class:`ScanMatch`; check :meth:`ScanMatch.acceptable` before using it.
+
+    Raises:
+        ScanMatchError: on too few points, non-finite values or a bad option.
+
+    Example:
+        >>> rng = np.random.default_rng(0)
+        >>> t = np.linspace(0, 2 * np.pi, 400, endpoint=False)
+        >>> room = np.stack([3 * np.cos(t), 2 * np.sin(t) + 0.5 * np.cos(3 * t)], axis=1)
+        >>> moved = transform_points(invert(np.array([0.1, -0.05, 0.03])), room)
+        >>> m = match_scans(room, moved)
+        >>> bool(np.allclose(m.transform, [0.1, -0.05, 0.03], atol=2e-3)), m.acceptable()
+        (True, True)
+    """
+    if method not in METHODS:
+        raise ScanMatchError(f"unknown scan matching method {method!r}; use one of {METHODS}")
+    for name, value in (
+        ("max_correspondence_distance", max_correspondence_distance),
+        ("inlier_distance", inlier_distance),
+        ("downsampling_resolution", downsampling_resolution),
+    ):
+        if not (math.isfinite(value) and value > 0):
+            raise ScanMatchError(f"{name} must be finite and > 0, got {value!r}")
+    tgt = _check_points("target points", target, min_points)
+    src = _check_points("source points", source, min_points)
+    init = check_vector("initial transform", initial, 3, ("x", "y", "theta"), ScanMatchError)
+    if method == "gicp":
+        transform, converged, iterations = _gicp(
+            tgt, src, init, max_correspondence_distance, max_iterations, downsampling_resolution
+        )
+        tree = cKDTree(tgt)
+    else:
+        tree = cKDTree(tgt)
+        transform, converged, iterations = _point_to_line(
+            tree, tgt, src, init, max_correspondence_distance, max_iterations
+        )
+    dist, _ = tree.query(transform_points(transform, src), distance_upper_bound=inlier_distance)
+    inliers = np.isfinite(dist)
+    fitness = float(inliers.mean())
+    rmse = float(np.sqrt(np.mean(dist[inliers] ** 2))) if inliers.any() else math.inf
+    return ScanMatch(
+        transform=transform,
+        fitness=fitness,
+        rmse=rmse,
+        converged=converged,
+        iterations=iterations,
+        num_source=len(src),
+        num_target=len(tgt),
+        inlier_distance=float(inlier_distance),
+    )
+
+
+def _lift(points: np.ndarray) -> np.ndarray:
+    """Planar points duplicated at z = +-_Z_SPREAD (2n x 3)."""
+    n = len(points)
+    out = np.empty((2 * n, 3))
+    out[:n, :2] = points
+    out[n:, :2] = points
+    out[:n, 2] = _Z_SPREAD
+    out[n:, 2] = -_Z_SPREAD
+    return out
+
+
+def _gicp(
+    tgt: np.ndarray,
+    src: np.ndarray,
+    init: np.ndarray,
+    max_corr: float,
+    max_iterations: int,
+    resolution: float,
+) -> tuple[np.ndarray, bool, int]:
+    import small_gicp  # deferred: a compiled extension, only needed here
+
+    c, s = math.cos(init[2]), math.sin(init[2])
+    t_init = np.eye(4)
+    t_init[:2, :2] = [[c, -s], [s, c]]
+    t_init[:2, 3] = init[:2]
+    result = small_gicp.align(
+        _lift(tgt),
+        _lift(src),
+        t_init,
+        registration_type="GICP",
+        downsampling_resolution=resolution,
+        max_correspondence_distance=max_corr,
+        max_iterations=max_iterations,
+        rotation_epsilon=_GICP_EPS_ROT,
+        translation_epsilon=_GICP_EPS_TRANS,
+        num_threads=1,
+    )
+    t = np.asarray(result.T_target_source)
+    yaw = math.atan2(t[1, 0], t[0, 0])
+    return np.array([t[0, 3], t[1, 3], yaw]), bool(result.converged), int(result.iterations)
+
+
+def _line_normals(tree: cKDTree, tgt: np.ndarray, k: int = 6) -> np.ndarray:
+    """Unit normal of the line through each target point's ``k`` nearest neighbours."""
+    k = min(k, len(tgt))
+    _, idx = tree.query(tgt, k=k)
+    nbrs = tgt[idx]  # n x k x 2
+    centred = nbrs - nbrs.mean(axis=1, keepdims=True)
+    cov = np.einsum("nki,nkj->nij", centred, centred)
+    _, vecs = np.linalg.eigh(cov)
+    return vecs[:, :, 0]  # eigenvector of the smallest eigenvalue
+
+
+def _point_to_line(
+    tree: cKDTree,
+    tgt: np.ndarray,
+    src: np.ndarray,
+    init: np.ndarray,
+    max_corr: float,
+    max_iterations: int,
+    huber: float = 0.02,
+) -> tuple[np.ndarray, bool, int]:
+    normals = _line_normals(tree, tgt)
+    x = init.astype(float).copy()
+    converged = False
+    it = 0
+    for it in range(1, max_iterations + 1):  # noqa: B007 - reported after the loop
+        moved = transform_points(x, src)
+        dist, idx = tree.query(moved, distance_upper_bound=max_corr)
+        ok = np.isfinite(dist)
+        if ok.sum() < 3:
+            break
+        p, q, n = moved[ok], tgt[idx[ok]], normals[idx[ok]]
+        r = np.einsum("ij,ij->i", p - q, n)
+        # d p / d theta for a rotation about the current translation: perp(p - t).
+        arm = p - x[:2]
+        dp_dth = np.stack([-arm[:, 1], arm[:, 0]], axis=1)
+        jac = np.column_stack([n[:, 0], n[:, 1], np.einsum("ij,ij->i", n, dp_dth)])
+        a = np.abs(r)
+        w = np.where(a <= huber, 1.0, huber / np.maximum(a, 1e-12))
+        h = jac.T @ (jac * w[:, None]) + 1e-9 * np.eye(3)
+        delta = -np.linalg.solve(h, jac.T @ (w * r))
+        # moved = R(theta) src + t, so the step adds to t and theta directly.
+        x = np.array([x[0] + delta[0], x[1] + delta[1], _wrap(x[2] + delta[2])])
+        if np.linalg.norm(delta[:2]) < 1e-5 and abs(delta[2]) < 1e-6:
+            converged = True
+            break
+    return x, converged, it

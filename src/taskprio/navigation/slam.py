@@ -1,0 +1,243 @@
+"""Pose-graph SLAM from wheel odometry and lidar scans.
+
+:class:`PoseGraphSlam` keeps *keyframes*: a scan and a pose-graph node every
+``keyframe_distance`` metres or ``keyframe_angle`` radians travelled (by odometry). Each new
+keyframe gets
+
+* an odometry edge from the previous keyframe (sigmas growing with the distance driven),
+* a scan-matching edge when ICP of its scan against the last few keyframes (a local submap)
+  is acceptable (converged, enough inliers, small error, close to the odometry guess),
+* loop-closure candidates: older keyframes (at least ``loop_min_separation`` keyframes back)
+  within ``loop_search_radius`` in the current estimate; the nearest few are matched by
+  ICP and the first acceptable match becomes a Huber-robust loop-closure edge, after which
+  the whole graph is optimised and :attr:`PoseGraphSlam.map_revision` goes up (a grid built
+  from the keyframes should then be rebuilt).
+
+The current pose is the last keyframe's estimate composed with the odometry since it.
+
+Frames: the map frame is the frame of ``initial_pose`` (the world NED frame in simulation,
+so SLAM, dead reckoning and ground truth compare directly); odometry poses come from any
+frame that moves with the odometry (e.g. :class:`~taskprio.navigation.DeadReckoning`). Poses
+are ``(x, y, theta)`` in m, m, rad.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from taskprio.interface import LaserScan
+from taskprio.navigation.pose_graph import PoseGraph
+from taskprio.navigation.scan_matching import (
+    ScanMatch,
+    ScanMatchError,
+    compose,
+    invert,
+    match_scans,
+    relative,
+    scan_points,
+    transform_points,
+)
+from taskprio.robots.params import TURTLEBOT
+from taskprio.validation import check_vector
+
+__all__ = ["Keyframe", "PoseGraphSlam", "SlamConfig"]
+
+
+@dataclass(frozen=True)
+class SlamConfig:
+    """Tuning of :class:`PoseGraphSlam` (m, rad)."""
+
+    #: A new keyframe after this distance or this rotation (odometry), m / rad.
+    keyframe_distance: float = 0.3
+    keyframe_angle: float = 0.35
+    #: Pose of the lidar in the base frame ``(x, y, theta)``.
+    sensor_pose: tuple[float, float, float] = (TURTLEBOT.lidar_x, 0.0, 0.0)
+    #: Returns beyond this range are not used for matching, m.
+    max_range: float = 8.0
+    #: Odometry edge sigmas: constant part and part per metre (x, y) / per radian (theta).
+    odometry_sigma_base: tuple[float, float, float] = (0.01, 0.01, 0.005)
+    odometry_sigma_per_m: float = 0.1
+    odometry_sigma_per_rad: float = 0.1
+    #: Scan-matching and loop-closure edge sigmas.
+    scan_sigmas: tuple[float, float, float] = (0.01, 0.01, 0.005)
+    loop_sigmas: tuple[float, float, float] = (0.02, 0.02, 0.01)
+    #: Keyframes matched against as the local submap of a new keyframe.
+    submap_keyframes: int = 3
+    #: ICP acceptance: inlier fraction, inlier RMSE (m), largest jump from the guess.
+    min_fitness: float = 0.7
+    max_rmse: float = 0.04
+    max_correction: tuple[float, float] = (0.3, 0.3)
+    #: Loop closure search: radius in the estimate (m), keyframes to skip back, candidates.
+    loop_search_radius: float = 1.5
+    loop_min_separation: int = 10
+    loop_max_candidates: int = 3
+    loop_min_fitness: float = 0.8
+
+
+@dataclass(frozen=True)
+class Keyframe:
+    """One keyframe: its scan, its points in the base frame and its odometry pose."""
+
+    index: int
+    scan: LaserScan
+    points: np.ndarray
+    odometry_pose: np.ndarray
+
+
+class PoseGraphSlam:
+    """Keyframe pose-graph SLAM (see the module docstring).
+
+    Args:
+        initial_pose: the robot's pose in the map frame at the first update.
+        config: tuning.
+    """
+
+    def __init__(
+        self,
+        initial_pose: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0),
+        config: SlamConfig | None = None,
+    ) -> None:
+        self.config = config or SlamConfig()
+        self._initial = check_vector("initial_pose", initial_pose, 3, ("x", "y", "theta"))
+        self.graph = PoseGraph()
+        self.keyframes: list[Keyframe] = []
+        self._odom: np.ndarray | None = None
+        #: Goes up whenever keyframe poses move (a loop closure was optimised).
+        self.map_revision = 0
+        #: ``(i, j)`` of every accepted loop closure.
+        self.loop_closures: list[tuple[int, int]] = []
+        #: Counts of scan-matching outcomes, for reports.
+        self.stats = {"scan_edges": 0, "scan_rejected": 0, "loop_tried": 0, "loop_rejected": 0}
+
+    # ------------------------------------------------------------------ state
+    @property
+    def initialised(self) -> bool:
+        """Whether the first keyframe exists."""
+        return bool(self.keyframes)
+
+    @property
+    def pose(self) -> np.ndarray:
+        """Current SLAM pose in the map frame ``(x, y, theta)``."""
+        if not self.keyframes or self._odom is None:
+            return self._initial.copy()
+        last = self.keyframes[-1]
+        return compose(self.graph.pose(last.index), relative(last.odometry_pose, self._odom))
+
+    def keyframe_poses(self) -> np.ndarray:
+        """Optimised poses of every keyframe, ``n x 3``."""
+        return self.graph.poses()
+
+    def map_T_odom(self) -> np.ndarray:
+        """Pose of the odometry frame in the map frame (the correction SLAM applies)."""
+        if not self.keyframes:
+            return np.zeros(3)
+        last = self.keyframes[-1]
+        return compose(self.graph.pose(last.index), invert(last.odometry_pose))
+
+    # ------------------------------------------------------------------ update
+    def update(self, odometry_pose: object, scan: LaserScan | None) -> np.ndarray:
+        """Feed the odometry pose now and the latest scan (``None``: none new).
+
+        A keyframe is added when the robot moved far enough since the last one (and a scan
+        with enough valid returns is given). Returns the current SLAM pose.
+
+        Raises:
+            ValueError: if ``odometry_pose`` is not three finite numbers.
+        """
+        odom = check_vector("odometry pose", odometry_pose, 3, ("x", "y", "theta"))
+        self._odom = odom
+        if scan is None:
+            return self.pose
+        if self.keyframes:
+            moved = relative(self.keyframes[-1].odometry_pose, odom)
+            cfg = self.config
+            if (math.hypot(moved[0], moved[1]) < cfg.keyframe_distance
+                    and abs(moved[2]) < cfg.keyframe_angle):
+                return self.pose
+        try:
+            points = scan_points(
+                scan, self.config.sensor_pose, self.config.max_range, min_points=20
+            )
+        except ScanMatchError:
+            return self.pose  # a scan with too few returns makes no keyframe
+        self._add_keyframe(scan, points, odom)
+        return self.pose
+
+    def _add_keyframe(self, scan: LaserScan, points: np.ndarray, odom: np.ndarray) -> None:
+        cfg = self.config
+        if not self.keyframes:
+            idx = self.graph.add_node(self._initial)
+            self.keyframes.append(Keyframe(idx, scan, points, odom.copy()))
+            return
+        prev = self.keyframes[-1]
+        odo_delta = relative(prev.odometry_pose, odom)
+        prev_est = self.graph.pose(prev.index)
+        idx = self.graph.add_node(compose(prev_est, odo_delta))
+        dist, ang = math.hypot(odo_delta[0], odo_delta[1]), abs(odo_delta[2])
+        grow = dist * cfg.odometry_sigma_per_m
+        turn = (dist + ang) * cfg.odometry_sigma_per_rad
+        sig = np.asarray(cfg.odometry_sigma_base) + np.array([grow, grow, turn])
+        self.graph.add_between(prev.index, idx, odo_delta, sig, "odometry")
+
+        # Scan matching against the local submap, in the previous keyframe's frame.
+        submap = self._submap(self.keyframes[-cfg.submap_keyframes:], prev_est)
+        match = self._match(submap, points, odo_delta, cfg.min_fitness)
+        if match is not None:
+            self.graph.add_between(prev.index, idx, match.transform, cfg.scan_sigmas, "scan")
+            self.graph.set_pose(idx, compose(prev_est, match.transform))
+            self.stats["scan_edges"] += 1
+        else:
+            self.stats["scan_rejected"] += 1
+        self.keyframes.append(Keyframe(idx, scan, points, odom.copy()))
+        self._close_loops(idx, points)
+
+    def _submap(self, frames: list[Keyframe], ref_pose: np.ndarray) -> np.ndarray:
+        """Points of ``frames`` in the frame of the map pose ``ref_pose``."""
+        clouds = [
+            transform_points(relative(ref_pose, self.graph.pose(k.index)), k.points)
+            for k in frames
+        ]
+        return np.vstack(clouds)
+
+    def _match(
+        self, target: np.ndarray, source: np.ndarray, guess: np.ndarray, min_fitness: float
+    ) -> ScanMatch | None:
+        cfg = self.config
+        try:
+            m = match_scans(target, source, guess)
+        except ScanMatchError:
+            return None
+        jump = relative(guess, m.transform)
+        if (not m.acceptable(min_fitness, cfg.max_rmse)
+                or math.hypot(jump[0], jump[1]) > cfg.max_correction[0]
+                or abs(jump[2]) > cfg.max_correction[1]):
+            return None
+        return m
+
+    def _close_loops(self, idx: int, points: np.ndarray) -> None:
+        cfg = self.config
+        if idx < cfg.loop_min_separation:
+            return
+        poses = self.graph.poses()
+        here = poses[idx]
+        older = poses[: idx - cfg.loop_min_separation + 1]
+        dist = np.hypot(older[:, 0] - here[0], older[:, 1] - here[1])
+        order = [int(k) for k in np.argsort(dist) if dist[k] <= cfg.loop_search_radius]
+        for k in order[: cfg.loop_max_candidates]:
+            self.stats["loop_tried"] += 1
+            nbrs = [f for f in self.keyframes[max(k - 1, 0): k + 2] if f.index < idx]
+            target = self._submap(nbrs, poses[k])
+            guess = relative(poses[k], here)
+            match = self._match(target, points, guess, cfg.loop_min_fitness)
+            if match is None:
+                self.stats["loop_rejected"] += 1
+                continue
+            self.graph.add_loop_closure(k, idx, match.transform, cfg.loop_sigmas)
+            self.graph.optimize()
+            self.loop_closures.append((k, idx))
+            self.map_revision += 1
+            return
+

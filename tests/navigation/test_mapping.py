@@ -1,0 +1,118 @@
+"""Occupancy grid, cost map and frontiers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from taskprio.navigation.costmap import CostMap
+from taskprio.navigation.frontiers import FrontierExplorer, explored_fraction, find_frontiers
+from taskprio.navigation.occupancy_grid import OccupancyGrid
+from taskprio.robots.params import TURTLEBOT
+from tests.navigation.rooms import room, scan_at, true_grid, wall_distance
+
+LIDAR = (TURTLEBOT.lidar_x, 0.0, 0.0)
+POSES = [(1.2, 1.4, 0.3), (3.0, 1.2, 0.0), (5.0, 3.0, 1.5), (3.0, 5.0, 3.0), (1.0, 3.0, -1.5),
+         (2.5, 5.3, 0.0), (0.8, 5.5, 0.0), (5.2, 0.6, 2.0), (3.0, 3.0, 0.0)]
+
+
+def _mapped(poses=POSES) -> tuple[OccupancyGrid, object]:
+    w = room()
+    g = OccupancyGrid((-0.5, -0.5), (7.0, 7.0))
+    for p in poses:
+        g.integrate_scan(p, scan_at(w, np.array(p), noise=0.01), LIDAR)
+    return g, w
+
+
+def test_grid_from_known_poses_matches_the_walls():
+    g, w = _mapped()
+    truth = true_grid(w)
+    occ = g.occupied()
+    # Precision: occupied cells lie on walls. Recall: the seen wall cells are occupied.
+    d = wall_distance(w, g.occupied_points())
+    assert np.mean(d < 0.05) > 0.98
+    true_occ = truth.occupied()
+    near = np.zeros_like(occ)
+    near[1:-1, 1:-1] = occ[1:-1, 1:-1] | occ[2:, 1:-1] | occ[:-2, 1:-1] | occ[1:-1, 2:] | occ[
+        1:-1, :-2]
+    assert np.mean(near[true_occ]) > 0.8
+    # No free cell inside a wall; most of the floor is known free.
+    free_pts = g.cell_to_world(np.argwhere(g.free()))
+    assert np.mean(wall_distance(w, free_pts) < -0.01) < 0.002
+    centres = truth.cell_to_world(np.argwhere(np.ones(truth.shape, bool)))
+    inside = np.all((centres > 0.05) & (centres < 5.95), axis=1)
+    floor = (inside & (wall_distance(w, centres) > 0.05)).reshape(truth.shape)
+    assert explored_fraction(g, floor) > 0.9
+
+def test_rebuild_equals_fresh_integration_and_reset():
+    g, w = _mapped(POSES[:3])
+    scans = [scan_at(w, np.array(p), noise=0.01) for p in POSES[:3]]
+    other = OccupancyGrid((-0.5, -0.5), (7.0, 7.0))
+    other.rebuild(POSES[:3], scans, LIDAR)
+    assert np.allclose(g.log_odds, other.log_odds)
+    other.reset()
+    assert other.unknown().all()
+
+
+def test_costmap_inflation():
+    g = OccupancyGrid((0, 0), (2, 2))
+    g.log_odds[:] = -5.0
+    g.log_odds[20, 20] = 5.0  # one obstacle cell at (1.025, 1.025)
+    cm = CostMap(g, footprint_radius=0.2, safety_margin=0.05, inflation_radius=0.5)
+    assert cm.is_lethal(np.array([[1.1, 1.0]]))[0]
+    inside_margin = np.array([[1.22, 1.0]])  # 0.2 m from the obstacle cell
+    assert not cm.is_lethal(inside_margin)[0] and not cm.is_traversable(inside_margin)[0]
+    assert cm.is_traversable(np.array([[1.27, 1.0]]))[0]
+    assert cm.cost[20, 26] > cm.cost[20, 28] > 0.0 and cm.cost[20, 31] == 0.0
+    assert not cm.is_traversable(np.array([[5.0, 5.0]]))[0]  # outside the grid
+
+
+def _hand_grid() -> OccupancyGrid:
+    """4 x 3 m: known free left part x < 2 m, unknown right; walls around the free part
+    with an opening at y in [1, 2]; a closed pocket of unknown in the free part."""
+    g = OccupancyGrid((0, 0), (4, 3))
+    g.log_odds[:40, :] = -5.0
+    g.log_odds[0, :] = g.log_odds[:41, 0] = g.log_odds[:41, -1] = 5.0
+    g.log_odds[40, :20] = g.log_odds[40, 40:] = 5.0  # opening in the wall x = 2
+    g.log_odds[10:13, 10:13] = 0.0  # a 3-cell unknown speck: too small to matter
+    return g
+
+
+def test_frontiers_on_a_hand_made_grid():
+    g = _hand_grid()
+    cm = CostMap(g)
+    fr = find_frontiers(g, cm, np.array([1.0, 1.5]), min_cluster_size=5)
+    assert len(fr) == 1
+    f = fr[0]
+    assert 1.9 < f.centroid[0] < 2.0 and 1.0 < f.centroid[1] < 2.0
+    assert f.goal is not None and cm.is_traversable(f.goal)[0]
+    assert np.linalg.norm(f.goal - f.centroid) <= 0.6
+
+
+def test_explorer_blacklist_and_completion():
+    g = _hand_grid()
+    cm = CostMap(g)
+    ex = FrontierExplorer()
+    f = ex.select_goal(g, cm, np.array([1.0, 1.5]))
+    assert f is not None
+    ex.blacklist(f.goal)
+    assert ex.select_goal(g, cm, np.array([1.0, 1.5])) is None
+    assert ex.complete(g, cm, np.array([1.0, 1.5]))
+    with pytest.raises(ValueError, match="finite"):
+        ex.blacklist(np.array([np.nan, 0.0]))
+
+
+def test_frontier_behind_a_closed_wall_is_unreachable():
+    g = _hand_grid()
+    g.log_odds[40, :] = 5.0  # close the opening: unknown space behind a wall
+    g.log_odds[41:, :] = -5.0
+    g.log_odds[41:, 30] = 0.0  # a frontier on the far side, not reachable
+    cm = CostMap(g)
+    ex = FrontierExplorer()
+    assert ex.select_goal(g, cm, np.array([1.0, 1.5])) is None
+    assert any(f.goal is None for f in ex.frontiers)
+
+
+def test_fully_known_grid_is_complete():
+    g = true_grid(room())
+    assert FrontierExplorer().complete(g, CostMap(g), np.array([1.0, 3.0]))

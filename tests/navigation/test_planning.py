@@ -1,0 +1,143 @@
+"""OMPL global planner and the DWA local controller."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from taskprio.navigation.costmap import CostMap
+from taskprio.navigation.dwa import DwaStatus, DynamicWindow
+from taskprio.navigation.planner import PathPlanner, PlanStatus, path_blocked
+from taskprio.robots.params import TURTLEBOT
+from taskprio.sim.kinematic import KinematicSim
+from taskprio.sim.world import CylinderObstacle, Wall, World
+from tests.navigation.rooms import room, true_grid, wall_distance
+
+R = TURTLEBOT.body_radius
+
+
+@pytest.fixture(scope="module")
+def room_map():
+    w = room()
+    g = true_grid(w)
+    return w, g, CostMap(g)
+
+
+@pytest.mark.parametrize("goal", [(5.0, 5.4), (1.0, 5.4), (3.0, 3.0), (5.3, 0.6)])
+def test_paths_keep_the_footprint_clear(room_map, goal):
+    w, _, cm = room_map
+    plan = PathPlanner().plan(cm, (1.2, 1.4), goal, goal_yaw=0.5)
+    assert plan.ok, plan.message
+    assert np.allclose(plan.path[0], (1.2, 1.4)) and np.allclose(plan.path[-1], goal)
+    assert np.max(np.linalg.norm(np.diff(plan.path, axis=0), axis=1)) <= 0.1 + 1e-9
+    # Densely along every segment: the round footprint never touches a wall or a post.
+    dense = np.vstack([a + (b - a) * t for a, b in zip(plan.path[:-1], plan.path[1:],
+                                                      strict=True)
+                       for t in np.linspace(0, 1, 10)[:, None]])
+    assert wall_distance(w, dense).min() > R
+    assert path_blocked(cm, plan.path) is None
+    assert plan.goal_yaw == 0.5
+
+
+def test_named_failures(room_map):
+    _w, _g, cm = room_map
+    pl = PathPlanner(time_limit=0.2)
+    assert pl.plan(cm, (2.0, 2.05), (5.0, 5.0)).status is PlanStatus.START_IN_COLLISION
+    assert pl.plan(cm, (1.2, 1.4), (4.0, 3.0)).status is PlanStatus.GOAL_IN_COLLISION
+    assert pl.plan(cm, (1.2, 1.4), (9.0, 9.0)).status is PlanStatus.GOAL_IN_COLLISION
+    # A goal in a closed pocket: answered without searching.
+    pocket = (Wall((4.0, 4.8), (6.0, 4.8)), Wall((4.0, 4.8), (4.0, 6.0)))
+    g2 = true_grid(World(walls=room().walls + pocket))
+    res = pl.plan(CostMap(g2), (1.2, 1.4), (5.0, 5.5))
+    assert res.status is PlanStatus.GOAL_UNREACHABLE and res.message and not res.ok
+    with pytest.raises(ValueError, match="goal"):
+        pl.plan(cm, (1.2, 1.4), (np.nan, 1.0))
+    # A start inside the safety margin (but not touching) is planned from nearby.
+    near_wall = (0.22, 3.0)
+    ok = pl.plan(cm, near_wall, (1.0, 3.0))
+    assert ok.ok and np.allclose(ok.path[0], near_wall)
+
+
+def test_replanning_check_sees_a_new_obstacle(room_map):
+    w, _, cm = room_map
+    plan = PathPlanner().plan(cm, (1.2, 1.4), (5.0, 1.4))
+    assert plan.ok
+    blocked_world = World(walls=w.walls, obstacles=w.obstacles + (CylinderObstacle((3.0, 1.3),
+                                                                                   0.15),))
+    cm2 = CostMap(true_grid(blocked_world))
+    k = path_blocked(cm2, plan.path)
+    assert k is not None and np.linalg.norm(plan.path[k] - (3.0, 1.3)) < 0.6
+    assert path_blocked(cm2, plan.path, start_index=len(plan.path) - 3) is None
+    assert PathPlanner().plan(cm2, (1.2, 1.4), (5.0, 1.4)).ok
+
+
+def _drive(world: World, path: np.ndarray, goal_yaw: float | None, steps: int = 500):
+    sim = KinematicSim(world)
+    dwa = DynamicWindow()
+    dwa.set_path(path, goal_yaw)
+    min_clear = math.inf
+    cmd = None
+    for _ in range(steps):
+        pose = sim.ground_truth_pose()
+        min_clear = min(min_clear, float(wall_distance(world, pose[None, :2])[0]) - R)
+        cmd = dwa.step(pose, sim.lidar_scan())
+        assert math.isfinite(cmd.v) and math.isfinite(cmd.w)
+        assert 0.0 <= cmd.v <= TURTLEBOT.max_linear_velocity + 1e-9
+        assert abs(cmd.w) <= TURTLEBOT.max_angular_velocity + 1e-9
+        if cmd.status is not DwaStatus.MOVING:
+            break
+        sim.command_base_velocity(cmd.v, cmd.w)
+        sim.advance(dwa.config.dt)
+    return sim.ground_truth_pose(), cmd, min_clear
+
+
+CLUTTER = World(
+    obstacles=tuple(CylinderObstacle(c, 0.1) for c in
+                    [(1.0, 0.1), (1.6, -0.4), (2.0, 0.35), (2.7, -0.1), (3.2, 0.5)]),
+    walls=(Wall((-0.5, -1.2), (4.5, -1.2)), Wall((-0.5, 1.2), (4.5, 1.2))),
+)
+
+
+def test_dwa_reaches_goal_in_clutter_without_collision():
+    cm = CostMap(true_grid(CLUTTER, (-0.6, -1.3), (5.2, 2.6)))
+    plan = PathPlanner().plan(cm, (0.0, 0.0), (4.0, 0.0), goal_yaw=1.0)
+    assert plan.ok
+    pose, cmd, min_clear = _drive(CLUTTER, plan.path, 1.0)
+    assert cmd.status is DwaStatus.GOAL_REACHED
+    assert np.linalg.norm(pose[:2] - (4.0, 0.0)) <= 0.1
+    assert abs(pose[2] - 1.0) < 0.1
+    assert min_clear > 0.0
+
+
+def test_dwa_avoids_an_unmapped_post_or_reports_stuck():
+    # The path runs straight through a post the map did not have: the robot must not hit
+    # it; it either gets round or stops and says it is stuck.
+    path = np.column_stack([np.linspace(0, 4, 41), np.zeros(41)])
+    _pose, cmd, min_clear = _drive(CLUTTER, path, None)
+    assert min_clear > 0.0
+    assert cmd.status in (DwaStatus.GOAL_REACHED, DwaStatus.STUCK)
+
+
+def test_dwa_reports_stuck_in_a_dead_end():
+    world = World(walls=(Wall((-0.5, -0.4), (1.0, -0.4)), Wall((-0.5, 0.4), (1.0, 0.4)),
+                         Wall((0.8, -0.4), (0.8, 0.4))))
+    path = np.column_stack([np.linspace(0, 3, 31), np.zeros(31)])
+    _pose, cmd, min_clear = _drive(world, path, None)
+    assert cmd.status is DwaStatus.STUCK and cmd.message
+    assert cmd.v == 0.0 and cmd.w == 0.0
+    assert min_clear > 0.0
+
+
+def test_dwa_bad_input():
+    dwa = DynamicWindow()
+    with pytest.raises(RuntimeError, match="before set_path"):
+        dwa.step((0.0, 0.0, 0.0), None)
+    with pytest.raises(ValueError, match="path"):
+        dwa.set_path(np.zeros((0, 2)))
+    dwa.set_path(np.array([[1.0, 0.0]]))
+    with pytest.raises(ValueError, match="pose"):
+        dwa.step((np.nan, 0.0, 0.0), None)
+    # A NaN-only scan is no obstacle information at all, not a crash.
+    assert dwa.step((0.0, 0.0, 0.0), np.full((5, 2), np.nan)).status is DwaStatus.MOVING

@@ -1,0 +1,108 @@
+"""Pose graph (gtsam) and keyframe SLAM: a drifting loop is corrected by a loop closure."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from taskprio.navigation.pose_graph import PoseGraph, PoseGraphError
+from taskprio.navigation.scan_matching import compose, relative
+from taskprio.navigation.slam import PoseGraphSlam
+from tests.navigation.rooms import room, scan_at
+
+
+def _square_loop(step: float = 0.05) -> np.ndarray:
+    """True poses driving once around the room's centre block and back to the start."""
+    corners = np.array([[1.2, 1.4], [5.0, 1.4], [5.0, 5.0], [1.0, 5.0], [1.0, 1.4], [3.0, 1.4]])
+    out = []
+    for a, b in itertools.pairwise(corners):
+        th = math.atan2(b[1] - a[1], b[0] - a[0])
+        n = int(np.hypot(*(b - a)) / step)
+        out += [[*(a + (b - a) * t), th] for t in np.linspace(0, 1, n, endpoint=False)]
+    return np.array(out)
+
+
+def _drifting_odometry(truth: np.ndarray, seed: int = 3) -> np.ndarray:
+    """Odometry with a 2 % scale error, a steady yaw bias and noise."""
+    rng = np.random.default_rng(seed)
+    odom = [truth[0].copy()]
+    for k in range(1, len(truth)):
+        d = relative(truth[k - 1], truth[k]) * np.array([1.02, 1.0, 1.0])
+        d = d + np.array([0.0, 0.0, 0.004]) + rng.normal(0, 0.002, 3)
+        odom.append(compose(odom[-1], d))
+    return np.array(odom)
+
+
+def _ate(est: np.ndarray, truth: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.sum((est[:, :2] - truth[:, :2]) ** 2, axis=1))))
+
+
+def test_pose_graph_loop_closure_corrects_drift():
+    # A square of 4 x 1 m sides with odometry that turns 5 % too little at each corner.
+    truth = [np.array([0.0, 0.0, 0.0])]
+    odo = []
+    for k in range(16):
+        turn = math.pi / 2 if k % 4 == 3 else 0.0
+        d = np.array([1.0, 0.0, turn])
+        truth.append(compose(truth[-1], d))
+        odo.append(d * np.array([1.0, 1.0, 0.95]))
+    g = PoseGraph()
+    g.add_node(truth[0])
+    est = truth[0]
+    for k, d in enumerate(odo):
+        est = compose(est, d)
+        g.add_node(est)
+        g.add_between(k, k + 1, d, (0.05, 0.05, 0.05))
+    before = np.linalg.norm(g.pose(16)[:2] - truth[16][:2])
+    # The robot recognises the start: node 16 is node 0. One wrong closure too (outlier).
+    g.add_loop_closure(0, 16, (0.0, 0.0, 0.0), (0.01, 0.01, 0.01))
+    g.add_loop_closure(4, 12, (2.0, 2.0, 1.0), (0.01, 0.01, 0.01))
+    g.optimize()
+    after = np.linalg.norm(g.pose(16)[:2] - truth[16][:2])
+    assert before > 0.5
+    assert after < 0.1 * before
+    assert g.edges("loop") == [(0, 16), (4, 12)]
+
+
+def test_pose_graph_bad_input():
+    g = PoseGraph()
+    g.add_node((0.0, 0.0, 0.0))
+    with pytest.raises(PoseGraphError, match="no node 3"):
+        g.add_between(0, 3, (1.0, 0.0, 0.0), (0.1, 0.1, 0.1))
+    with pytest.raises(PoseGraphError, match="non-finite"):
+        g.add_node((np.nan, 0.0, 0.0))
+    g.add_node((1.0, 0.0, 0.0))
+    with pytest.raises(PoseGraphError, match="sigmas must be positive"):
+        g.add_between(0, 1, (1.0, 0.0, 0.0), (0.1, 0.0, 0.1))
+
+
+def test_slam_corrects_a_drifting_loop():
+    world = room()
+    truth = _square_loop()
+    odom = _drifting_odometry(truth)
+    slam = PoseGraphSlam(truth[0])
+    est = []
+    for k in range(len(truth)):
+        scan = scan_at(world, truth[k], noise=0.01, seed=k) if k % 2 == 0 else None
+        est.append(slam.update(odom[k], scan))
+    est = np.array(est)
+    assert slam.loop_closures, slam.stats
+    assert slam.map_revision == len(slam.loop_closures)
+    dr_ate, slam_ate = _ate(odom, truth), _ate(est, truth)
+    assert dr_ate > 0.5
+    assert slam_ate < 0.1 and slam_ate < dr_ate / 5
+    # The last keyframe's optimised pose is where the robot truly was then.
+    last = slam.keyframes[-1]
+    k_last = int(np.argmin(np.linalg.norm(odom[:, :2] - last.odometry_pose[:2], axis=1)))
+    assert np.linalg.norm(slam.keyframe_poses()[-1, :2] - truth[k_last, :2]) < 0.05
+    assert np.linalg.norm(est[-1, :2] - truth[-1, :2]) < 0.05
+
+
+def test_slam_without_scans_is_odometry_and_rejects_bad_pose():
+    slam = PoseGraphSlam((1.0, 2.0, 0.0))
+    assert np.allclose(slam.update((0.0, 0.0, 0.0), None), (1.0, 2.0, 0.0))
+    with pytest.raises(ValueError, match="odometry pose"):
+        slam.update((np.nan, 0.0, 0.0), None)

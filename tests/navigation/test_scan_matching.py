@@ -1,0 +1,91 @@
+"""ICP on synthetic scans from the kinematic simulator's ray caster."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from taskprio.interface import LaserScan
+from taskprio.navigation.scan_matching import (
+    ScanMatchError,
+    compose,
+    invert,
+    match_scans,
+    relative,
+    scan_points,
+)
+from taskprio.robots.params import TURTLEBOT
+from tests.navigation.rooms import room, scan_at
+
+LIDAR = (TURTLEBOT.lidar_x, 0.0, 0.0)
+
+
+def _cases(n: int, seed: int = 7):
+    rng = np.random.default_rng(seed)
+    w = room()
+    out = []
+    for k in range(n):
+        a = np.array([rng.uniform(0.6, 1.7), rng.uniform(2.6, 3.6), rng.uniform(-math.pi, math.pi)])
+        d = np.array([rng.uniform(-0.2, 0.2), rng.uniform(-0.2, 0.2), rng.uniform(-0.3, 0.3)])
+        b = compose(a, d)
+        pa = scan_points(scan_at(w, a, noise=0.01, seed=k), LIDAR)
+        pb = scan_points(scan_at(w, b, noise=0.01, seed=100 + k), LIDAR)
+        out.append((pa, pb, d))
+    return out
+
+
+@pytest.mark.parametrize("method", ["gicp", "point_to_line"])
+def test_icp_recovers_known_motion(method):
+    for pa, pb, d in _cases(6):
+        # Odometry-like guess: 30 % of the motion wrong.
+        m = match_scans(pa, pb, 0.7 * d, method=method)
+        err = relative(d, m.transform)
+        assert math.hypot(err[0], err[1]) < 0.01, (method, d, m)
+        assert abs(math.degrees(err[2])) < 0.5, (method, d, m)
+        assert m.converged and m.acceptable()
+
+
+def test_fitness_rejects_unrelated_scans():
+    w = room()
+    a = scan_points(scan_at(w, np.array([1.0, 3.0, 0.0])), LIDAR)
+    b = scan_points(scan_at(w, np.array([5.0, 5.0, 2.0])), LIDAR)
+    m = match_scans(a, b)
+    assert not m.acceptable()
+
+
+def test_pose_algebra_round_trip():
+    a, b = np.array([1.0, -2.0, 2.5]), np.array([0.3, 0.1, -3.0])
+    assert np.allclose(compose(a, relative(a, b)), b)
+    assert np.allclose(compose(a, invert(a)), 0.0, atol=1e-12)
+
+
+def _scan(ranges) -> LaserScan:
+    r = np.asarray(ranges, dtype=float)
+    return LaserScan(-math.pi, 2 * math.pi / len(r), r, 0.15, 12.0, 0.0)
+
+
+def test_empty_and_nan_scans_raise_clear_errors():
+    with pytest.raises(ScanMatchError, match=r"0 valid ranges of 360.*no return: 360"):
+        scan_points(_scan(np.full(360, np.inf)))
+    with pytest.raises(ScanMatchError, match="NaN: 360"):
+        scan_points(_scan(np.full(360, np.nan)))
+    good = scan_points(scan_at(room(), np.array([1.0, 3.0, 0.0])))
+    with pytest.raises(ScanMatchError, match="source points has 3 points"):
+        match_scans(good, good[:3])
+    with pytest.raises(ScanMatchError, match="non-finite"):
+        match_scans(good, np.vstack([good, [np.nan, 0.0]]))
+    with pytest.raises(ScanMatchError, match="initial transform"):
+        match_scans(good, good, (0.0, np.inf, 0.0))
+    with pytest.raises(ScanMatchError, match="unknown scan matching method"):
+        match_scans(good, good, method="ndt")
+
+
+def test_partly_nan_scan_drops_bad_ranges():
+    scan = scan_at(room(), np.array([1.0, 3.0, 0.0]))
+    r = scan.ranges.copy()
+    r[::3] = np.nan
+    pts = scan_points(LaserScan(scan.angle_min, scan.angle_increment, r, scan.range_min,
+                                scan.range_max, 0.0))
+    assert len(pts) == 240 and np.all(np.isfinite(pts))
