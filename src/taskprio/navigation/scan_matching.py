@@ -14,8 +14,11 @@ Two methods:
 * ``"point_to_line"``: numpy + :class:`scipy.spatial.cKDTree` point-to-line ICP with
   Gauss-Newton steps and Huber weights, line normals from the target's neighbours.
 
-Both were measured on synthetic rooms (``benchmarks/navigation.py``): GICP is both more
-accurate in the worst case and faster, so it is the default.
+Both were measured on synthetic rooms (``benchmarks/navigation.py``, 360 rays, 1 cm noise,
+motions up to 0.2 m / 0.3 rad from a guess 30 % off): both reach 1-2 mm median and below
+6 mm / 0.1 deg worst case in about 2 ms. GICP is the default because it kept its accuracy
+on poses with poor overlap (robot next to a wall or a post) where point-to-line ICP ended
+7 cm off; the fitness check flags such matches either way.
 
 Frames and conventions: a pose or motion is ``(x, y, theta)`` in metres and radians, theta
 about the frame's z axis (down in this project's NED frames; the maths is the usual
