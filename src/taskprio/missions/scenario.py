@@ -19,6 +19,7 @@ See ``docs/scenarios.md`` and the shipped files for every key.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -120,10 +121,7 @@ class Scenario:
 
     def with_seed(self, seed: int) -> Scenario:
         """The same scenario with another random seed."""
-        w = self.world
-        world = World(start_pose=w.start_pose, start_arm=w.start_arm, boxes=w.boxes,
-                      walls=w.walls, obstacles=w.obstacles, seed=seed,
-                      lidar_noise=w.lidar_noise, wheel_slip=w.wheel_slip, extras=w.extras)
+        world = dataclasses.replace(self.world, seed=seed)
         return Scenario(self.name, world, self.controller, self.description, self.home_arm,
                         self.timeout_s, self.log_rate_hz, self.camera_rate_hz, self.targets,
                         self.source)
@@ -264,7 +262,8 @@ class _Parser:
 
         controller = self.controller(self.table(data, "controller"))
         world_t = self.table(data, "world")
-        self.unknown(world_t, "world", {"seed", "lidar_noise", "wheel_slip"})
+        self.unknown(world_t, "world", {"seed", "lidar_noise", "wheel_slip", "wheel_radius_error",
+                                        "wheel_track_error", "encoder_noise"})
         seed = world_t.get("seed", 0)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise self.fail("world.seed", seed, "must be a non-negative integer")
@@ -277,6 +276,10 @@ class _Parser:
             seed=seed,
             lidar_noise=self.number(world_t, "world", "lidar_noise", 0.0, minimum=0.0),
             wheel_slip=self.number(world_t, "world", "wheel_slip", 0.0, minimum=0.0),
+            wheel_radius_error=self.vector(world_t, "world", "wheel_radius_error", 2, (0.0, 0.0)),
+            wheel_track_error=self.number(world_t, "world", "wheel_track_error", 0.0,
+                                          minimum=-0.49),
+            encoder_noise=self.number(world_t, "world", "encoder_noise", 0.0, minimum=0.0),
         )
         targets = self.targets(name, self.table(data, "targets"), world)
         return Scenario(name=name, world=world, controller=controller,

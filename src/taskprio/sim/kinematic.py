@@ -14,6 +14,9 @@ Modelling choices, kept simple on purpose:
   (so the encoders, :meth:`KinematicSim.wheel_joint_positions`, integrate the command) but
   the ground sees ``cmd * (1 + s * N(0, 1))``, one draw per wheel and per
   :meth:`KinematicSim.advance` call. Odometry computed from the wheels therefore drifts.
+* Odometry error (``World.wheel_radius_error``, ``wheel_track_error``,
+  ``encoder_noise``): the encoders report distorted wheel angles, see
+  :mod:`taskprio.sim.odometry`; off by default.
 * Boxes do not collide with the robot or with each other; they only rest on supports. A
   released box falls straight down onto the highest support below it whose top surface
   contains the box centre: the robot's platform (then it rides with the base), another box,
@@ -39,6 +42,7 @@ from taskprio.interface import LaserScan, RobotInterface
 from taskprio.kinematics.unicycle import body_velocity, integrate_unicycle, wrap_angle
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 from taskprio.robots.turtlebot_swiftpro import TurtlebotSwiftPro
+from taskprio.sim.odometry import EncoderModel
 from taskprio.sim.world import Box, World
 
 __all__ = ["KinematicSim"]
@@ -154,6 +158,7 @@ class KinematicSim(RobotInterface):
         # Independent streams, so reading the lidar never changes the motion.
         slip_seq, lidar_seq = np.random.SeedSequence(world.seed).spawn(2)
         self._slip_rng = np.random.default_rng(slip_seq)
+        self._encoders = EncoderModel(world)
         self._lidar_rng = np.random.default_rng(lidar_seq)
         self._boxes: dict[str, _BoxState] = {
             b.name: _BoxState(b, np.array(b.position, dtype=float), float(b.yaw))
@@ -206,13 +211,14 @@ class KinematicSim(RobotInterface):
         return np.where(blocked, 0.0, self._arm_cmd)
 
     def wheel_joint_positions(self) -> np.ndarray:
-        """Wheel angles ``[left, right]`` from the encoders, rad (accumulated since start)."""
-        return self._wheel_angles.copy()
+        """Wheel angles ``[left, right]`` from the encoders, rad (accumulated since start;
+        with the world's odometry error applied)."""
+        return self._encoders.positions(self._wheel_angles)
 
     def wheel_joint_velocities(self) -> np.ndarray:
         """Wheel rates ``[left, right]`` from the encoders, rad/s (the command; slip happens
-        at the ground)."""
-        return self._wheel_cmd.copy()
+        at the ground; with the world's systematic odometry error applied)."""
+        return self._encoders.velocities(self._wheel_cmd)
 
     def configuration(self) -> np.ndarray:
         """The true configuration ``q = [x, y, theta, q1, q2, q3, q4]`` (m, rad), shape (7,)."""

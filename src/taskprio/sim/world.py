@@ -124,6 +124,12 @@ class World:
         lidar_noise: standard deviation of the lidar range noise, m.
         wheel_slip: kinematic simulator only: relative standard deviation of the wheel
             speed actually achieved (0 = perfect odometry).
+        wheel_radius_error: odometry error, both simulators: relative error ``(left,
+            right)`` of the wheel radii that the reported encoder angles imply (see
+            :mod:`taskprio.sim.odometry`; 0.01 = distances read 1 % long).
+        wheel_track_error: relative error of the track the encoders imply (0.01 = turns
+            read 1 % short).
+        encoder_noise: random walk on each reported wheel angle, rad per sqrt(rad) turned.
     """
 
     start_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -134,6 +140,9 @@ class World:
     seed: int = 0
     lidar_noise: float = 0.0
     wheel_slip: float = 0.0
+    wheel_radius_error: tuple[float, float] = (0.0, 0.0)
+    wheel_track_error: float = 0.0
+    encoder_noise: float = 0.0
     extras: dict[str, object] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -142,6 +151,16 @@ class World:
         object.__setattr__(self, "boxes", tuple(self.boxes))
         object.__setattr__(self, "walls", tuple(self.walls))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        object.__setattr__(
+            self, "wheel_radius_error",
+            _finite_vector("wheel_radius_error", self.wheel_radius_error, 2),
+        )
+        if min(self.wheel_radius_error) <= -0.5:
+            raise ValueError(f"wheel_radius_error must be > -0.5, got {self.wheel_radius_error}")
+        if not (math.isfinite(self.wheel_track_error) and self.wheel_track_error > -0.5):
+            raise ValueError(f"wheel_track_error must be > -0.5, got {self.wheel_track_error!r}")
+        if not (math.isfinite(self.encoder_noise) and self.encoder_noise >= 0):
+            raise ValueError(f"encoder_noise must be finite and >= 0, got {self.encoder_noise!r}")
         names = [b.name for b in self.boxes]
         if len(set(names)) != len(names):
             raise ValueError(f"box names must be unique, got {names}")

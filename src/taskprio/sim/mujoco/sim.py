@@ -17,6 +17,7 @@ from taskprio.perception.camera import camera_info_from_params
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 from taskprio.sim.mujoco.frames import FLIP, mj_to_ned, yaw_mj_to_ned, yaw_ned_to_mj
 from taskprio.sim.mujoco.model import ARM_GROUP, ROBOT_GROUP, ModelSettings, build_mjcf
+from taskprio.sim.odometry import EncoderModel
 from taskprio.sim.world import World
 
 __all__ = ["MujocoSim"]
@@ -67,6 +68,7 @@ class MujocoSim(RobotInterface):
         self.model = mujoco.MjModel.from_xml_string(xml, assets)
         self.data = mujoco.MjData(self.model)
         self._rng = np.random.default_rng(world.seed)
+        self._encoders = EncoderModel(world)
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         # Geom groups drawn by the robot's camera (not the base it sits in) and by the
         # follow camera (everything); sites are never drawn.
@@ -188,12 +190,13 @@ class MujocoSim(RobotInterface):
         return np.array([v[va["q1"]], v[va["q2"]], v[va["q2"]] + v[va["j3"]], v[va["q4"]]])
 
     def wheel_joint_positions(self) -> np.ndarray:
-        """Wheel angles ``[left, right]``, rad (positive rolls forward)."""
-        return self.data.qpos[self._q_wheel].copy()
+        """Wheel angles ``[left, right]``, rad (positive rolls forward), as the encoders
+        report them: with the world's odometry error (:mod:`taskprio.sim.odometry`)."""
+        return self._encoders.positions(self.data.qpos[self._q_wheel])
 
     def wheel_joint_velocities(self) -> np.ndarray:
-        """Wheel rates ``[left, right]``, rad/s."""
-        return self.data.qvel[self._v_wheel].copy()
+        """Wheel rates ``[left, right]``, rad/s (with the systematic odometry error)."""
+        return self._encoders.velocities(self.data.qvel[self._v_wheel])
 
     # ------------------------------------------------------------------ commands
     def _apply_wheel_velocities(self, wheel_speeds: np.ndarray) -> None:
