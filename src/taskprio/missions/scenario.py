@@ -263,7 +263,11 @@ class _Parser:
         controller = self.controller(self.table(data, "controller"))
         world_t = self.table(data, "world")
         self.unknown(world_t, "world", {"seed", "lidar_noise", "wheel_slip", "wheel_radius_error",
-                                        "wheel_track_error", "encoder_noise"})
+                                        "wheel_track_error", "encoder_noise",
+                                        "kinematic_camera"})
+        kinematic_camera = world_t.get("kinematic_camera", False)
+        if not isinstance(kinematic_camera, bool):
+            raise self.fail("world.kinematic_camera", kinematic_camera, "must be true or false")
         seed = world_t.get("seed", 0)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise self.fail("world.seed", seed, "must be a non-negative integer")
@@ -280,6 +284,7 @@ class _Parser:
             wheel_track_error=self.number(world_t, "world", "wheel_track_error", 0.0,
                                           minimum=-0.49),
             encoder_noise=self.number(world_t, "world", "encoder_noise", 0.0, minimum=0.0),
+            kinematic_camera=kinematic_camera,
         )
         targets = self.targets(name, self.table(data, "targets"), world)
         return Scenario(name=name, world=world, controller=controller,

@@ -25,6 +25,9 @@ Modelling choices, kept simple on purpose:
 * The pump picks a box when the cup tip touches the box's top face (within
   ``pick_tolerance`` vertically, inside the face horizontally): at :meth:`set_suction` and
   after every :meth:`advance` while the pump is on and nothing is held.
+* Camera (with ``World.kinematic_camera`` or ``camera=True``; none by default):
+  :mod:`taskprio.sim.synthetic_camera` draws the boxes' ArUco markers that the
+  camera would see (line of sight in the floor plane), on a grey background; nothing else.
 * Lidar: 2-D ray casting in the horizontal plane against boxes (rectangles), walls
   (rectangles of their thickness) and cylinders. Boxes held by the cup or resting on the
   robot are not seen. With ``lidar_plane_only=True`` only objects that cross the lidar's
@@ -38,7 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from taskprio.interface import LaserScan, RobotInterface
+from taskprio.interface import CameraInfo, LaserScan, NotAvailableError, RobotInterface
 from taskprio.kinematics.unicycle import body_velocity, integrate_unicycle, wrap_angle
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 from taskprio.robots.turtlebot_swiftpro import TurtlebotSwiftPro
@@ -96,6 +99,8 @@ class KinematicSim(RobotInterface):
         params: robot parameters.
         lidar: whether the robot has a lidar (``lidar_scan`` raises
             :class:`~taskprio.interface.NotAvailableError` otherwise).
+        camera: whether the robot has the synthetic marker camera (idem); ``None``: as
+            ``world.kinematic_camera`` says (off by default).
         lidar_plane_only: see only objects that cross the lidar height (default: all).
         pick_tolerance: largest vertical gap between the cup tip and a box's top face at
             which the pump picks the box, m.
@@ -112,6 +117,7 @@ class KinematicSim(RobotInterface):
         params: TurtlebotParams = TURTLEBOT,
         *,
         lidar: bool = True,
+        camera: bool | None = None,
         lidar_plane_only: bool = False,
         pick_tolerance: float = 0.005,
         support_tolerance: float = 0.01,
@@ -132,6 +138,8 @@ class KinematicSim(RobotInterface):
         self.world = world
         self.model = TurtlebotSwiftPro(params)
         self.has_lidar = bool(lidar)
+        self.has_camera = bool(world.kinematic_camera if camera is None else camera)
+        self._camera_info: CameraInfo | None = None
         self.lidar_plane_only = bool(lidar_plane_only)
         self.pick_tolerance = float(pick_tolerance)
         self.support_tolerance = float(support_tolerance)
@@ -358,6 +366,51 @@ class KinematicSim(RobotInterface):
             range_max=r_max,
             time=self._time,
         )
+
+    def camera_info(self) -> CameraInfo:
+        """The ideal colour camera of ``params`` (the same model MuJoCo renders with)."""
+        if not self.has_camera:
+            raise NotAvailableError("this KinematicSim was built without a camera")
+        if self._camera_info is None:
+            from taskprio.perception.camera import camera_info_from_params
+
+            self._camera_info = camera_info_from_params(self.params)
+        return self._camera_info
+
+    def camera_image(self) -> np.ndarray:
+        """A synthetic RGB image of the markers in view (see the module docstring)."""
+        from taskprio.sim.synthetic_camera import box_marker_faces, render_camera
+
+        info = self.camera_info()
+        faces = []
+        for name, st in self._boxes.items():
+            b = st.box
+            if b.marker_id is None or st.parent != "world":
+                continue
+            faces += box_marker_faces(name, st.position, st.half, st.yaw, b.marker_id,
+                                      b.marker_size, b.marker_faces)
+        return render_camera(info, self._pose, faces, self._occluded)
+
+    def _occluded(self, a: np.ndarray, b: np.ndarray, owner: str) -> bool:
+        """Whether a wall, post or box other than ``owner`` cuts the segment a -> b (2-D)."""
+        d = np.asarray(b, dtype=float) - a
+        dist = float(np.hypot(*d))
+        if dist < 1e-9:
+            return False
+        ray = (d / dist)[None, :]
+        for st in self._boxes.values():
+            if st.box.name == owner or st.parent != "world":
+                continue
+            if _ray_rectangle(a, ray, st.position[:2], st.half[:2], st.yaw)[0] < dist:
+                return True
+        for wall in self.world.walls:
+            w0, w1 = np.asarray(wall.start), np.asarray(wall.end)
+            wd = w1 - w0
+            half = np.array([0.5 * float(np.hypot(*wd)), 0.5 * wall.thickness])
+            if _ray_rectangle(a, ray, 0.5 * (w0 + w1), half, math.atan2(wd[1], wd[0]))[0] < dist:
+                return True
+        return any(_ray_circle(a, ray, np.asarray(ob.centre), ob.radius)[0] < dist
+                   for ob in self.world.obstacles)
 
     def _lidar_rectangles(self) -> list[tuple[np.ndarray, np.ndarray, float]]:
         """(centre xy, half extents, yaw) of every rectangle the lidar can see."""

@@ -130,6 +130,8 @@ class World:
         wheel_track_error: relative error of the track the encoders imply (0.01 = turns
             read 1 % short).
         encoder_noise: random walk on each reported wheel angle, rad per sqrt(rad) turned.
+        kinematic_camera: kinematic simulator only: give the robot the synthetic camera
+            that draws the boxes' markers (:mod:`taskprio.sim.synthetic_camera`).
     """
 
     start_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -143,6 +145,7 @@ class World:
     wheel_radius_error: tuple[float, float] = (0.0, 0.0)
     wheel_track_error: float = 0.0
     encoder_noise: float = 0.0
+    kinematic_camera: bool = False
     extras: dict[str, object] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
