@@ -24,7 +24,11 @@ R, B = TURTLEBOT.wheel_radius, TURTLEBOT.wheel_separation
 def test_reported_angles_equal_odometry_with_the_wrong_geometry():
     enc = EncoderModel(World(**ERRORS))
     true = np.array([[0.0, 0.0], [3.0, 2.0], [5.0, 6.0]])
-    rep = np.array([enc.positions(t) for t in true])
+    rep = []
+    for t in true:
+        enc.advance(t)
+        rep.append(enc.positions())
+    rep = np.array(rep)
     for k in (1, 2):
         d_true, d_rep = true[k] - true[k - 1], rep[k] - rep[k - 1]
         # Odometry with radii r(1 + e) and track b(1 + e_t) on the true angles ...
@@ -35,10 +39,12 @@ def test_reported_angles_equal_odometry_with_the_wrong_geometry():
     d = (1.98 - 2.02) / 1.02
     assert np.allclose(enc.velocities(np.array([2.0, 2.0])), [2.0 - d / 2, 2.0 + d / 2])
     off = EncoderModel(World())
-    assert not off.enabled and np.array_equal(off.positions(np.array([1.0, 2.0])), [1.0, 2.0])
+    off.advance(np.array([1.0, 2.0]))
+    assert not off.enabled and np.array_equal(off.positions(), [1.0, 2.0])
 
 
-def _drive_square(world: World, sim_cls=KinematicSim, dt: float = 0.05, **kw):
+def _drive_square(world: World, sim_cls=KinematicSim, dt: float = 0.05, reads: int = 1,
+                  **kw):
     """Drive a 2 m square (forward, turn left in place) with dead reckoning."""
     sim = sim_cls(world, **kw)
     dr = DeadReckoning(sim.params, initial_pose=sim.ground_truth_pose(), method="exact")
@@ -48,7 +54,9 @@ def _drive_square(world: World, sim_cls=KinematicSim, dt: float = 0.05, **kw):
             for _ in range(round(t / dt)):
                 sim.command_base_velocity(v, w)
                 sim.advance(dt)
-                dr.update(sim.wheel_joint_positions(), sim.time)
+                for _ in range(reads):
+                    wheels = sim.wheel_joint_positions()
+                dr.update(wheels, sim.time)
     sim.stop()
     return sim, dr
 
@@ -64,6 +72,9 @@ def test_kinematic_dead_reckoning_drifts_only_with_odometry_error():
     assert np.array_equal(dr2.pose, dr.pose)
     _, dr3 = _drive_square(World(**ERRORS, encoder_noise=0.002, seed=5))
     assert not np.allclose(dr3.pose, dr.pose)
+    # Reading the encoders more often changes nothing (the noise is drawn per step).
+    _, dr4 = _drive_square(World(**ERRORS, encoder_noise=0.002, seed=4), reads=3)
+    assert np.array_equal(dr4.pose, dr.pose)
     # The interface is unchanged: two angles, two rates, finite.
     assert sim.wheel_joint_positions().shape == (2,)
     assert sim.wheel_joint_velocities().shape == (2,)

@@ -47,7 +47,7 @@ class OccupancyGrid:
         size: tuple[float, float] = (20.0, 20.0),
         resolution: float = 0.05,
         log_odds_occupied: float = 0.85,
-        log_odds_free: float = -0.4,
+        log_odds_free: float = -0.7,
         clamp: float = 5.0,
         occupied_threshold: float = 0.65,
         free_threshold: float = 0.35,

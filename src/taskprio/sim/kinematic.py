@@ -167,6 +167,7 @@ class KinematicSim(RobotInterface):
         slip_seq, lidar_seq = np.random.SeedSequence(world.seed).spawn(2)
         self._slip_rng = np.random.default_rng(slip_seq)
         self._encoders = EncoderModel(world)
+        self._encoders.advance(self._wheel_angles)
         self._lidar_rng = np.random.default_rng(lidar_seq)
         self._boxes: dict[str, _BoxState] = {
             b.name: _BoxState(b, np.array(b.position, dtype=float), float(b.yaw))
@@ -199,6 +200,7 @@ class KinematicSim(RobotInterface):
         )
         self._pose = integrate_unicycle(self._pose, v, w, dt, method="exact")
         self._wheel_angles = self._wheel_angles + self._wheel_cmd * dt
+        self._encoders.advance(self._wheel_angles)
         self._q_arm = np.clip(self._q_arm + self._arm_cmd * dt, self._lower, self._upper)
         self._time += dt
         self._update_carried()
@@ -221,7 +223,7 @@ class KinematicSim(RobotInterface):
     def wheel_joint_positions(self) -> np.ndarray:
         """Wheel angles ``[left, right]`` from the encoders, rad (accumulated since start;
         with the world's odometry error applied)."""
-        return self._encoders.positions(self._wheel_angles)
+        return self._encoders.positions()
 
     def wheel_joint_velocities(self) -> np.ndarray:
         """Wheel rates ``[left, right]`` from the encoders, rad/s (the command; slip happens

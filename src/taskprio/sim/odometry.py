@@ -55,21 +55,23 @@ class EncoderModel:
         s, d = a[0] + a[1], (a[1] - a[0]) / self._track
         return np.array([0.5 * (s - d), 0.5 * (s + d)])
 
-    def positions(self, true_angles: np.ndarray) -> np.ndarray:
-        """Reported wheel angles for the true ones read now (accumulated increments)."""
+    def advance(self, true_angles: np.ndarray) -> None:
+        """Account for the wheels having turned to ``true_angles`` (call once after every
+        simulation step, so the noise does not depend on how often anyone reads)."""
         true_angles = np.asarray(true_angles, dtype=float)
-        if not self.enabled:
-            return true_angles.copy()
-        if self._last_true is None:
+        if self._last_true is None or not self.enabled:
             self._last_true = true_angles.copy()
             self._reported = true_angles.copy()
-            return self._reported.copy()
+            return
         d_true = true_angles - self._last_true
         self._last_true = true_angles.copy()
         d_rep = self._map(d_true)
         if self._noise > 0:
             d_rep = d_rep + self._noise * np.sqrt(np.abs(d_true)) * self._rng.standard_normal(2)
         self._reported = self._reported + d_rep
+
+    def positions(self) -> np.ndarray:
+        """Reported wheel angles ``[left, right]`` after the last :meth:`advance`, rad."""
         return self._reported.copy()
 
     def velocities(self, true_rates: np.ndarray) -> np.ndarray:

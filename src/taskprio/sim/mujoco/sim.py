@@ -81,6 +81,7 @@ class MujocoSim(RobotInterface):
         self._dirty = False
         self._index()
         self._reset(world)
+        self._encoders.advance(self.data.qpos[self._q_wheel])
 
     # ------------------------------------------------------------------ setup
     def _index(self) -> None:
@@ -171,6 +172,7 @@ class MujocoSim(RobotInterface):
                     break
         elif n:
             mujoco.mj_step(self.model, self.data, n)
+        self._encoders.advance(self.data.qpos[self._q_wheel])
 
     def _sync(self) -> None:
         """Recompute positions from the current state (mj_step leaves them one step old)."""
@@ -192,7 +194,7 @@ class MujocoSim(RobotInterface):
     def wheel_joint_positions(self) -> np.ndarray:
         """Wheel angles ``[left, right]``, rad (positive rolls forward), as the encoders
         report them: with the world's odometry error (:mod:`taskprio.sim.odometry`)."""
-        return self._encoders.positions(self.data.qpos[self._q_wheel])
+        return self._encoders.positions()
 
     def wheel_joint_velocities(self) -> np.ndarray:
         """Wheel rates ``[left, right]``, rad/s (with the systematic odometry error)."""
