@@ -48,7 +48,11 @@ MISSIONS: dict[str, str] = {
     "F": "task_f.toml",
     "G": "task_g.toml",
     "H": "task_h.toml",
+    "I": "task_i.toml",
 }
+
+#: Other names of missions (``taskprio mission integration``).
+ALIASES: dict[str, str] = {"integration": "I"}
 
 
 class ScenarioError(ValueError):
@@ -128,7 +132,8 @@ class Scenario:
 
 
 def default_scenario_path(mission: str) -> Path:
-    """Path of the shipped scenario file of ``mission``."""
+    """Path of the shipped scenario file of ``mission`` (or one of its :data:`ALIASES`)."""
+    mission = ALIASES.get(mission, mission)
     if mission not in MISSIONS:
         raise ScenarioError(f"unknown mission {mission!r}; missions: {', '.join(MISSIONS)}")
     return Path(str(resources.files("taskprio.missions") / "scenarios" / MISSIONS[mission]))
@@ -141,6 +146,8 @@ def load_scenario(path: str | Path | None = None, mission: str | None = None) ->
         ScenarioError: the file is missing, is not TOML, or has a bad key or value (the
             message names the file, the key and the value).
     """
+    if mission is not None:
+        mission = ALIASES.get(mission, mission)
     if path is None:
         if mission is None:
             raise ScenarioError("give a scenario file or a mission name")
@@ -417,6 +424,10 @@ class _Parser:
     def targets(self, mission: str, t: dict, world: World) -> dict[str, Any]:
         s = "targets"
         out: dict[str, Any] = {}
+        if mission == "I":
+            from .integration import parse_targets
+
+            return parse_targets(self, t, world)
         if mission in ("D*", "D"):
             self.unknown(t, s, {"locations"})
             locs = t.get("locations")

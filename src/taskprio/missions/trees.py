@@ -317,3 +317,12 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
 
 
 TREES["H"] = task_h
+
+
+def _task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
+    from .integration import task_i
+
+    return task_i(ctx)
+
+
+TREES["I"] = _task_i

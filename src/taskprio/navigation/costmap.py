@@ -34,8 +34,10 @@ class CostMap:
         footprint_radius: radius of the robot's footprint, m (Kobuki body by default).
         safety_margin: extra clearance required of traversable cells, m.
         inflation_radius: distance at which the cost reaches 0, m.
-        unknown_is_free: whether unknown cells may be traversed (optimistic planning for
-            exploration; the local controller still avoids what the lidar sees).
+        unknown_is_free: whether unknown cells may be traversed (optimistic planning; the
+            local controller still avoids what the lidar sees). By default unknown cells
+            are not traversable and the footprint keeps the safety distance from them as
+            from obstacles, since unknown space may hide a wall.
     """
 
     def __init__(
@@ -60,14 +62,16 @@ class CostMap:
         self.unknown_is_free = bool(unknown_is_free)
         self.occupied = grid.occupied().copy()
         self.free_cells = grid.free().copy()
-        if self.occupied.any():
-            self.distance = ndimage.distance_transform_edt(~self.occupied) * self.resolution
-        else:
-            self.distance = np.full(self.shape, np.inf)
+        self.distance = _distance(self.occupied, self.resolution)
         safe = self.footprint_radius + self.safety_margin
         self.lethal = self.distance < self.footprint_radius
-        known_ok = self.free_cells | (self.unknown_is_free & ~self.occupied)
-        self.traversable = (self.distance >= safe) & known_ok
+        if self.unknown_is_free:
+            self.traversable = (self.distance >= safe) & ~self.occupied
+        else:
+            # Unknown space may hide a wall: keep the footprint clear of it too.
+            unknown = ~(self.occupied | self.free_cells)
+            self.traversable = ((_distance(self.occupied | unknown, self.resolution) >= safe)
+                                & self.free_cells)
         span = max(self.inflation_radius - safe, 1e-9)
         self.cost = np.clip((self.inflation_radius - self.distance) / span, 0.0, 1.0)
         self.cost[~self.traversable] = 1.0
@@ -131,3 +135,10 @@ class CostMap:
         d = np.linalg.norm(centres - np.asarray(point, dtype=float).reshape(2), axis=1)
         best = int(np.argmin(d))
         return centres[best] if d[best] <= radius else None
+
+
+def _distance(obstacles: np.ndarray, resolution: float) -> np.ndarray:
+    """Distance of every cell centre to the nearest ``obstacles`` cell centre, m."""
+    if not obstacles.any():
+        return np.full(obstacles.shape, np.inf)
+    return ndimage.distance_transform_edt(~obstacles) * resolution

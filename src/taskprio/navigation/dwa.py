@@ -192,17 +192,30 @@ class DynamicWindow:
         traj = _rollout(x, vv, ww, cfg.horizon, cfg.rollout_steps)  # m x k x 3
         if tree is not None:
             d, _ = tree.query(traj[:, :, :2].reshape(-1, 2), distance_upper_bound=2.0)
-            clear = (d.reshape(len(vv), -1) - self.radius).min(axis=1)
-            # The first step is checked too: a pose already too close may only move away.
+            steps = d.reshape(len(vv), -1) - self.radius
+            clear = steps.min(axis=1)
             now, _ = tree.query(x[:2])
             now_clear = float(now) - self.radius
+            # Admissible (Fox et al. 1997): the robot can brake to a stop before the arc
+            # first comes closer than the safety margin.
+            hits = steps < cfg.safety_margin
+            t_hit = (np.argmax(hits, axis=1) + 1) * (cfg.horizon / cfg.rollout_steps)
+            free_dist = np.where(hits.any(axis=1), vv * t_hit, np.inf)
+            admissible = vv ** 2 / (2.0 * self.a_v) + 0.02 <= free_dist
+            admissible |= (vv == 0.0) & (now_clear >= cfg.safety_margin)  # turn in place
         else:
             clear = np.full(len(vv), np.inf)
             now_clear = math.inf
-        admissible = clear >= cfg.safety_margin
+            admissible = np.ones(len(vv), dtype=bool)
         if now_clear < cfg.safety_margin:
             # Already inside the margin: accept arcs that do not get closer.
             admissible = clear >= now_clear - 1e-3
+        if not admissible.any() and v0 > 0.0:
+            # Moving and every arc comes too close: brake as hard as the limits allow.
+            v = max(0.0, v0 - self.a_v * cfg.dt)
+            w = float(np.clip(0.0, w0 - self.a_w * cfg.dt, w0 + self.a_w * cfg.dt))
+            self._velocity = np.array([v, w])
+            return DwaCommand(v, w, DwaStatus.MOVING, float(now_clear))
         if not admissible.any():
             return self._stuck(f"no collision-free velocity (clearance {now_clear:.3f} m)",
                                now_clear)

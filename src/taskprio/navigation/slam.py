@@ -75,6 +75,8 @@ class SlamConfig:
     loop_min_separation: int = 10
     loop_max_candidates: int = 3
     loop_min_fitness: float = 0.8
+    #: Keyframes between two loop-closure searches (each closure re-optimises the graph).
+    loop_interval: int = 5
 
 
 @dataclass(frozen=True)
@@ -220,6 +222,8 @@ class PoseGraphSlam:
     def _close_loops(self, idx: int, points: np.ndarray) -> None:
         cfg = self.config
         if idx < cfg.loop_min_separation:
+            return
+        if self.loop_closures and idx - self.loop_closures[-1][1] < cfg.loop_interval:
             return
         poses = self.graph.poses()
         here = poses[idx]

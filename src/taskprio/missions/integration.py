@@ -1,0 +1,872 @@
+"""Mission I, the integration task (report section 5.3, fig. 21): explore an unknown area
+with pose-graph ICP SLAM, find the wanted ArUco-marked objects on the way, fetch each one
+(plan with OMPL, drive with DWA, detect again from close, pick with the whole robot and the
+obstacle task highest, carry it on the platform) and place it at its place location; end
+when the area is explored and every object found is placed.
+
+The robot is given the wanted marker ids and one place location per id, never the objects'
+positions. Everything it does uses the SLAM pose (:class:`SlamEstimator` replaces the
+context's dead reckoning). Tree::
+
+    Task I
+    |- Adjust_EE
+    |- Repeat until explored: Cycle
+    |    |- Explore + detect (parallel, first success wins)
+    |    |    |- Explore (frontiers, then a camera sweep from viewpoints)
+    |    |    '- Watch for wanted markers
+    |    '- Fetch if an object is waiting
+    |         |- Go to pick vicinity (plan + DWA) -> Detect again -> ArUco offset
+    |         |- obstacle on -> offset -> down -> pick -> up -> obstacle off
+    |         |- onto the platform -> arm home -> Go to place vicinity (plan + DWA)
+    |         '- from the platform -> obstacle on -> place -> up -> arm home -> obstacle off
+    '- Every wanted object placed?
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import py_trees
+from py_trees.common import ParallelPolicy, Status
+
+from taskprio.interface import NotAvailableError
+from taskprio.navigation import (
+    CostMap,
+    DwaStatus,
+    DynamicWindow,
+    FrontierExplorer,
+    PathPlanner,
+    path_blocked,
+)
+
+from .behaviours import (
+    AdjustEE,
+    GoToLocation,
+    MissionBehaviour,
+    ObstacleAvoidance,
+    PickObject,
+    PlaceObject,
+    SetGoal,
+    TurnArm,
+)
+from .context import Goal, MissionContext
+from .slam_estimator import SlamEstimator
+
+__all__ = ["IntegrationState", "Navigator", "parse_targets", "task_i"]
+
+Seq = py_trees.composites.Sequence
+
+
+# ----------------------------------------------------------------------------- scenario
+def parse_targets(parser: Any, t: dict, world: Any) -> dict[str, Any]:
+    """``[targets]`` of mission I (called by the scenario parser, which names file and key
+    in every error)."""
+    s = "targets"
+    known = {"marker_ids", "places", "object_size", "marker_size", "clearance",
+             "place_clearance", "vicinity_distance", "place_distance", "detection_range",
+             "map_size", "require_all", "detection_period"}
+    parser.unknown(t, s, known)
+    ids = t.get("marker_ids")
+    if (not isinstance(ids, list) or not ids or len(set(ids)) != len(ids)
+            or not all(isinstance(i, int) and not isinstance(i, bool) and 0 <= i < 50
+                       for i in ids)):
+        raise parser.fail("targets.marker_ids", ids, "must be a non-empty list of distinct "
+                          "marker ids 0..49")
+    places = t.get("places")
+    if not isinstance(places, list) or len(places) != len(ids):
+        raise parser.fail("targets.places", places,
+                          f"must be a list of {len(ids)} [x, y] places, one per marker id")
+    out: dict[str, Any] = {
+        "marker_ids": ids,
+        "places": [parser.as_vector(f"targets.places[{i}]", p, 2) for i, p in
+                   enumerate(places)],
+        "object_size": parser.vector(t, s, "object_size", 3, (0.10, 0.10, 0.12),
+                                     positive=True),
+        "marker_size": parser.number(t, s, "marker_size", 0.075, positive=True),
+        "clearance": parser.number(t, s, "clearance", 0.06, positive=True),
+        "place_clearance": parser.number(t, s, "place_clearance", 0.01, minimum=0.0),
+        "vicinity_distance": parser.number(t, s, "vicinity_distance", 0.6, positive=True),
+        "place_distance": parser.number(t, s, "place_distance", 0.5, positive=True),
+        "detection_range": parser.number(t, s, "detection_range", 2.5, positive=True),
+        "detection_period": parser.number(t, s, "detection_period", 0.5, positive=True),
+        "map_size": parser.number(t, s, "map_size", 16.0, positive=True),
+    }
+    require_all = t.get("require_all", True)
+    if not isinstance(require_all, bool):
+        raise parser.fail("targets.require_all", require_all, "must be true or false")
+    out["require_all"] = require_all
+    return out
+
+
+# ----------------------------------------------------------------------------- state
+@dataclass
+class IntegrationState:
+    """What mission I knows about the objects: where the wanted ones were seen (object top
+    centre, world), which one is being fetched, which are placed."""
+
+    wanted: list[int]
+    places: dict[int, np.ndarray]
+    found: dict[int, np.ndarray] = field(default_factory=dict)
+    placed: dict[int, np.ndarray] = field(default_factory=dict)
+    current: int | None = None
+    explored: bool = False
+    ignored: set[int] = field(default_factory=set)
+
+    def waiting(self) -> list[int]:
+        """Found, not yet placed ids."""
+        return [i for i in self.wanted if i in self.found and i not in self.placed]
+
+    def missing(self) -> list[int]:
+        """Wanted ids never seen."""
+        return [i for i in self.wanted if i not in self.found]
+
+
+class Navigator:
+    """Global planning over the SLAM map and DWA driving, for the mission's behaviours.
+
+    Known objects (seen and not picked, or placed) are added to the map as round obstacles,
+    since a low box may be under the lidar's plane.
+    """
+
+    def __init__(self, ctx: MissionContext, estimator: SlamEstimator,
+                 object_radius: float) -> None:
+        self.ctx = ctx
+        self.estimator = estimator
+        p = ctx.robot.params
+        self.planner = PathPlanner(time_limit=1.0)
+        max_v = min(p.max_linear_velocity, ctx.settings.max_velocity[0])
+        max_w = min(p.max_angular_velocity, ctx.settings.max_velocity[1])
+        self.dwa = DynamicWindow(p, max_linear_velocity=max_v, max_angular_velocity=max_w)
+        self.dwa_period = self.dwa.config.dt
+        self.object_radius = float(object_radius)
+        self.objects: dict[str, np.ndarray] = {}
+        self._cache: tuple[tuple[int, int], CostMap] | None = None
+        self._objects_version = 0
+        self._last_dwa = -math.inf
+        self._command = (0.0, 0.0)
+        self.path = np.zeros((0, 2))
+        self.path_map_version = -1
+        #: Distance driven under DWA, m.
+        self.distance = 0.0
+        self._last_pose: np.ndarray | None = None
+        self.last_message = ""
+
+    def set_object(self, key: str, xy: np.ndarray | None) -> None:
+        """Add (or with ``None`` remove) a known object obstacle at ``xy``."""
+        if xy is None:
+            self.objects.pop(key, None)
+        else:
+            self.objects[key] = np.asarray(xy, dtype=float)[:2].copy()
+        self._objects_version += 1
+
+    def costmap(self, unknown_is_free: bool = False) -> CostMap:
+        """The inflated cost map of the current SLAM map (cached per map version)."""
+        key = (self.estimator.map_version, self._objects_version)
+        if self._cache is not None and self._cache[0] == key and not unknown_is_free:
+            return self._cache[1]
+        grid = self.estimator.grid
+        if self.objects:
+            grid = copy.copy(grid)
+            grid.log_odds = self.estimator.grid.log_odds.copy()
+            rows, cols = np.indices(grid.shape)
+            centres = grid.origin + (np.stack([rows, cols], axis=-1) + 0.5) * grid.resolution
+            for xy in self.objects.values():
+                inside = np.linalg.norm(centres - xy, axis=-1) <= self.object_radius
+                grid.log_odds[inside] = grid.clamp
+        cm = CostMap(grid, self.ctx.robot.params.body_radius, safety_margin=0.08,
+                     unknown_is_free=unknown_is_free)
+        if not unknown_is_free:
+            self._cache = (key, cm)
+        return cm
+
+    def plan(self, goal_xy: np.ndarray, goal_yaw: float | None,
+             search_radius: float = 0.0) -> tuple[bool, str]:
+        """Plan from the SLAM pose to ``goal_xy`` (or the nearest traversable point within
+        ``search_radius``); on success the DWA follows the new path."""
+        cm = self.costmap()
+        here = self.ctx.base_pose
+        goal = np.asarray(goal_xy, dtype=float)[:2]
+        if search_radius > 0 and not cm.is_traversable(goal)[0]:
+            near = cm.nearest_traversable(goal, search_radius)
+            if near is not None:
+                goal = near
+        plan = self.planner.plan(cm, here[:2], goal, goal_yaw)
+        if not plan.ok:
+            return False, f"{plan.status.value}: {plan.message}"
+        self.path = plan.path
+        self.path_map_version = self.estimator.map_version
+        self.dwa.set_path(plan.path, goal_yaw)
+        self.dwa.reset_velocity(*self.estimator.velocity)
+        self._last_dwa = -math.inf
+        return True, ""
+
+    def blocked(self) -> bool:
+        """Whether the map changed under the rest of the path so that it is now blocked."""
+        if self.estimator.map_version == self.path_map_version or len(self.path) == 0:
+            return False
+        self.path_map_version = self.estimator.map_version
+        return path_blocked(self.costmap(), self.path, self.dwa.path_index) is not None
+
+    def drive(self) -> DwaStatus:
+        """One control tick: a new DWA command every ``dwa_period``, held in between."""
+        ctx = self.ctx
+        pose = ctx.base_pose
+        if self._last_pose is not None:
+            self.distance += float(np.linalg.norm(pose[:2] - self._last_pose[:2]))
+        self._last_pose = pose
+        status = DwaStatus.MOVING
+        if ctx.time - self._last_dwa >= self.dwa_period - 1e-9:
+            self._last_dwa = ctx.time
+            obstacles = self.estimator.scan_obstacles()
+            extra = [xy + self.object_radius * np.array([math.cos(a), math.sin(a)])
+                     for xy in self.objects.values() for a in np.linspace(0, 2 * np.pi, 12)]
+            if extra:
+                obstacles = np.vstack([obstacles, np.array(extra)])
+            cmd = self.dwa.step(pose, obstacles)
+            self._command = (cmd.v, cmd.w)
+            status = cmd.status
+            self.last_message = cmd.message
+        ctx.command_whole(np.array([self._command[0], self._command[1], 0.0, 0.0, 0.0, 0.0]))
+        return status
+
+    def stop(self) -> None:
+        self._command = (0.0, 0.0)
+        self.dwa.reset_velocity()
+        self.ctx.halt()
+
+
+# ----------------------------------------------------------------------------- behaviours
+class NavigateTo(MissionBehaviour):
+    """Plan (OMPL) to a base pose and drive there (DWA); replan when the path is blocked or
+    the DWA is stuck (up to ``max_replans`` times). SUCCESS at the goal, FAILURE with a
+    named reason (unreachable, stuck, timeout)."""
+
+    moves_robot = True
+
+    def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
+                 target: Callable[[], tuple[np.ndarray, float | None]],
+                 timeout: float = 240.0, max_replans: int = 4, search_radius: float = 0.3,
+                 what: str = "goal") -> None:
+        super().__init__(name, ctx)
+        self.nav, self.target = nav, target
+        self.timeout, self.max_replans = timeout, max_replans
+        self.search_radius, self.what = search_radius, what
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.replans = 0
+        self.approaches = 0
+        self._target()
+
+    def _target(self) -> None:
+        """Ask for the goal: ``(xy, yaw)`` or ``(xy, yaw, final)``; a goal that is not final
+        is a step towards the target, after which the target is asked for again."""
+        try:
+            goal = self.target()
+        except ValueError as exc:
+            self.plan_error = str(exc)
+            return
+        self.goal_xy, self.goal_yaw = goal[0], goal[1]
+        self.final = bool(goal[2]) if len(goal) > 2 else True
+        ok, why = self.nav.plan(self.goal_xy, self.goal_yaw, self.search_radius)
+        self.plan_error = "" if ok else why
+
+    def update(self) -> Status:
+        if self.plan_error:
+            self.nav.stop()
+            return self.failure(f"{self.what} unreachable: {self.plan_error}")
+        if self.ctx.time - self.start_time > self.timeout:
+            self.nav.stop()
+            return self.failure(f"timed out after {self.timeout:.0f} s driving to the {self.what}")
+        if self.nav.blocked():
+            self.ctx.say(f"{self.name}: replanning (the map changed under the path)")
+            ok, err = self.nav.plan(self.goal_xy, self.goal_yaw, self.search_radius)
+            if not ok:
+                self.nav.stop()
+                return self.failure(f"{self.what} unreachable after the map changed: {err}")
+        status = self.nav.drive()
+        if status is DwaStatus.GOAL_REACHED:
+            self.nav.stop()
+            self.final_error = float(np.linalg.norm(self.ctx.base_pose[:2] - self.nav.path[-1]))
+            if self.final:
+                return Status.SUCCESS
+            self.approaches += 1
+            if self.approaches > 6:
+                return self.failure(f"{self.what} not reachable: no free spot found after "
+                                    f"{self.approaches} approaches")
+            self._target()
+            return Status.RUNNING
+        if status is DwaStatus.STUCK:
+            return self._replan(f"stuck ({self.nav.last_message})")
+        return Status.RUNNING
+
+    def _replan(self, why: str) -> Status:
+        self.nav.stop()
+        self.replans += 1
+        if self.replans > self.max_replans:
+            return self.failure(f"{self.what} not reached after {self.max_replans} replans: {why}")
+        self.ctx.say(f"{self.name}: replanning ({why})")
+        ok, err = self.nav.plan(self.goal_xy, self.goal_yaw, self.search_radius)
+        if not ok:
+            return self.failure(f"{self.what} unreachable after replanning: {err}")
+        return Status.RUNNING
+
+
+class Explore(MissionBehaviour):
+    """Frontier exploration on the SLAM map, then (if wanted objects are still missing) a
+    camera sweep: turn once around at viewpoints spread over the known free space.
+
+    SUCCESS when both are done (``state.explored``); RUNNING meanwhile; FAILURE only on a
+    time-out. Unreachable frontiers are blacklisted and exploration goes on.
+    """
+
+    moves_robot = True
+
+    def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
+                 state: IntegrationState, spin_rate: float = 0.6,
+                 viewpoint_spacing: float = 1.2, progress_period: float = 15.0) -> None:
+        super().__init__(name, ctx)
+        self.nav, self.state = nav, state
+        self.explorer = FrontierExplorer(min_cluster_size=6, reach=0.6)
+        self.spin_rate, self.spacing = spin_rate, viewpoint_spacing
+        self.progress_period = progress_period
+        self.goal: np.ndarray | None = None
+        self.viewpoints: list[np.ndarray] | None = None
+        self.spinning: float | None = None
+        self.last_progress = -math.inf
+        self.timeout = ctx.scenario.timeout_s
+        self.goal_time = 0.0
+        #: Simulated seconds the robot may take to reach one exploration goal.
+        self.goal_timeout = 60.0
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.goal = None
+        self.spinning = None
+
+    def update(self) -> Status:
+        ctx, nav = self.ctx, self.nav
+        self._progress()
+        if self.spinning is not None:
+            return self._spin()
+        if self.goal is not None:
+            if nav.blocked():
+                ok, _ = nav.plan(self.goal, None)
+                if not ok:
+                    self._drop_goal("blocked")
+                return Status.RUNNING
+            if ctx.time - self.goal_time > self.goal_timeout:
+                self._drop_goal(f"not reached in {self.goal_timeout:.0f} s")
+                return Status.RUNNING
+            status = nav.drive()
+            if status is DwaStatus.GOAL_REACHED:
+                nav.stop()
+                self.goal = None
+                if self.viewpoints is not None:
+                    self.spinning = 0.0
+            elif status is DwaStatus.STUCK:
+                self._drop_goal(f"stuck: {nav.last_message}")
+            return Status.RUNNING
+        # Choose the next goal: a frontier, else a viewpoint of the sweep.
+        pose = ctx.base_pose
+        if self.viewpoints is None:
+            cm = nav.costmap()
+            frontier = self.explorer.select_goal(nav.estimator.grid, cm, pose[:2])
+            if frontier is not None:
+                self._go(frontier.goal, "frontier")
+                return Status.RUNNING
+            ctx.say("frontier exploration complete"
+                    + (f"; missing markers {self.state.missing()}" if self.state.missing()
+                       else ""))
+            self.viewpoints = (self._viewpoints(cm, pose) if self.state.missing() else [])
+        if self.state.missing() and self.viewpoints:
+            vp = self.viewpoints.pop(0)
+            self._go(vp, "viewpoint")
+            return Status.RUNNING
+        nav.stop()
+        self.state.explored = True
+        self._progress(force=True)
+        return Status.SUCCESS
+
+    def _go(self, goal: np.ndarray, kind: str) -> None:
+        ok, why = self.nav.plan(goal, None)
+        if ok:
+            self.goal = np.asarray(goal)
+            self.kind = kind
+            self.goal_time = self.ctx.time
+        else:
+            self.explorer.blacklist(goal)
+            self.ctx.say(f"{self.name}: {kind} {np.round(goal, 2).tolist()} skipped ({why})")
+
+    def _drop_goal(self, why: str) -> None:
+        self.nav.stop()
+        if self.goal is not None and self.kind == "frontier":
+            self.explorer.blacklist(self.goal)
+        self.ctx.say(f"{self.name}: {self.kind} {np.round(self.goal, 2).tolist()} dropped "
+                     f"({why})")
+        self.goal = None
+
+    def _spin(self) -> Status:
+        ctx = self.ctx
+        assert self.spinning is not None
+        self.spinning += self.spin_rate * ctx.dt
+        if self.spinning >= 2 * math.pi or not self.state.missing():
+            self.spinning = None
+            ctx.halt()
+            return Status.RUNNING
+        ctx.command_whole(np.array([0.0, self.spin_rate, 0.0, 0.0, 0.0, 0.0]))
+        return Status.RUNNING
+
+    def _viewpoints(self, cm: CostMap, pose: np.ndarray) -> list[np.ndarray]:
+        """Reachable traversable points on a ``spacing`` lattice, nearest-first tour."""
+        step = max(1, round(self.spacing / cm.resolution))
+        comp = cm.components
+        here = cm.cells(pose[:2])[0]
+        label = comp[tuple(np.clip(here, 0, np.array(cm.shape) - 1))]
+        pts = []
+        for i in range(step // 2, cm.shape[0], step):
+            for j in range(step // 2, cm.shape[1], step):
+                window = comp[max(i - step // 2, 0): i + step // 2 + 1,
+                              max(j - step // 2, 0): j + step // 2 + 1]
+                cells = np.argwhere(window == label) if label else np.zeros((0, 2))
+                if len(cells):
+                    c = cells[len(cells) // 2] + [max(i - step // 2, 0), max(j - step // 2, 0)]
+                    pts.append(cm.cell_centre(c))
+        tour, cur = [], pose[:2]
+        while pts:
+            k = int(np.argmin([np.linalg.norm(p - cur) for p in pts]))
+            cur = pts.pop(k)
+            tour.append(cur)
+        return tour
+
+    def _progress(self, force: bool = False) -> None:
+        ctx = self.ctx
+        if not force and ctx.time - self.last_progress < self.progress_period:
+            return
+        self.last_progress = ctx.time
+        grid = self.nav.estimator.grid
+        known = float((~grid.unknown()).sum()) * grid.resolution ** 2
+        st = self.state
+        ctx.say(f"progress: map {known:.1f} m^2 known, {len(self.explorer.frontiers)} "
+                f"frontier(s), objects found {len(st.found)}/{len(st.wanted)}, placed "
+                f"{len(st.placed)}/{len(st.wanted)}, SLAM loop closures "
+                f"{len(self.nav.estimator.slam.loop_closures)}")
+
+
+class WatchForObjects(MissionBehaviour):
+    """Look for wanted markers in camera images every ``period`` s while the robot explores.
+
+    SUCCESS (``state.current`` set) as soon as a wanted id that is not placed is known;
+    RUNNING otherwise. Ignores (and reports once) other ids. FAILURE if the robot has no
+    camera.
+    """
+
+    records_subtask = False
+
+    def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
+                 state: IntegrationState, marker_size: float, object_size: tuple[float, ...],
+                 max_range: float, period: float) -> None:
+        super().__init__(name, ctx)
+        self.nav, self.state = nav, state
+        self.marker_size, self.object_size = marker_size, tuple(object_size)
+        self.max_range, self.period = max_range, period
+        self.detector = None
+        self.last = -math.inf
+
+    def setup(self, **kwargs: object) -> None:
+        from taskprio.perception import MarkerDetector
+
+        try:
+            camera = self.ctx.robot.camera_info()
+        except NotAvailableError:
+            return
+        self.detector = MarkerDetector(camera, self.marker_size)
+
+    def update(self) -> Status:
+        st = self.state
+        if self.detector is None:
+            return self.failure(f"cannot look for markers: {type(self.ctx.robot).__name__} has "
+                                "no camera (use MuJoCo, or kinematic_camera = true)")
+        waiting = st.waiting()
+        if waiting:
+            st.current = waiting[0]
+            return Status.SUCCESS
+        if self.ctx.time - self.last < self.period - 1e-9:
+            return Status.RUNNING
+        self.last = self.ctx.time
+        for marker_id, top in detect_objects(self.ctx, self.detector, self.object_size,
+                                             self.max_range):
+            if marker_id not in st.wanted:
+                if marker_id not in st.ignored:
+                    st.ignored.add(marker_id)
+                    self.ctx.say(f"{self.name}: ignoring marker id {marker_id} (not wanted)")
+                    self.ctx.extra_summary.setdefault("ignored_marker_ids", []).append(marker_id)
+                continue
+            if marker_id in st.placed or marker_id in st.found:
+                continue
+            st.found[marker_id] = top
+            self.nav.set_object(f"object {marker_id}", top[:2])
+            self.ctx.say(f"{self.name}: found marker {marker_id}, object top at "
+                         f"{np.round(top, 3).tolist()}")
+        waiting = st.waiting()
+        if waiting:
+            st.current = waiting[0]
+            return Status.SUCCESS
+        return Status.RUNNING
+
+
+def detect_objects(ctx: MissionContext, detector: Any, size: tuple[float, ...],
+                   max_range: float) -> list[tuple[int, np.ndarray]]:
+    """``(marker id, object top centre in the world)`` for every marker seen in one image
+    within ``max_range``; the object centre is half its depth behind the marked side face
+    (ArUco_Offset). Markers not on a side face are skipped."""
+    from taskprio.perception import marker_in_world
+
+    out = []
+    for d in detector.detect(ctx.robot.camera_image()):
+        pose = marker_in_world(d, detector.camera, ctx.base_pose)
+        if ctx.detection_sink is not None:
+            ctx.detection_sink(ctx.time, d.marker_id, pose, d.distance)
+        if d.distance > max_range:
+            continue
+        normal = pose[:3, 2].copy()
+        normal[2] = 0.0
+        n = float(np.linalg.norm(normal))
+        if n < 0.5:
+            continue
+        centre = pose[:3, 3] - normal / n * (size[0] / 2)
+        out.append((int(d.marker_id), centre - np.array([0.0, 0.0, size[2] / 2])))
+    return out
+
+
+class DetectAgain(MissionBehaviour):
+    """From the pick vicinity: detect the current object's marker again (turning a little
+    to each side if it is not in view) and update its top centre. FAILURE after
+    ``timeout`` s without seeing it."""
+
+    moves_robot = True
+
+    def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
+                 state: IntegrationState, watcher: WatchForObjects, timeout: float = 20.0,
+                 turn_rate: float = 0.4) -> None:
+        super().__init__(name, ctx)
+        self.nav, self.state, self.watcher = nav, state, watcher
+        self.timeout, self.turn_rate = timeout, turn_rate
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.last = -math.inf
+        self.turned = 0.0
+
+    def update(self) -> Status:
+        ctx, st, w = self.ctx, self.state, self.watcher
+        if w.detector is None:
+            return self.failure("no camera")
+        if ctx.time - self.start_time > self.timeout:
+            ctx.halt()
+            return self.failure(f"marker {st.current} not seen again within {self.timeout:.0f} s")
+        if ctx.time - self.last >= w.period * 0.4:
+            self.last = ctx.time
+            ctx.halt()
+            for marker_id, top in detect_objects(ctx, w.detector, w.object_size, w.max_range):
+                if marker_id == st.current:
+                    moved = float(np.linalg.norm(top[:2] - st.found[marker_id][:2]))
+                    st.found[marker_id] = top
+                    self.nav.set_object(f"object {marker_id}", top[:2])
+                    ctx.say(f"{self.name}: marker {marker_id} object top at "
+                            f"{np.round(top, 3).tolist()} ({moved * 100:.1f} cm from the first "
+                            "estimate)")
+                    if ctx.robot.is_simulated:
+                        _record_detection_error(ctx, marker_id, top)
+                    return Status.SUCCESS
+        # Not seen: sweep +-0.6 rad around the facing direction.
+        phase = (self.turned // 1.2) % 2
+        rate = self.turn_rate if phase == 0 else -self.turn_rate
+        self.turned += self.turn_rate * ctx.dt
+        ctx.command_whole(np.array([0.0, rate, 0.0, 0.0, 0.0, 0.0]))
+        return Status.RUNNING
+
+
+def _true_box(ctx: MissionContext, marker_id: int) -> Any:
+    for b in ctx.scenario.world.boxes:
+        if b.marker_id == marker_id:
+            return b
+    return None
+
+
+def _record_detection_error(ctx: MissionContext, marker_id: int, top: np.ndarray) -> None:
+    box = _true_box(ctx, marker_id)
+    if box is None:
+        return
+    true_top = ctx.robot.object_position(box.name) - np.array([0.0, 0.0, box.size[2] / 2])
+    errors = ctx.extra_summary.setdefault("detection_error_m", {})
+    errors[str(marker_id)] = round(float(np.linalg.norm(top - true_top)), 4)
+
+
+class MarkPlaced(MissionBehaviour):
+    """Record that the current object is placed (a known obstacle at its place from now
+    on) and report the placement error on a simulator."""
+
+    records_subtask = False
+
+    def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
+                 state: IntegrationState) -> None:
+        super().__init__(name, ctx)
+        self.nav, self.state = nav, state
+
+    def update(self) -> Status:
+        st, ctx = self.state, self.ctx
+        k = st.current
+        assert k is not None
+        place = st.places[k]
+        st.placed[k] = place
+        self.nav.set_object(f"object {k}", None)
+        self.nav.set_object(f"placed {k}", place)
+        st.current = None
+        ctx.extra_summary["objects_placed"] = len(st.placed)
+        box = _true_box(ctx, k)
+        if ctx.robot.is_simulated and box is not None:
+            err = float(np.linalg.norm(ctx.robot.object_position(box.name)[:2] - place))
+            ctx.extra_summary.setdefault("placed_error_m", {})[str(k)] = round(err, 4)
+            ctx.say(f"marker {k} placed {err * 100:.1f} cm from its place location")
+        return Status.SUCCESS
+
+
+class AllPlaced(MissionBehaviour):
+    """SUCCESS when every wanted object that was found is placed and (``require_all``) every
+    wanted id was found; FAILURE naming the missing ones otherwise."""
+
+    records_subtask = False
+
+    def __init__(self, name: str, ctx: MissionContext, state: IntegrationState,
+                 require_all: bool) -> None:
+        super().__init__(name, ctx)
+        self.state, self.require_all = state, require_all
+
+    def update(self) -> Status:
+        st = self.state
+        if st.waiting():
+            return self.failure(f"objects found but not placed: markers {st.waiting()}")
+        if self.require_all and st.missing():
+            return self.failure(f"area explored but objects never found: markers "
+                                f"{st.missing()}")
+        return Status.SUCCESS
+
+
+class RepeatUntil(py_trees.decorators.Decorator):
+    """Tick the child again after each SUCCESS until ``done()``; FAILURE passes through."""
+
+    def __init__(self, name: str, child: py_trees.behaviour.Behaviour,
+                 done: Callable[[], bool]) -> None:
+        super().__init__(name=name, child=child)
+        self.done = done
+
+    def update(self) -> Status:
+        s = self.decorated.status
+        if s == Status.SUCCESS:
+            if self.done():
+                return Status.SUCCESS
+            self.decorated.stop(Status.INVALID)
+            return Status.RUNNING
+        return s
+
+
+class IfCurrent(MissionBehaviour):
+    """SUCCESS when no object is waiting to be fetched (so the selector skips Fetch)."""
+
+    records_subtask = False
+
+    def __init__(self, name: str, ctx: MissionContext, state: IntegrationState) -> None:
+        super().__init__(name, ctx)
+        self.state = state
+
+    def update(self) -> Status:
+        return Status.SUCCESS if self.state.current is None else Status.FAILURE
+
+
+# ----------------------------------------------------------------------------- tree
+def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
+    """The tree of mission I (see the module docstring)."""
+    from .trees import move, platform_q1
+
+    t = ctx.scenario.targets
+    p = ctx.robot.params
+    estimator = SlamEstimator(ctx.robot, p, ctx.scenario.world.start_pose,
+                              map_size=t["map_size"])
+    estimator.update(ctx.robot.wheel_joint_positions(), ctx.robot.time)
+    ctx.dead_reckoning = estimator  # type: ignore[assignment]  # same interface, SLAM pose
+    size = tuple(t["object_size"])
+    state = IntegrationState(list(t["marker_ids"]),
+                             {i: np.array(pl) for i, pl in zip(t["marker_ids"], t["places"],
+                                                                strict=True)})
+    ctx.extra_summary["objects_total"] = len(state.wanted)
+    ctx.extra_summary["objects_placed"] = 0
+    nav = Navigator(ctx, estimator, object_radius=0.5 * math.hypot(size[0], size[1]) + 0.02)
+    watcher = WatchForObjects("Watch for wanted markers", ctx, nav, state, t["marker_size"],
+                              size, t["detection_range"], t["detection_period"])
+    clearance = t["clearance"]
+
+    def current_top() -> np.ndarray:
+        assert state.current is not None
+        return state.found[state.current]
+
+    def standoff(target: Callable[[], np.ndarray], distance: float) -> Callable[[], tuple]:
+        """A base pose facing the target, ``distance`` from it (or farther, up to 1.4 m,
+        where the map is not known well enough yet), traversable, reachable, and with a
+        clear straight line to it (the whole-robot controller drives that last stretch)."""
+        def make() -> tuple[np.ndarray, float]:
+            xy = np.asarray(target(), dtype=float)[:2]
+            here = ctx.base_pose[:2]
+            cm = nav.costmap()
+            if not cm.is_traversable(here)[0]:  # pressed to an obstacle: where it can go
+                near = cm.nearest_traversable(here, 0.3)
+                here = here if near is None else near
+            optimistic = nav.costmap(unknown_is_free=True)
+            base_angle = math.atan2(here[1] - xy[1], here[0] - xy[0])
+            for dist in np.arange(distance, 1.41, 0.2):
+                for k in range(12):
+                    a = base_angle + (k + 1) // 2 * (1 if k % 2 else -1) * math.pi / 6
+                    cand = xy + dist * np.array([math.cos(a), math.sin(a)])
+                    if not (cm.is_traversable(cand)[0] and cm.connected(here, cand)):
+                        continue
+                    # Clear line to within 0.35 m of the target.
+                    n = max(int((dist - 0.35) / 0.05), 1)
+                    line = cand + (xy - cand) * (np.arange(n + 1)[:, None] / n) * (
+                        (dist - 0.35) / dist)
+                    # Unknown cells around the object (its lidar shadow) do not count.
+                    clear = optimistic.clearance(line) >= p.body_radius + 0.04
+                    if clear.all():
+                        d = xy - cand
+                        return cand, math.atan2(d[1], d[0]), True
+            # Not enough of the map known near the target yet: get as close as the map
+            # allows (the lidar then fills it in) and try again from there.
+            reachable = cm.traversable & (cm.components == cm.components[
+                tuple(cm.cells(here)[0])])
+            cells = np.argwhere(reachable)
+            if len(cells) == 0:
+                raise ValueError(f"no reachable free space towards {np.round(xy, 2).tolist()}")
+            centres = cm.origin + (cells + 0.5) * cm.resolution
+            gap = np.linalg.norm(centres - xy, axis=1)
+            best = centres[int(np.argmin(np.where(gap >= distance, gap, np.inf)))]
+            if np.linalg.norm(best - here) < 0.2:
+                raise ValueError(f"no free spot within 1.4 m of {np.round(xy, 2).tolist()} "
+                                 "with a clear line to it")
+            d = xy - best
+            return best, math.atan2(d[1], d[0]), False
+        return make
+
+    def place_xy() -> np.ndarray:
+        assert state.current is not None
+        return state.places[state.current]
+
+    # Cup heights.
+    down_floor = -size[2] - t["place_clearance"]
+    up_floor = down_floor - clearance
+    plat_top = -p.platform_height - size[2]
+    plat_up = plat_top - t["place_clearance"] - clearance
+    transfer = -p.platform_height - size[2] - 0.07
+
+    def on_platform(z: float) -> Callable[[], np.ndarray]:
+        return lambda: ctx.base_to_world([p.platform_x, p.platform_y, z])
+
+    def obstacle(centre: Callable[[], np.ndarray] | None, name: str) -> ObstacleAvoidance:
+        return ObstacleAvoidance(name, ctx, centre)
+
+    front_q1 = float(ctx.scenario.home_arm[0])
+
+    fetch = Seq("Fetch object", memory=True, children=[
+        NavigateTo("Go to pick vicinity", ctx, nav,
+                   standoff(current_top, t["vicinity_distance"]), what="pick vicinity"),
+        AdjustEE("Arm out of camera view", ctx),
+        DetectAgain("Detect_ArUco (close)", ctx, nav, state, watcher),
+        obstacle(lambda: current_top()[:2], "Obstacle avoidance on (object)"),
+        SetGoal("Set pick offset", ctx,
+                lambda: Goal(tuple(current_top() - [0, 0, clearance]), label="above object")),
+        GoToLocation("Go To Offset", ctx),
+        SetGoal("Set pick location", ctx, lambda: Goal(tuple(current_top()), label="object")),
+        GoToLocation("Move Down to Pick", ctx),
+        PickObject("Pick_Object", ctx),
+        SetGoal("Set lift offset", ctx,
+                lambda: Goal(tuple(current_top() - [0, 0, clearance]), label="lift")),
+        GoToLocation("Move Up with Object", ctx),
+        obstacle(None, "Obstacle avoidance off"),
+        _Forget("Forget picked object", ctx, nav, state),
+        *move(ctx, "Lift for transfer", lambda: np.array([*ctx.ee_position()[:2], transfer]),
+              "arm"),
+        TurnArm("Turn to platform", ctx, platform_q1(ctx)),
+        *move(ctx, "Above platform", on_platform(plat_up), "arm"),
+        *move(ctx, "Move down to platform", on_platform(plat_top - t["place_clearance"]),
+              "arm"),
+        PlaceObject("Place_Object on platform", ctx),
+        *move(ctx, "Move up from platform", on_platform(plat_up), "arm"),
+        AdjustEE("Arm home for driving", ctx),
+        NavigateTo("Go to place vicinity", ctx, nav, standoff(place_xy, t["place_distance"]),
+                   what="place location"),
+        TurnArm("Turn to platform (retrieve)", ctx, platform_q1(ctx)),
+        *move(ctx, "Above object on platform", on_platform(plat_up), "arm"),
+        *move(ctx, "Down to object on platform", on_platform(plat_top), "arm"),
+        PickObject("Pick_Object from platform", ctx),
+        *move(ctx, "Lift from platform", on_platform(transfer), "arm"),
+        TurnArm("Turn to front", ctx, front_q1),
+        obstacle(place_xy, "Obstacle avoidance on (place)"),
+        *move(ctx, "Move to place offset", lambda: np.array([*place_xy(), up_floor]), "whole"),
+        *move(ctx, "Move down to place", lambda: np.array([*place_xy(), down_floor]), "whole"),
+        PlaceObject("Place_Object", ctx),
+        *move(ctx, "Move up from place", lambda: np.array([*place_xy(), up_floor]), "whole"),
+        AdjustEE("Arm home after placing", ctx),
+        obstacle(None, "Obstacle avoidance off (place)"),
+        MarkPlaced("Mark placed", ctx, nav, state),
+    ])
+    cycle = Seq("Cycle", memory=True, children=[
+        py_trees.composites.Parallel(
+            "Explore + detect", policy=ParallelPolicy.SuccessOnOne(),
+            children=[Explore("Explore", ctx, nav, state), watcher]),
+        py_trees.composites.Selector("Fetch if an object is waiting", memory=True, children=[
+            IfCurrent("No object waiting", ctx, state), fetch]),
+    ])
+    root = Seq("Task I", memory=True, children=[
+        AdjustEE("Adjust_EE", ctx),
+        RepeatUntil("Repeat until explored", cycle,
+                    lambda: state.explored and state.current is None and not state.waiting()),
+        AllPlaced("Every wanted object placed", ctx, state, t["require_all"]),
+        _Report("Report", ctx, nav, estimator, state),
+    ])
+    ctx.integration = (nav, estimator, state)  # type: ignore[attr-defined]
+    return root
+
+
+class _Forget(MissionBehaviour):
+    """The picked object is no longer an obstacle on the floor."""
+
+    records_subtask = False
+
+    def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
+                 state: IntegrationState) -> None:
+        super().__init__(name, ctx)
+        self.nav, self.state = nav, state
+
+    def update(self) -> Status:
+        self.nav.set_object(f"object {self.state.current}", None)
+        return Status.SUCCESS
+
+
+class _Report(MissionBehaviour):
+    """Final figures into the summary (also written at every end by :func:`report`)."""
+
+    records_subtask = False
+
+    def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
+                 estimator: SlamEstimator, state: IntegrationState) -> None:
+        super().__init__(name, ctx)
+        self.nav, self.estimator, self.state = nav, estimator, state
+
+    def update(self) -> Status:
+        from .integration_metrics import report
+
+        report(self.ctx, self.nav, self.estimator, self.state)
+        return Status.SUCCESS

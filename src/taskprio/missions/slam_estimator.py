@@ -1,0 +1,149 @@
+"""State estimation by SLAM behind the dead-reckoning interface, and the map it keeps.
+
+:class:`SlamEstimator` offers what :class:`~taskprio.navigation.DeadReckoning` offers to a
+mission (``pose``, ``velocity``, ``update(wheels, time)``, ``time``), so a mission context
+uses either without knowing which: it integrates the wheel odometry, reads a lidar scan
+every ``scan_period`` seconds, feeds both to :class:`~taskprio.navigation.PoseGraphSlam`
+and keeps an :class:`~taskprio.navigation.OccupancyGrid` of the keyframes (each new
+keyframe is integrated; after a loop closure the grid is rebuilt from every keyframe at
+its optimised pose). The pose it reports is the SLAM pose.
+
+It also keeps the trajectories (SLAM, dead reckoning and, on a simulator, ground truth)
+sampled at ``trajectory_period`` for the run's evaluation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from taskprio.interface import LaserScan, RobotInterface
+from taskprio.navigation import DeadReckoning, OccupancyGrid, PoseGraphSlam, SlamConfig
+from taskprio.robots.params import TurtlebotParams
+
+__all__ = ["SlamEstimator"]
+
+
+class SlamEstimator:
+    """Wheel odometry + pose-graph SLAM + occupancy grid (see the module docstring).
+
+    Args:
+        robot: where scans come from.
+        params: robot parameters (wheels, lidar mounting).
+        initial_pose: the robot's pose in the map frame at the start.
+        map_size: edge of the square the grid covers, centred on ``initial_pose``, m.
+        scan_period: seconds between lidar scans fed to SLAM.
+        trajectory_period: seconds between trajectory samples.
+    """
+
+    def __init__(
+        self,
+        robot: RobotInterface,
+        params: TurtlebotParams,
+        initial_pose: tuple[float, float, float] | np.ndarray,
+        map_size: float = 16.0,
+        scan_period: float = 0.2,
+        trajectory_period: float = 0.5,
+        config: SlamConfig | None = None,
+    ) -> None:
+        self.robot = robot
+        self.params = params
+        self.odometry = DeadReckoning(params, initial_pose=initial_pose, method="exact")
+        cfg = config or SlamConfig(sensor_pose=(params.lidar_x, 0.0, 0.0))
+        self.slam = PoseGraphSlam(initial_pose, cfg)
+        x0, y0 = float(initial_pose[0]), float(initial_pose[1])
+        self.grid = OccupancyGrid((x0 - map_size / 2, y0 - map_size / 2), (map_size, map_size))
+        self.scan_period = float(scan_period)
+        self.trajectory_period = float(trajectory_period)
+        #: The latest scan and the SLAM pose it was taken at.
+        self.scan: LaserScan | None = None
+        self.scan_pose: np.ndarray | None = None
+        #: Goes up whenever the grid changes (new keyframe, rebuild after a loop closure).
+        self.map_version = 0
+        self._last_scan = -math.inf
+        self._last_sample = -math.inf
+        self._integrated = 0
+        self._revision = 0
+        self._grid_poses = np.zeros((0, 3))  # keyframe poses the grid was built with
+        #: Sampled trajectories ``[t, x, y, theta]``: SLAM, dead reckoning, ground truth.
+        self.slam_path: list[np.ndarray] = []
+        self.odometry_path: list[np.ndarray] = []
+        self.true_path: list[np.ndarray] = []
+
+    # ------------------------------------------------------------ DeadReckoning's interface
+    @property
+    def pose(self) -> np.ndarray:
+        """SLAM pose ``[x, y, theta]`` in the map frame (the world frame in simulation)."""
+        return self.slam.pose
+
+    @property
+    def velocity(self) -> np.ndarray:
+        """``[v, w]`` from the wheel odometry, m/s and rad/s."""
+        return self.odometry.velocity
+
+    @property
+    def time(self) -> float | None:
+        """Time of the last accepted update, s."""
+        return self.odometry.time
+
+    @property
+    def initialised(self) -> bool:
+        """Whether a first reading has been stored."""
+        return self.odometry.initialised
+
+    def update(self, wheel_positions: object, time: float) -> np.ndarray:
+        """Integrate the wheel readings; every ``scan_period`` also read and use a scan."""
+        odom = self.odometry.update(wheel_positions, time)
+        scan = None
+        if time - self._last_scan >= self.scan_period - 1e-9:
+            self._last_scan = time
+            scan = self.robot.lidar_scan()
+        pose = self.slam.update(odom, scan)
+        if scan is not None:
+            self.scan, self.scan_pose = scan, pose
+            self._update_map()
+        if time - self._last_sample >= self.trajectory_period - 1e-9:
+            self._last_sample = time
+            self.slam_path.append(np.array([time, *pose]))
+            self.odometry_path.append(np.array([time, *odom]))
+            if self.robot.is_simulated:
+                self.true_path.append(np.array([time, *self.robot.ground_truth_pose()]))
+        return pose
+
+    # ------------------------------------------------------------ map
+    def _update_map(self) -> None:
+        slam = self.slam
+        sensor = (self.params.lidar_x, 0.0, 0.0)
+        if slam.map_revision != self._revision:
+            self._revision = slam.map_revision
+            poses = slam.keyframe_poses()
+            old = self._grid_poses
+            moved = poses[: len(old)] - old
+            moved[:, 2] = (moved[:, 2] + math.pi) % (2 * math.pi) - math.pi
+            if len(old) and (np.abs(moved[:, :2]).max() > 0.02 or np.abs(moved[:, 2]).max() > 0.01):
+                # The loop closure moved the keyframes the grid was built from: rebuild.
+                self.grid.rebuild(poses, [k.scan for k in slam.keyframes], sensor)
+                self._grid_poses = poses.copy()
+                self._integrated = len(slam.keyframes)
+                self.map_version += 1
+                return
+        if len(slam.keyframes) > self._integrated:
+            poses = slam.keyframe_poses()
+            for k in slam.keyframes[self._integrated:]:
+                self.grid.integrate_scan(poses[k.index], k.scan, sensor)
+            self._grid_poses = np.vstack([self._grid_poses, poses[self._integrated:]])
+            self._integrated = len(slam.keyframes)
+            self.map_version += 1
+
+    def scan_obstacles(self) -> np.ndarray:
+        """Points of the latest scan in the map frame (n x 2), at the pose it was taken."""
+        from taskprio.navigation.scan_matching import ScanMatchError, scan_points, transform_points
+
+        if self.scan is None or self.scan_pose is None:
+            return np.zeros((0, 2))
+        try:
+            pts = scan_points(self.scan, (self.params.lidar_x, 0.0, 0.0), max_range=3.0)
+        except ScanMatchError:
+            return np.zeros((0, 2))
+        return transform_points(self.scan_pose, pts)

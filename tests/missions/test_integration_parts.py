@@ -1,0 +1,61 @@
+"""Mission I (integration) pieces that are cheap to check: its scenario and alias, bad
+targets, the tree it builds, and SLAM as the context's state estimate."""
+
+from __future__ import annotations
+
+import numpy as np
+import py_trees
+import pytest
+
+from taskprio.missions import ScenarioError, build_tree, load_scenario
+from taskprio.missions.context import MissionContext
+from taskprio.missions.slam_estimator import SlamEstimator
+from taskprio.sim.kinematic import KinematicSim
+
+
+def test_scenario_and_alias():
+    sc = load_scenario(mission="integration")
+    assert sc.name == "I"
+    t = sc.targets
+    assert t["marker_ids"] == [1, 2, 3] and len(t["places"]) == 3
+    # The objects' positions are not targets; the world has the wanted ids and a distractor.
+    ids = sorted(b.marker_id for b in sc.world.boxes)
+    assert set(t["marker_ids"]) < set(ids)
+    assert sc.world.wheel_radius_error != (0.0, 0.0) and sc.world.kinematic_camera
+
+
+@pytest.mark.parametrize(
+    ("targets", "fragment"),
+    [("marker_ids = [1, 1]\nplaces = [[0, 0], [1, 1]]", "targets.marker_ids"),
+     ("marker_ids = [1, 2]\nplaces = [[0, 0]]", "targets.places"),
+     ("marker_ids = [1]\nplaces = [[0, 0, 0]]", "targets.places[0]"),
+     ("marker_ids = [1]\nplaces = [[0, 0]]\nrequire_all = 1", "targets.require_all"),
+     ("marker_ids = [1]\nplaces = [[0, 0]]\nspeed = 1", "targets.speed")],
+)
+def test_bad_targets(tmp_path, targets, fragment):
+    path = tmp_path / "i.toml"
+    path.write_text(f'[mission]\nname = "I"\n[targets]\n{targets}\n')
+    with pytest.raises(ScenarioError, match=fragment.replace("[", r"\[").replace("]", r"\]")):
+        load_scenario(path)
+
+
+def test_tree_uses_the_slam_pose():
+    py_trees.blackboard.Blackboard.clear()
+    sc = load_scenario(mission="I")
+    robot = KinematicSim(sc.world)
+    ctx = MissionContext(robot, sc, out=None)
+    root = build_tree(ctx)
+    names = [n.name for n in root.iterate()]
+    for name in ("Explore", "Watch for wanted markers", "Go to pick vicinity",
+                 "Go to place vicinity", "Every wanted object placed"):
+        assert name in names
+    assert isinstance(ctx.dead_reckoning, SlamEstimator)
+    # Drive straight for 2 s: the context's pose is the SLAM pose, close to the truth
+    # although the encoders are biased.
+    for _ in range(100):
+        robot.command_base_velocity(0.2, 0.0)
+        robot.advance(ctx.dt)
+        ctx.update_state()
+    est = ctx.dead_reckoning
+    assert len(est.slam.keyframes) >= 2 and est.grid.free().sum() > 1000
+    assert np.linalg.norm(ctx.base_pose[:2] - robot.ground_truth_pose()[:2]) < 0.03
