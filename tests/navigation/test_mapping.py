@@ -116,3 +116,14 @@ def test_frontier_behind_a_closed_wall_is_unreachable():
 def test_fully_known_grid_is_complete():
     g = true_grid(room())
     assert FrontierExplorer().complete(g, CostMap(g), np.array([1.0, 3.0]))
+
+
+def test_costmap_keeps_clear_of_unknown_space():
+    g = OccupancyGrid((0, 0), (2, 2))
+    g.log_odds[:20, :] = -5.0  # x < 1 m known free, the rest unknown
+    cm = CostMap(g, footprint_radius=0.2, safety_margin=0.05)
+    assert cm.is_traversable(np.array([[0.6, 1.0]]))[0]
+    assert not cm.is_traversable(np.array([[0.85, 1.0]]))[0]  # unknown may hide a wall
+    assert not cm.is_lethal(np.array([[0.85, 1.0]]))[0]
+    optimistic = CostMap(g, footprint_radius=0.2, safety_margin=0.05, unknown_is_free=True)
+    assert optimistic.is_traversable(np.array([[0.85, 1.0], [1.5, 1.0]])).all()
