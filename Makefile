@@ -1,14 +1,17 @@
 # taskprio: everything a fresh machine needs, from two commands: `make demo` and `make test`.
 #
-# PYTHON is the one interpreter variable (Python >= 3.11). The later ROS 1 adapter will need
-# Debian's /usr/bin/python3 (rospy): `make PYTHON=/usr/bin/python3 ...`.
-PYTHON ?= python3
+# PYTHON is the one interpreter variable (Python >= 3.11). It defaults to Debian's
+# /usr/bin/python3, the only interpreter ROS 1's rospy exists for (apt); the venv is built
+# with --system-site-packages so that rospy imports while the venv's own numpy, mujoco, ...
+# (pip-installed into it) come first. Another PYTHON (`make PYTHON=python3.12 setup`) works
+# for everything but the ROS tests, which then skip with the reason.
+PYTHON ?= $(shell test -x /usr/bin/python3 && echo /usr/bin/python3 || echo python3)
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed-stamp
 export MUJOCO_GL ?= egl
 
-.PHONY: all setup system-deps demo test test-quick lint bench clean
+.PHONY: all setup system-deps ros-deps demo test test-quick lint bench clean
 
 all: test
 
@@ -25,14 +28,29 @@ system-deps:
 		fi; \
 	fi
 
+# ROS 1 (Noetic-compatible rospy 1.15 and roscore) from Debian's packages, for
+# /usr/bin/python3 only; installed only if missing and only where we are root with apt-get.
+ROS_DEBS := ros-core python3-rospy python3-rosgraph python3-rostopic python3-sensor-msgs \
+	python3-nav-msgs python3-geometry-msgs python3-std-srvs python3-tf2-msgs
+ros-deps:
+	@if ! command -v roscore >/dev/null || ! /usr/bin/python3 -c 'import rospy, rostopic, sensor_msgs.msg, nav_msgs.msg, std_srvs.srv, tf2_msgs.msg, rosgraph_msgs.msg' 2>/dev/null; then \
+		if [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null; then \
+			echo "installing ROS 1 from Debian: $(ROS_DEBS)"; \
+			(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+				$(ROS_DEBS) >/dev/null) || echo "warning: apt-get failed; the ROS tests will skip"; \
+		else \
+			echo "warning: ROS 1 (rospy, roscore) not found and not root: the ROS tests will skip"; \
+		fi; \
+	fi
+
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), f"taskprio needs Python >= 3.11, PYTHON={sys.executable} is {sys.version.split()[0]}"'
-	$(PYTHON) -m venv $(VENV)
+	$(PYTHON) -m venv --system-site-packages $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
 	@touch $(STAMP)
 
-setup: system-deps $(STAMP)
+setup: system-deps ros-deps $(STAMP)
 
 # The main job, headless: mission H in MuJoCo, with a video; the run folder is printed.
 demo: setup

@@ -8,6 +8,7 @@
     taskprio scenario NAME            # print the default scenario file of a mission
     taskprio mjcf NAME --out DIR      # the MuJoCo model of a mission's world (or --empty)
     taskprio bench [--json FILE]      # time one controller step (Task H hierarchy)
+    taskprio ros sim|mission ...      # on ROS 1: see taskprio.ros.cli
 
 Exit status: 0 on success, 1 when a mission fails, 2 on bad input (a bad scenario file,
 an unknown mission, a missing run folder).
@@ -62,6 +63,10 @@ def _parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="time one controller step against textbook Algorithm 2")
     b.add_argument("--json", type=Path, help="write the figures to this JSON file")
+
+    from taskprio.ros.cli import add_parser as add_ros_parser
+
+    add_ros_parser(sub)
     return parser
 
 
@@ -149,6 +154,12 @@ def _bench(args: argparse.Namespace) -> int:
     return bench_main(["--json", str(args.json)] if args.json else [])
 
 
+def _ros(args: argparse.Namespace) -> int:
+    from taskprio.ros.cli import main as ros_main
+
+    return ros_main(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``taskprio`` command; returns the exit status."""
     os.environ.setdefault("MUJOCO_GL", "egl")
@@ -158,7 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: --help is 0, a usage error is 2
         return int(exc.code or 0)
     handler = {"mission": _mission, "plot": _plot, "scenario": _scenario, "mjcf": _mjcf,
-               "bench": _bench}[args.command]
+               "bench": _bench, "ros": _ros}[args.command]
     return handler(args)
 
 

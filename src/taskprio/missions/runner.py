@@ -13,6 +13,7 @@ import json
 import math
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
@@ -22,6 +23,7 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
+from taskprio.interface import RobotInterface
 from taskprio.logging import RunLogger, topics
 from taskprio.sim import make_sim
 
@@ -59,6 +61,8 @@ def run_mission(
     quiet: bool = False,
     out: TextIO | None = None,
     make_plots: bool = True,
+    robot: RobotInterface | None = None,
+    on_tick: Callable[[MissionContext], None] | None = None,
 ) -> MissionResult:
     """Run ``scenario`` in simulator ``sim`` (``"kinematic"`` or ``"mujoco"``).
 
@@ -71,6 +75,9 @@ def run_mission(
         quiet: no progress display.
         out: where the progress display goes (default stdout).
         make_plots: draw the three PNG plots at the end.
+        robot: run on this robot (e.g. a :class:`~taskprio.ros.RosRobot`) instead of a new
+            simulator; ``sim`` is then only its label in the log and summary.
+        on_tick: called with the mission context after every tick of the tree.
 
     Returns:
         The :class:`MissionResult`; ``KeyboardInterrupt`` ends the run early with a complete
@@ -82,7 +89,8 @@ def run_mission(
     run_dir.mkdir(parents=True, exist_ok=True)
     py_trees.blackboard.Blackboard.clear()
     wall0 = time.monotonic()
-    robot = make_sim(sim, scenario.world)
+    where = f"in the {sim} simulator" if robot is None else f"on {sim}"
+    robot = make_sim(sim, scenario.world) if robot is None else robot
     stream = None if quiet else (out or sys.stdout)
     ctx = MissionContext(robot, scenario, out=stream)
     logger = RunLogger(run_dir / "run.mcap")
@@ -94,7 +102,7 @@ def run_mission(
     tree.setup()
     (run_dir / "tree.txt").write_text(py_trees.display.unicode_tree(root) + "\n")
     (run_dir / "tree.dot").write_text(py_trees.display.dot_tree(root).to_string())
-    ctx.say(f"mission {scenario.name} in the {sim} simulator, seed {scenario.world.seed}, "
+    ctx.say(f"mission {scenario.name} {where}, seed {scenario.world.seed}, "
             f"log in {run_dir}")
 
     recorder = _Recorder(ctx, logger, scenario, video and sim == "mujoco")
@@ -107,6 +115,8 @@ def run_mission(
             ctx.update_state()
             tree.tick()
             _log_status_changes(ctx, logger, root, statuses)
+            if on_tick is not None:
+                on_tick(ctx)
             recorder.record(step)
             if root.status in (Status.SUCCESS, Status.FAILURE):
                 break

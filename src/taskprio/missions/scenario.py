@@ -162,8 +162,9 @@ def load_scenario(path: str | Path | None = None, mission: str | None = None) ->
 class _Parser:
     """Turns TOML tables into a :class:`Scenario`, naming the file and key on any error."""
 
+    # [ros] (topic names, watchdog) is read and checked by taskprio.ros.settings.
     SECTIONS = ("mission", "robot", "controller", "world", "targets", "boxes", "walls",
-                "obstacles")
+                "obstacles", "ros")
 
     def __init__(self, path: Path) -> None:
         self.path = path

@@ -1,0 +1,145 @@
+"""The ``taskprio ros`` command group (registered by :mod:`taskprio.cli`)::
+
+    taskprio ros sim [--world SCENARIO] [--sim mujoco|kinematic] [--speed X] [--rate HZ]
+                     [--camera-rate HZ] [--duration S]
+    taskprio ros mission NAME [--scenario FILE] [--out DIR] [--quiet] [--no-plots]
+
+``SCENARIO`` is a mission name (its shipped scenario) or a scenario file; its ``[ros]``
+section names the topics. Exit status: 0 success, 1 mission failed, 2 bad input, 3 the
+robot (a topic, a service, the ROS master) is not there, 130 interrupted (Ctrl-C, SIGTERM).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+__all__ = ["add_parser", "main"]
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_NO_ROBOT, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``ros sim`` and ``ros mission`` to the ``taskprio`` parser."""
+    from taskprio.missions.scenario import MISSIONS
+
+    ros = sub.add_parser("ros", help="run on ROS 1: a mission on a robot, or a simulator node")
+    rsub = ros.add_subparsers(dest="ros_command", required=True)
+    s = rsub.add_parser("sim", help="serve taskprio's simulator on the robot's ROS topics")
+    s.add_argument("--world", help="mission name or scenario file of the world (default: "
+                                   "the robot alone); its [ros] section names the topics")
+    s.add_argument("--sim", choices=("mujoco", "kinematic"), default="mujoco",
+                   help="simulator (default mujoco)")
+    s.add_argument("--speed", type=float, default=1.0,
+                   help="simulated seconds per wall second (default 1: real time; any other "
+                        "value publishes /clock and sets /use_sim_time)")
+    s.add_argument("--sim-time", action="store_true",
+                   help="publish /clock (and set /use_sim_time) also at --speed 1")
+    s.add_argument("--rate", type=float, default=100.0,
+                   help="joint-state rate, Hz of simulated time (default 100)")
+    s.add_argument("--camera-rate", type=float, default=5.0,
+                   help="camera image rate (MuJoCo), Hz of simulated time (default 5; 0: off)")
+    s.add_argument("--duration", type=float, help="stop after this many simulated seconds")
+
+    m = rsub.add_parser("mission", help="run a mission on whatever serves the robot's topics")
+    m.add_argument("name", help=f"mission: {', '.join(MISSIONS)}")
+    m.add_argument("--scenario", type=Path, help="scenario TOML file (default: the report's)")
+    m.add_argument("--out", type=Path, help="run folder (default runs/<mission>-<time>)")
+    m.add_argument("--quiet", action="store_true", help="no progress display")
+    m.add_argument("--no-plots", action="store_true", help="do not draw the PNG plots")
+
+
+def _error(text: str, code: int) -> int:
+    print(f"taskprio: error: {text}", file=sys.stderr)
+    return code
+
+
+def _import_rospy() -> str | None:
+    try:
+        import rospy  # noqa: F401
+    except ImportError as exc:
+        return (f"ROS 1 is not importable from {sys.executable} ({exc}). Install Debian's "
+                "ros-core python3-rospy python3-sensor-msgs python3-nav-msgs python3-std-srvs "
+                "python3-tf2-msgs and use a venv made with `/usr/bin/python3 -m venv "
+                "--system-site-packages` (`make setup` does both)")
+    return None
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run ``taskprio ros ...``; returns the exit status."""
+    problem = _import_rospy()
+    if problem:
+        return _error(problem, EXIT_BAD_INPUT)
+    return {"sim": _sim, "mission": _mission}[args.ros_command](args)
+
+
+def _sim(args: argparse.Namespace) -> int:
+    from taskprio.missions import ScenarioError, load_scenario
+    from taskprio.missions.scenario import MISSIONS
+    from taskprio.sim import World, make_sim
+
+    from .robot import RosTopicError, require_master
+    from .settings import RosSettingsError, load_ros_settings
+    from .sim_node import SimNode
+
+    world, source = World(), None
+    if args.world:
+        try:
+            if args.world in MISSIONS and not Path(args.world).exists():
+                scenario = load_scenario(mission=args.world)
+            else:
+                scenario = load_scenario(args.world)
+            world, source = scenario.world, scenario.source
+            settings = load_ros_settings(source)
+        except (ScenarioError, RosSettingsError) as exc:
+            return _error(str(exc), EXIT_BAD_INPUT)
+    else:
+        settings = load_ros_settings(None)
+    try:
+        require_master(settings.startup_timeout_s)
+    except RosTopicError as exc:
+        return _error(str(exc), EXIT_NO_ROBOT)
+    try:
+        node = SimNode(make_sim(args.sim, world), settings, speed=args.speed,
+                       rate_hz=args.rate, camera_rate_hz=args.camera_rate,
+                       sim_time=True if args.sim_time else None)
+    except ValueError as exc:
+        return _error(str(exc), EXIT_BAD_INPUT)
+    try:
+        node.run(duration=args.duration)
+    finally:
+        node.close()
+    return EXIT_OK
+
+
+def _mission(args: argparse.Namespace) -> int:
+    from taskprio.missions import ScenarioError, load_scenario
+
+    from .mission import run_ros_mission
+    from .robot import RosTopicError
+    from .settings import RosSettingsError, load_ros_settings
+
+    try:
+        scenario = load_scenario(args.scenario, mission=args.name)
+        settings = load_ros_settings(scenario.source)
+    except (ScenarioError, RosSettingsError) as exc:
+        return _error(str(exc), EXIT_BAD_INPUT)
+    try:
+        result = run_ros_mission(scenario, settings, out_dir=args.out, quiet=args.quiet,
+                                 make_plots=not args.no_plots)
+    except RosTopicError as exc:
+        return _error(str(exc), EXIT_NO_ROBOT)
+    except KeyboardInterrupt:
+        print("taskprio: interrupted; the robot was stopped, the log and summary of the run "
+              "are complete", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    s = result.summary
+    timing = s.get("ros", {}).get("timing", {})
+    print(f"{'SUCCESS' if s['success'] else 'FAILURE'}: mission {s['mission']} over ROS in "
+          f"{s['sim_time_s']:.1f} s ({s['wall_time_s']:.1f} s wall); loop "
+          f"{timing.get('rate_hz', float('nan')):.1f} Hz, p99 jitter "
+          f"{timing.get('jitter_ms_p99', float('nan')):.2f} ms; run folder {result.run_dir}")
+    if not s["success"]:
+        print(f"reason: {s['failure_reason']}")
+    return EXIT_OK if s["success"] else EXIT_FAILED

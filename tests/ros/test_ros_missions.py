@@ -1,0 +1,249 @@
+"""The whole ROS path, with real processes: roscore, ``taskprio ros sim`` and ``taskprio ros
+mission`` (and an observer node), each stopped by PID at the end."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from taskprio.missions import default_scenario_path
+from tests.ros.rosproc import OBSERVER, output, read_jsonl, wait_for
+
+JS = "/turtlebot/joint_states"
+WHEELS = "/turtlebot/kobuki/commands/wheel_velocities"
+ARM = "/turtlebot/swiftpro/joint_velocity_controller/command"
+PUMP = "/turtlebot/swiftpro/vacuum_gripper/set_pump"
+JOINTS = ["swiftpro/joint1", "swiftpro/joint2", "swiftpro/joint3", "swiftpro/joint4",
+          "turtlebot/kobuki/wheel_left_joint", "turtlebot/kobuki/wheel_right_joint"]
+
+
+def scenario_with_ros(tmp_path: Path, mission: str, ros: str) -> Path:
+    """The shipped scenario of ``mission`` with a ``[ros]`` section appended."""
+    path = tmp_path / f"{mission}_ros.toml"
+    path.write_text(default_scenario_path(mission).read_text() + "\n[ros]\n" + ros + "\n")
+    return path
+
+
+def start_sim(procs, *args: str):
+    sim = procs.taskprio("sim", "ros", "sim", *args)
+    wait_for(lambda: "serving" in output(sim) or sim.poll() is not None, 30, "the sim node")
+    assert sim.poll() is None, output(sim)
+    return sim
+
+
+def start_observer(procs, tmp_path: Path) -> Path:
+    path = tmp_path / "observed.jsonl"
+    procs.start("observer", sys.executable, str(OBSERVER), str(path))
+    wait_for(lambda: path.exists() and "ready" in path.read_text(), 20, "the observer")
+    return path
+
+
+def commands(observed: Path, topic: str) -> list[dict]:
+    return [r for r in read_jsonl(observed) if r["topic"] == topic]
+
+
+def moving(observed: Path) -> bool:
+    return any(any(abs(v) > 1e-6 for v in r["data"])
+               for r in commands(observed, WHEELS) + commands(observed, ARM))
+
+
+def test_mission_g_over_ros_kinematic(procs, master, tmp_path: Path, roscore) -> None:
+    """G succeeds over ROS (4x real time, /clock); the names and types on the wire are the
+    course's; the run folder is the same as in simulation."""
+    sim = start_sim(procs, "--world", "G", "--sim", "kinematic", "--speed", "4")
+    observed = start_observer(procs, tmp_path)
+    run = tmp_path / "run"
+    mission = procs.taskprio("mission", "ros", "mission", "G", "--out", str(run))
+    wait_for(lambda: "Adjust_EE ..." in output(mission) or mission.poll() is not None, 30,
+             "the mission to start")
+
+    # -- what travels: types, publishers, subscribers, the pump service
+    types = dict(master.getTopicTypes())
+    pubs, subs, services = master.getSystemState()
+    pubs, subs = dict(pubs), dict(subs)
+    expected = {
+        JS: ("sensor_msgs/JointState", "/taskprio_sim", "/taskprio_mission"),
+        WHEELS: ("std_msgs/Float64MultiArray", "/taskprio_mission", "/taskprio_sim"),
+        ARM: ("std_msgs/Float64MultiArray", "/taskprio_mission", "/taskprio_sim"),
+        "/turtlebot/kobuki/odom_ground_truth": ("nav_msgs/Odometry", "/taskprio_sim",
+                                                "/taskprio_mission"),
+        "/turtlebot/kobuki/sensors/rplidar": ("sensor_msgs/LaserScan", "/taskprio_sim",
+                                              "/taskprio_mission"),
+        "/clock": ("rosgraph_msgs/Clock", "/taskprio_sim", "/taskprio_mission"),
+        "/taskprio/cmd/zeta": ("std_msgs/Float64MultiArray", "/taskprio_mission", None),
+        "/taskprio/ee_pose": ("geometry_msgs/PoseStamped", "/taskprio_mission", None),
+    }
+    for topic, (msg_type, publisher, subscriber) in expected.items():
+        assert types.get(topic) == msg_type, (topic, types.get(topic))
+        assert publisher in pubs.get(topic, []), (topic, pubs.get(topic))
+        if subscriber:
+            assert subscriber in subs.get(topic, []), (topic, subs.get(topic))
+    assert "/taskprio_sim" in dict(services).get(PUMP, [])
+    os.environ["ROS_MASTER_URI"] = roscore["ROS_MASTER_URI"]
+    import rosservice
+
+    assert rosservice.get_service_type(PUMP) == "std_srvs/SetBool"
+
+    assert mission.wait(120) == 0, output(mission)
+    text = output(mission)
+    assert "Pick_Object: holding 'box'" in text and "mission G: SUCCESS" in text
+    types = dict(master.getTopicTypes())
+    assert types.get("/taskprio/tasks/ee_position/activation") == "std_msgs/Float64", types
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["success"] and summary["simulator"] == "ros"
+    assert summary["placed_error_m"] < 0.03  # ground truth from the sim node
+    ros = summary["ros"]
+    assert ros["ground_truth"] and ros["use_sim_time"] and ros["abort"] is None
+    assert ros["timing"]["ticks"] > 1000
+    for name in ("run.mcap", "errors.png", "velocities.png", "xy_path.png"):
+        assert (run / name).stat().st_size > 0, name
+    from taskprio.logging import read_log
+
+    log = read_log(run / "run.mcap")
+    assert log.complete
+    assert {"/turtlebot/joint_states", "/taskprio/cmd/zeta",
+            "/turtlebot/kobuki/odom_ground_truth"} <= log.topics()
+
+    # -- the joint states' names, the commands' layout, and a stopped robot at the end
+    records = read_jsonl(observed)
+    names = {tuple(r["name"]) for r in records if r["topic"] == JS}
+    assert names == {tuple(JOINTS)}
+    assert {r["label"] for r in commands(observed, WHEELS)} == {"left,right"}
+    assert {r["label"] for r in commands(observed, ARM)} == {"dq1,dq2,dq3,dq4"}
+    assert commands(observed, WHEELS)[-1]["data"] == [0.0, 0.0]
+    assert commands(observed, ARM)[-1]["data"] == [0.0, 0.0, 0.0, 0.0]
+    assert sim.poll() is None
+
+
+def test_frozen_sim_gets_zero_commands_and_sigterm_stops_the_robot(procs, tmp_path) -> None:
+    """SIGSTOP on the sim node (real time): zero wheel and arm commands go out within
+    0.2 s of the last joint state and nothing else until it resumes; SIGTERM on the mission
+    then leaves the robot stopped and a complete log."""
+    sim = start_sim(procs, "--world", "G", "--sim", "kinematic")
+    observed = start_observer(procs, tmp_path)
+    run = tmp_path / "run"
+    mission = procs.taskprio("mission", "ros", "mission", "G", "--out", str(run),
+                             "--no-plots")
+    wait_for(lambda: moving(observed) or mission.poll() is not None, 30, "motion")
+    assert mission.poll() is None, output(mission)
+    time.sleep(0.3)
+    os.kill(sim.pid, signal.SIGSTOP)
+    frozen = time.time()
+    last_state = max(r["t"] for r in read_jsonl(observed) if r["topic"] == JS)
+    time.sleep(1.0)
+    os.kill(sim.pid, signal.SIGCONT)
+    resumed = time.time()
+
+    def zero_at(topic: str) -> float:
+        after = [r for r in commands(observed, topic) if frozen <= r["t"] <= resumed]
+        zeros = [r["t"] for r in after if not any(r["data"])]
+        assert zeros, f"no zero command on {topic} while the sim was frozen"
+        late = [r for r in after if r["t"] > zeros[0] and any(r["data"])]
+        assert not late, f"non-zero commands on {topic} after the watchdog stop: {late[:2]}"
+        return zeros[0]
+
+    for topic in (WHEELS, ARM):
+        # 0.2 s after the last joint state, plus the watchdog's 5 ms check interval and
+        # some scheduling slack on a shared machine
+        assert zero_at(topic) - last_state < 0.2 + 0.05, topic
+    # fresh joint states again: the mission moves the robot again
+    wait_for(lambda: any(r["t"] > resumed and any(r["data"])
+                         for r in commands(observed, ARM) + commands(observed, WHEELS)),
+             10, "commands after the sim resumed")
+    assert "watchdog: joint states are" in output(mission)
+
+    stopped = time.time()
+    assert procs.stop(mission, signal.SIGTERM, timeout=20) == 130, output(mission)
+    assert "the robot was stopped" in output(mission)
+    assert commands(observed, WHEELS)[-1]["data"] == [0.0, 0.0]
+    assert commands(observed, ARM)[-1]["data"] == [0.0, 0.0, 0.0, 0.0]
+    time.sleep(0.2)
+    states = [r for r in read_jsonl(observed) if r["topic"] == JS and r["t"] > stopped + 0.5]
+    assert states and all(not any(r["velocity"]) for r in states)
+    summary = json.loads((run / "summary.json").read_text())
+    assert not summary["success"] and summary["ros"]["abort"] == "SIGTERM"
+    assert any("joint states are" in e for e in summary["ros"]["watchdog_events"])
+    from taskprio.logging import read_log
+
+    log = read_log(run / "run.mcap")
+    assert log.complete and "/turtlebot/joint_states" in log.topics()
+    assert sim.poll() is None
+
+
+def test_killed_mission_leaves_the_robot_stopped(procs, tmp_path) -> None:
+    """SIGKILL on the mission (no chance to clean up): the robot side's command timeout
+    stops the robot, and the log up to the kill is readable."""
+    start_sim(procs, "--world", "G", "--sim", "kinematic")
+    observed = start_observer(procs, tmp_path)
+    run = tmp_path / "run"
+    mission = procs.taskprio("mission", "ros", "mission", "G", "--out", str(run),
+                             "--no-plots")
+    wait_for(lambda: moving(observed) or mission.poll() is not None, 30, "motion")
+    time.sleep(2.5)  # the log is flushed every second (RunLogger.flush_interval)
+    os.killpg(mission.pid, signal.SIGKILL)
+    killed = time.time()
+    time.sleep(1.2)
+    states = [r for r in read_jsonl(observed) if r["topic"] == JS]
+    before = [r for r in states if r["t"] < killed]
+    assert any(any(r["velocity"]) for r in before[-50:]), "the robot was not moving"
+    after = [r for r in states if r["t"] > killed + 0.5 + 0.2]  # command_timeout_s + slack
+    assert after and all(not any(r["velocity"]) for r in after)
+    from taskprio.logging import read_log
+
+    log = read_log(run / "run.mcap")
+    assert not log.complete  # no footer: killed
+    states = [m for m in log.messages if m.topic == "/turtlebot/joint_states"]
+    assert len(states) >= 20  # >= 1 s at the log rate of 20 Hz
+
+
+def test_missing_joint_states_topic_is_named(procs, tmp_path) -> None:
+    path = scenario_with_ros(tmp_path, "G", 'joint_states_topic = "/nobody/joint_states"\n'
+                             "startup_timeout_s = 1.0")
+    t0 = time.monotonic()
+    mission = procs.taskprio("mission", "ros", "mission", "G", "--scenario", str(path),
+                             "--out", str(tmp_path / "run"))
+    assert mission.wait(30) == 3
+    assert time.monotonic() - t0 < 20
+    text = output(mission)
+    assert "no sensor_msgs/JointState on /nobody/joint_states within 1.0 s" in text
+    assert "Traceback" not in text
+
+
+def test_missing_command_subscriber_is_named(procs, tmp_path) -> None:
+    start_sim(procs, "--sim", "kinematic")
+    path = scenario_with_ros(tmp_path, "G", 'wheel_command_topic = "/nobody/wheels"\n'
+                             "startup_timeout_s = 1.0")
+    mission = procs.taskprio("mission", "ros", "mission", "G", "--scenario", str(path))
+    assert mission.wait(30) == 3
+    text = output(mission)
+    assert "nobody subscribes to /nobody/wheels (std_msgs/Float64MultiArray)" in text
+    assert "Traceback" not in text
+
+
+def test_bad_ros_section_is_bad_input(procs, tmp_path) -> None:
+    path = scenario_with_ros(tmp_path, "G", 'joint_states_topic = "no slash"')
+    mission = procs.taskprio("mission", "ros", "mission", "G", "--scenario", str(path))
+    assert mission.wait(30) == 2
+    assert "ros.joint_states_topic = 'no slash': must be a global ROS name" in output(mission)
+
+
+@pytest.mark.slow
+def test_mission_h_over_ros_mujoco(procs, tmp_path) -> None:
+    """H over ROS in MuJoCo: camera images and camera info over ROS, ArUco detection."""
+    start_sim(procs, "--world", "H", "--sim", "mujoco", "--speed", "2")
+    run = tmp_path / "run"
+    mission = procs.taskprio("mission", "ros", "mission", "H", "--out", str(run),
+                             "--no-plots")
+    assert mission.wait(420) == 0, output(mission)
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["success"], summary["failure_reason"]
+    assert summary["placed_error_m"] < 0.05
+    assert summary["detection_error_m"] < 0.03
+    assert np.isfinite(summary["ros"]["timing"]["rate_hz"])
