@@ -59,17 +59,24 @@ demo: setup
 lint: setup
 	$(VENV)/bin/ruff check src tests benchmarks
 
+# Where make can install ROS (root with apt-get) the ROS tests must run: they fail instead of
+# skipping if rospy or roscore is missing there.
+ROS_REQUIRED := $(shell [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null && echo 1)
+
 # Every test, slow MuJoCo missions included.
 test: lint
-	$(PY) -m pytest -q
+	TASKPRIO_REQUIRE_ROS=$(ROS_REQUIRED) $(PY) -m pytest -q
 
 # The quick subset (no slow MuJoCo missions).
 test-quick: lint
-	$(PY) -m pytest -q -m "not slow"
+	TASKPRIO_REQUIRE_ROS=$(ROS_REQUIRED) $(PY) -m pytest -q -m "not slow"
 
 bench: setup
 	$(PY) benchmarks/controller_step.py --json runs/bench_controller.json
 	$(PY) benchmarks/sim_speed.py --json runs/bench_sim.json
+	@if $(PY) -c 'import rospy' 2>/dev/null && command -v roscore >/dev/null; then \
+		$(PY) benchmarks/ros_loop.py --json runs/bench_ros.json; \
+	else echo "ROS 1 not installed: benchmarks/ros_loop.py skipped"; fi
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .ruff_cache

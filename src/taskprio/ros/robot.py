@@ -134,9 +134,11 @@ class RosRobot(RobotInterface):
         self._compute: list[float] = []
         self._stamp_latency: list[float] = []
         self._deadline: float | None = None
+        self._image_sub: rospy.Subscriber | None = None
 
         self.watchdog = Watchdog(self._send_zero, state_timeout=s.state_timeout_s,
-                                 margin=s.period_margin_s, on_event=self._watchdog_event)
+                                 margin=s.period_margin_s, on_event=self._watchdog_event,
+                                 period_clock=rospy.get_time)
         kw = {"queue_size": 2, "tcp_nodelay": True}
         self._wheel_pub = rospy.Publisher(s.wheel_command_topic, Float64MultiArray, **kw)
         self._arm_pub = rospy.Publisher(s.arm_command_topic, Float64MultiArray, **kw)
@@ -144,8 +146,6 @@ class RosRobot(RobotInterface):
             rospy.Subscriber(s.joint_states_topic, JointState, self._on_joint_state,
                              queue_size=20, tcp_nodelay=True),
             rospy.Subscriber(s.lidar_topic, LaserScanMsg, self._keep("lidar"), queue_size=1),
-            rospy.Subscriber(s.camera_image_topic, Image, self._keep("image"), queue_size=1,
-                             buff_size=1 << 24),
             rospy.Subscriber(s.camera_info_topic, CameraInfoMsg, self._keep("camera_info"),
                              queue_size=1),
             rospy.Subscriber(s.ground_truth_topic, Odometry, self._keep("ground_truth"),
@@ -401,10 +401,19 @@ class RosRobot(RobotInterface):
                 self._events_cond.wait(min(left, 0.05))
         return self._latest[key]
 
+    def _subscribe_camera(self) -> None:
+        """Images are large: subscribe only once a mission asks for the camera."""
+        if self._image_sub is None:
+            self._image_sub = rospy.Subscriber(self.settings.camera_image_topic, Image,
+                                               self._keep("image"), queue_size=1,
+                                               buff_size=1 << 24)
+            self._subs.append(self._image_sub)
+
     def camera_info(self) -> CameraInfo:
         """Intrinsics from ``camera_info_topic``; the mounting ``base_T_camera`` from the
         robot parameters (:func:`~taskprio.perception.camera.base_T_camera_from_params`)."""
         s = self.settings
+        self._subscribe_camera()
         msg = self._wait_for("camera_info", s.camera_info_topic, "sensor_msgs/CameraInfo")
         dist = np.zeros(5)
         d = np.asarray(msg.D, dtype=float)  # type: ignore[attr-defined]
@@ -416,6 +425,7 @@ class RosRobot(RobotInterface):
     def camera_image(self) -> np.ndarray:
         """The latest colour image, ``h x w x 3`` uint8 RGB."""
         s = self.settings
+        self._subscribe_camera()
         return image_to_rgb(self._wait_for("image", s.camera_image_topic,  # type: ignore[arg-type]
                                            "sensor_msgs/Image"))
 

@@ -6,10 +6,12 @@ It zeroes the wheel and arm velocities when
   stopped): until fresh joint states arrive, every command is replaced by zeros;
 * no command came for one control period plus ``margin`` while the last command was
   moving the robot (the control loop stalled): zeros are sent once, the next command
-  resumes.
+  resumes. This is measured on the control loop's own clock (``period_clock``: ROS time,
+  i.e. simulated time under ``/use_sim_time``), so a simulator that pauses does not count
+  as a late controller.
 
-It runs on the monotonic wall clock, in a thread of its own, so neither a stalled control
-loop nor a stopped ``/clock`` (simulated time) can disarm it. Shutdown paths (Ctrl-C,
+The joint-state age is measured on the monotonic wall clock, in a thread of its own, so
+neither a stalled control loop nor a stopped ``/clock`` can disarm it. Shutdown paths (Ctrl-C,
 SIGTERM, an exception, node shutdown) call :meth:`Watchdog.stop_robot` directly.
 """
 
@@ -42,6 +44,8 @@ class Watchdog:
         margin: how late a command may be beyond one period, s.
         on_event: called with each :class:`WatchdogEvent` (for logging).
         clock: monotonic clock (replaceable for tests).
+        period_clock: the control loop's clock for the missed-period check (default
+            ``clock``).
         check_interval: how often the thread checks, s.
     """
 
@@ -54,6 +58,7 @@ class Watchdog:
         on_event: Callable[[WatchdogEvent], None] | None = None,
         clock: Callable[[], float] = time.monotonic,
         check_interval: float = 0.005,
+        period_clock: Callable[[], float] | None = None,
     ) -> None:
         for name, v in (("state_timeout", state_timeout), ("period", period),
                         ("margin", margin), ("check_interval", check_interval)):
@@ -65,6 +70,7 @@ class Watchdog:
         self.margin = float(margin)
         self.on_event = on_event
         self.clock = clock
+        self.period_clock = period_clock or clock
         self.check_interval = float(check_interval)
         #: The lock every command publication holds (the robot's and the watchdog's).
         self.lock = threading.RLock()
@@ -98,7 +104,7 @@ class Watchdog:
 
     def command_sent(self, moving: bool) -> None:
         """A command went out (call with :attr:`lock` held); ``moving``: not all zeros."""
-        self._last_command = self.clock()
+        self._last_command = self.period_clock()
         self._moving = bool(moving)
         self._stalled = False
 
@@ -107,6 +113,7 @@ class Watchdog:
         """One check: stop the robot if needed; returns the event when it did."""
         with self.lock:
             now = self.clock()
+            now_period = self.period_clock()
             event = None
             if not self.state_fresh():
                 if not self._stale:
@@ -121,9 +128,9 @@ class Watchdog:
                 self._stale = False
             if (event is None and self._moving and not self._stalled
                     and self._last_command is not None
-                    and now - self._last_command > self.period + self.margin):
+                    and now_period - self._last_command > self.period + self.margin):
                 self._stalled = True
-                late = (now - self._last_command) * 1000
+                late = (now_period - self._last_command) * 1000
                 event = WatchdogEvent(now, f"no command for {late:.0f} ms (period "
                                       f"{self.period * 1000:.0f} ms + margin "
                                       f"{self.margin * 1000:.0f} ms): wheels and arm stopped")
