@@ -130,6 +130,8 @@ def _mission(args: argparse.Namespace) -> int:
                                  make_plots=not args.no_plots)
     except RosTopicError as exc:
         return _error(str(exc), EXIT_NO_ROBOT)
+    except (RuntimeError, OSError) as exc:  # a failed service call, a dead connection
+        return _error(f"mission aborted, the robot was stopped: {exc}", EXIT_FAILED)
     except KeyboardInterrupt:
         print("taskprio: interrupted; the robot was stopped, the log and summary of the run "
               "are complete", file=sys.stderr)

@@ -90,6 +90,9 @@ class RosRobot(RobotInterface):
             ``settings.startup_timeout_s``; the message names it and its type.
     """
 
+    #: True once start-up found the simulator's ground truth (base pose and objects).
+    is_simulated = False
+
     def __init__(
         self,
         settings: RosSettings | None = None,
