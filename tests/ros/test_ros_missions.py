@@ -247,3 +247,67 @@ def test_mission_h_over_ros_mujoco(procs, tmp_path) -> None:
     assert summary["placed_error_m"] < 0.05
     assert summary["detection_error_m"] < 0.03
     assert np.isfinite(summary["ros"]["timing"]["rate_hz"])
+
+
+BROKEN_MISSION = """
+import sys
+import taskprio.missions.context as context
+from taskprio.missions import load_scenario
+from taskprio.ros import RosSettings, run_ros_mission
+
+original, calls = context.MissionContext.command_whole, [0]
+
+def command_whole(self, zeta):
+    calls[0] += 1
+    if calls[0] > 100:
+        raise RuntimeError("a bug in the controller")
+    original(self, zeta)
+
+context.MissionContext.command_whole = command_whole
+run_ros_mission(load_scenario(mission="G"), RosSettings(), out_dir=sys.argv[1], quiet=True,
+                make_plots=False)
+"""
+
+
+def assert_stopped(observed: Path, ended: float) -> None:
+    """The last commands are zeros, and the robot's joint states show it still."""
+    assert commands(observed, WHEELS)[-1]["data"] == [0.0, 0.0]
+    assert commands(observed, ARM)[-1]["data"] == [0.0, 0.0, 0.0, 0.0]
+    time.sleep(0.3)
+    states = [r for r in read_jsonl(observed) if r["topic"] == JS and r["t"] > ended + 0.1]
+    assert states and all(not any(r["velocity"]) for r in states)
+
+
+def test_exception_in_the_mission_stops_the_robot(procs, tmp_path) -> None:
+    start_sim(procs, "--world", "G", "--sim", "kinematic", "--speed", "2")
+    observed = start_observer(procs, tmp_path)
+    script = tmp_path / "broken.py"
+    script.write_text(BROKEN_MISSION)
+    run = tmp_path / "run"
+    mission = procs.start("broken", sys.executable, str(script), str(run))
+    assert mission.wait(60) == 1
+    ended = time.time()
+    assert "RuntimeError: a bug in the controller" in output(mission)
+    assert moving(observed)
+    assert_stopped(observed, ended)
+    from taskprio.logging import read_log
+
+    assert read_log(run / "run.mcap").complete
+
+
+def test_node_shutdown_stops_the_robot(procs, tmp_path, roscore) -> None:
+    start_sim(procs, "--world", "G", "--sim", "kinematic")
+    observed = start_observer(procs, tmp_path)
+    run = tmp_path / "run"
+    mission = procs.taskprio("mission", "ros", "mission", "G", "--out", str(run),
+                             "--no-plots")
+    wait_for(lambda: moving(observed) or mission.poll() is not None, 30, "motion")
+    os.environ["ROS_MASTER_URI"] = roscore["ROS_MASTER_URI"]
+    import rosnode
+
+    rosnode.kill_nodes(["/taskprio_mission"])
+    assert mission.wait(30) == 130, output(mission)
+    assert_stopped(observed, time.time())
+    summary = json.loads((run / "summary.json").read_text())
+    assert not summary["success"]
+    assert any("ROS node shutdown" in e for e in summary["ros"]["watchdog_events"]), summary

@@ -147,8 +147,13 @@ def run_ros_mission(
         result = run_mission(scenario, sim="ros", out_dir=out_dir, quiet=quiet, out=out,
                              make_plots=make_plots, robot=robot, on_tick=publisher.tick)
     except BaseException as exc:
-        why = received[0] if received else ("Ctrl-C" if isinstance(exc, KeyboardInterrupt)
-                                            else f"{type(exc).__name__}: {exc}")
+        if received:
+            why = received[0]
+        elif rospy.is_shutdown():
+            why = "ROS node shutdown"
+        else:
+            why = ("Ctrl-C" if isinstance(exc, KeyboardInterrupt)
+                   else f"{type(exc).__name__}: {exc}")
         robot.abort(why)
         robot.close()
         _add_ros_summary(out_dir, robot, why)

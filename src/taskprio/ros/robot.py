@@ -124,6 +124,7 @@ class RosRobot(RobotInterface):
         self._read_stamp = 0.0
         self._sent = {"wheel": np.zeros(2), "arm": np.zeros(4)}
         self._closed = False
+        self._aborted = False  # after abort() nothing but zeros goes out
         self._suction = False
         self._held_msg: str | None = None
         self._latest: dict[str, object] = {}
@@ -288,7 +289,7 @@ class RosRobot(RobotInterface):
             raise KeyboardInterrupt from None
         except rospy.ROSTimeMovedBackwardsException:
             raise RuntimeError("ROS time moved backwards (the simulator restarted?)") from None
-        if rospy.is_shutdown():
+        if rospy.is_shutdown() or self._aborted:
             raise KeyboardInterrupt
         self._tick_wall.append(time.monotonic())
 
@@ -326,7 +327,7 @@ class RosRobot(RobotInterface):
         pub, label = ((self._wheel_pub, "left,right") if which == "wheel"
                       else (self._arm_pub, "dq1,dq2,dq3,dq4"))
         with self.watchdog.lock:
-            if self._closed:
+            if self._closed or self._aborted or rospy.is_shutdown():  # zeros were sent
                 return
             if not self.watchdog.state_fresh():
                 if np.any(values != 0):
@@ -498,8 +499,10 @@ class RosRobot(RobotInterface):
     def abort(self, reason: str) -> None:
         """Zero wheel and arm velocities now (Ctrl-C, SIGTERM, exception, node shutdown);
         switch the pump off only if ``pump_off_on_abort``. Safe to call more than once."""
-        if self._closed:
+        if self._closed or self._aborted:
             return
+        with self.watchdog.lock:
+            self._aborted = True
         with contextlib.suppress(Exception):
             self.watchdog.stop_robot(f"abort: {reason}: wheels and arm stopped")
         if self.settings.pump_off_on_abort and self._suction:
