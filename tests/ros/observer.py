@@ -1,5 +1,6 @@
 """A third ROS node for the tests: records, with the wall-clock time of arrival, every
-message on the robot's command topics and the joint states' names and velocities, one JSON
+message on the robot's command topics, the joint states' names and velocities and the object
+on the cup (taskprio's sim), one JSON
 line each (flushed), so a test can see what the robot received even while the simulator
 node is frozen (SIGSTOP).
 
@@ -14,7 +15,7 @@ import time
 
 import rospy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
 
 
 def main() -> None:
@@ -38,6 +39,9 @@ def main() -> None:
     rospy.Subscriber(wheels, Float64MultiArray, command(wheels), tcp_nodelay=True)
     rospy.Subscriber(arm, Float64MultiArray, command(arm), tcp_nodelay=True)
     rospy.Subscriber(js, JointState, joints, tcp_nodelay=True)
+    held = "/taskprio_sim/held_object"
+    rospy.Subscriber(held, String, lambda msg: out.write(json.dumps(
+        {"t": time.time(), "topic": held, "data": msg.data}) + "\n"))
     out.write(json.dumps({"t": time.time(), "topic": "ready"}) + "\n")
     rospy.spin()
 

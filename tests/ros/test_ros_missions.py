@@ -235,12 +235,22 @@ def test_bad_ros_section_is_bad_input(procs, tmp_path) -> None:
 
 
 @pytest.mark.slow
-def test_mission_h_over_ros_mujoco(procs, tmp_path) -> None:
+def test_mission_h_over_ros_mujoco(procs, master, tmp_path) -> None:
     """H over ROS in MuJoCo: camera images and camera info over ROS, ArUco detection."""
     start_sim(procs, "--world", "H", "--sim", "mujoco", "--speed", "2")
     run = tmp_path / "run"
     mission = procs.taskprio("mission", "ros", "mission", "H", "--out", str(run),
                              "--no-plots")
+    wait_for(lambda: "Detect_ArUco" in output(mission) or mission.poll() is not None, 200,
+             "the first detection")
+    types = dict(master.getTopicTypes())
+    subs = dict(master.getSystemState()[1])
+    for topic, msg_type in (("/turtlebot/kobuki/sensors/realsense/color/image_color",
+                             "sensor_msgs/Image"),
+                            ("/turtlebot/kobuki/sensors/realsense/color/camera_info",
+                             "sensor_msgs/CameraInfo")):
+        assert types.get(topic) == msg_type
+        assert "/taskprio_mission" in subs.get(topic, [])
     assert mission.wait(420) == 0, output(mission)
     summary = json.loads((run / "summary.json").read_text())
     assert summary["success"], summary["failure_reason"]
@@ -295,19 +305,63 @@ def test_exception_in_the_mission_stops_the_robot(procs, tmp_path) -> None:
     assert read_log(run / "run.mcap").complete
 
 
-def test_node_shutdown_stops_the_robot(procs, tmp_path, roscore) -> None:
-    start_sim(procs, "--world", "G", "--sim", "kinematic")
+def held(observed: Path) -> str | None:
+    """The last object-on-the-cup message of the sim node (None: none yet)."""
+    records = [r for r in read_jsonl(observed) if r["topic"] == "/taskprio_sim/held_object"]
+    return records[-1]["data"] if records else None
+
+
+def run_until_holding(procs, tmp_path: Path, ros: str):
+    start_sim(procs, "--world", "G", "--sim", "kinematic", "--speed", "4")
     observed = start_observer(procs, tmp_path)
     run = tmp_path / "run"
-    mission = procs.taskprio("mission", "ros", "mission", "G", "--out", str(run),
-                             "--no-plots")
-    wait_for(lambda: moving(observed) or mission.poll() is not None, 30, "motion")
+    scenario = scenario_with_ros(tmp_path, "G", ros)
+    mission = procs.taskprio("mission", "ros", "mission", "G", "--scenario", str(scenario),
+                             "--out", str(run), "--no-plots")
+    wait_for(lambda: "holding 'box'" in output(mission) or mission.poll() is not None, 60,
+             "the pick")
+    assert mission.poll() is None, output(mission)
+    time.sleep(0.3)
+    assert held(observed) == "box" and moving(observed)
+    return mission, observed, run
+
+
+def test_node_shutdown_stops_the_robot_and_keeps_the_pump(procs, tmp_path, roscore) -> None:
+    """``rosnode kill`` while carrying the object: the robot stops, the pump stays on
+    (the default: a carried object is not dropped), the log and summary are complete."""
+    mission, observed, run = run_until_holding(procs, tmp_path, "")
     os.environ["ROS_MASTER_URI"] = roscore["ROS_MASTER_URI"]
     import rosnode
 
     rosnode.kill_nodes(["/taskprio_mission"])
     assert mission.wait(30) == 130, output(mission)
     assert_stopped(observed, time.time())
+    assert held(observed) == "box"
     summary = json.loads((run / "summary.json").read_text())
-    assert not summary["success"]
+    assert not summary["success"] and summary["ros"]["abort"] == "ROS node shutdown"
     assert any("ROS node shutdown" in e for e in summary["ros"]["watchdog_events"]), summary
+
+
+def test_pump_off_on_abort(procs, tmp_path) -> None:
+    """With ``pump_off_on_abort = true`` SIGTERM also switches the pump off."""
+    mission, observed, _ = run_until_holding(procs, tmp_path, "pump_off_on_abort = true")
+    assert procs.stop(mission, signal.SIGTERM, timeout=20) == 130, output(mission)
+    assert_stopped(observed, time.time())
+    wait_for(lambda: held(observed) == "", 5, "the pump to be switched off")
+
+
+def test_mission_g_without_ground_truth(procs, tmp_path) -> None:
+    """What the real robot offers (no ground truth, no grip sensor): G still succeeds, and
+    the summary has no ground-truth fields."""
+    start_sim(procs, "--world", "G", "--sim", "kinematic", "--speed", "4",
+              "--no-ground-truth")
+    run = tmp_path / "run"
+    mission = procs.taskprio("mission", "ros", "mission", "G", "--out", str(run),
+                             "--no-plots", "--quiet")
+    assert mission.wait(120) == 0, output(mission)
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["success"] and not summary["ros"]["ground_truth"]
+    assert "placed_error_m" not in summary and "final_object_positions" not in summary
+    from taskprio.logging import read_log
+
+    assert "/turtlebot/kobuki/odom_ground_truth" not in read_log(run / "run.mcap").topics()

@@ -1,7 +1,7 @@
 """The ``taskprio ros`` command group (registered by :mod:`taskprio.cli`)::
 
     taskprio ros sim [--world SCENARIO] [--sim mujoco|kinematic] [--speed X] [--rate HZ]
-                     [--camera-rate HZ] [--duration S]
+                     [--camera-rate HZ] [--duration S] [--no-ground-truth]
     taskprio ros mission NAME [--scenario FILE] [--out DIR] [--quiet] [--no-plots]
 
 ``SCENARIO`` is a mission name (its shipped scenario) or a scenario file; its ``[ros]``
@@ -41,6 +41,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--camera-rate", type=float, default=5.0,
                    help="camera image rate (MuJoCo), Hz of simulated time (default 5; 0: off)")
     s.add_argument("--duration", type=float, help="stop after this many simulated seconds")
+    s.add_argument("--no-ground-truth", action="store_true",
+                   help="publish no ground truth (base odometry, objects, grip): offer only "
+                        "what the real robot offers")
 
     m = rsub.add_parser("mission", help="run a mission on whatever serves the robot's topics")
     m.add_argument("name", help=f"mission: {', '.join(MISSIONS)}")
@@ -103,7 +106,8 @@ def _sim(args: argparse.Namespace) -> int:
     try:
         node = SimNode(make_sim(args.sim, world), settings, speed=args.speed,
                        rate_hz=args.rate, camera_rate_hz=args.camera_rate,
-                       sim_time=True if args.sim_time else None)
+                       sim_time=True if args.sim_time else None,
+                       ground_truth=not args.no_ground_truth)
     except ValueError as exc:
         return _error(str(exc), EXIT_BAD_INPUT)
     try:

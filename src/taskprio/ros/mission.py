@@ -125,8 +125,9 @@ def run_ros_mission(
 ) -> MissionResult:
     """Connect a :class:`RosRobot` and run ``scenario`` on it.
 
-    SIGTERM ends the run like Ctrl-C (``KeyboardInterrupt``): the robot is stopped, the
-    log and summary are completed. The summary gets a ``ros`` entry with the loop timing,
+    Ctrl-C and SIGTERM stop the robot at once (:meth:`RosRobot.abort`, which also switches
+    the pump off with ``pump_off_on_abort``) and end the run with ``KeyboardInterrupt``
+    after the log and summary are completed. The summary gets a ``ros`` entry with the loop timing,
     the latency and the watchdog's events.
 
     Raises:
@@ -134,15 +135,24 @@ def run_ros_mission(
     """
     out_dir = Path(out_dir) if out_dir is not None else default_run_dir(scenario.name)
     received: list[str] = []
+    robot: RosRobot | None = None
 
-    def on_sigterm(signum: int, frame: object) -> None:
-        received.append(signal.Signals(signum).name)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # one is enough; finish cleanly
+    def on_signal(signum: int, frame: object) -> None:
+        name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
+        received.append(name)
+        signal.signal(signum, signal.SIG_IGN)  # one is enough; finish cleanly
+        if robot is not None:
+            robot.abort(name)  # stop now, not after the log is written
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGTERM, on_sigterm)
+    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
     publisher = StatePublisher(settings, scenario)
-    robot = RosRobot(settings, on_event=publisher.event)
+    try:
+        robot = RosRobot(settings, on_event=publisher.event)
+    except BaseException:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        raise
     try:
         result = run_mission(scenario, sim="ros", out_dir=out_dir, quiet=quiet, out=out,
                              make_plots=make_plots, robot=robot, on_tick=publisher.tick)
@@ -159,7 +169,8 @@ def run_ros_mission(
         _add_ros_summary(out_dir, robot, why)
         raise
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     robot.close()
     _add_ros_summary(result.run_dir, robot, None)
     result.summary["ros"] = _ros_summary(robot, None)

@@ -62,13 +62,16 @@ class SimNode:
             physics steps for MuJoCo.
         lidar_rate_hz, camera_rate_hz: sensor rates in simulated time (0: never).
         sim_time: publish ``/clock``; default: when ``speed != 1``.
+        ground_truth: publish the ground truth (base odometry, objects, the object on the
+            cup); ``False`` offers only what the real robot offers.
         out: where the status lines go (``None``: nowhere).
     """
 
     def __init__(self, sim: RobotInterface, settings: RosSettings | None = None,
                  speed: float = 1.0, rate_hz: float = 100.0, lidar_rate_hz: float = 10.0,
                  camera_rate_hz: float = 5.0, sim_time: bool | None = None,
-                 node_name: str = "taskprio_sim", out: TextIO | None = sys.stdout) -> None:
+                 ground_truth: bool = True, node_name: str = "taskprio_sim",
+                 out: TextIO | None = sys.stdout) -> None:
         for name, v in (("speed", speed), ("rate_hz", rate_hz)):
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {v!r}")
@@ -105,9 +108,11 @@ class SimNode:
             else None
         self._js_pub = rospy.Publisher(s.joint_states_topic, JointState, queue_size=10,
                                        tcp_nodelay=True)
-        self._gt_pub = rospy.Publisher(s.ground_truth_topic, Odometry, queue_size=10)
-        self._objects_pub = rospy.Publisher(s.objects_topic, TFMessage, queue_size=2)
-        self._held_pub = rospy.Publisher(s.held_object_topic, String, queue_size=2)
+        self.ground_truth = bool(ground_truth)
+        if self.ground_truth:
+            self._gt_pub = rospy.Publisher(s.ground_truth_topic, Odometry, queue_size=10)
+            self._objects_pub = rospy.Publisher(s.objects_topic, TFMessage, queue_size=2)
+            self._held_pub = rospy.Publisher(s.held_object_topic, String, queue_size=2)
         self._held: str | None = None
         self._lidar_pub = rospy.Publisher(s.lidar_topic, LaserScanMsg, queue_size=2)
         self._camera = None
@@ -254,6 +259,12 @@ class SimNode:
         wheel_rates = sim.wheel_joint_velocities()
         js.velocity = [float(v) for v in (*sim.arm_joint_velocities(), *wheel_rates)]
         self._js_pub.publish(js)
+        if self.ground_truth:
+            self._publish_ground_truth(k, stamp, wheel_rates)
+        self._publish_sensors(k, stamp)
+
+    def _publish_ground_truth(self, k: int, stamp: rospy.Time, wheel_rates: np.ndarray) -> None:
+        sim = self.sim
         with contextlib.suppress(NotAvailableError):
             x, y, th = sim.ground_truth_pose()
             odom = Odometry()
@@ -280,6 +291,9 @@ class SimNode:
                                                    sim.object_position(b.name), 0.0, stamp))
             self._objects_pub.publish(tf)
             self._held_pub.publish(String(data=held))
+
+    def _publish_sensors(self, k: int, stamp: rospy.Time) -> None:
+        sim, s = self.sim, self.s
         if self.lidar_every and k % self.lidar_every == 0 \
                 and self._lidar_pub.get_num_connections() > 0:
             with contextlib.suppress(NotAvailableError):
