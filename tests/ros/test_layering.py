@@ -26,3 +26,11 @@ def test_importing_the_cli_and_settings_does_not_load_rospy() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.strip()
     assert out == "[]"
+
+
+def test_the_venvs_numpy_wins_over_debians() -> None:
+    """The venv sees Debian's packages (rospy) but imports its own numpy first."""
+    import numpy
+
+    assert not numpy.__file__.startswith("/usr/lib/python3/"), numpy.__file__
+    assert tuple(int(v) for v in numpy.__version__.split(".")[:2]) >= (2, 4)
