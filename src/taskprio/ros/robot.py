@@ -126,7 +126,6 @@ class RosRobot(RobotInterface):
         self._closed = False
         self._aborted = False  # after abort() nothing but zeros goes out
         self._suction = False
-        self._held_msg: str | None = None
         self._latest: dict[str, object] = {}
         self._events_cond = threading.Condition()
         #: Commands replaced by zeros because the joint states were stale.
