@@ -365,3 +365,61 @@ def test_mission_g_without_ground_truth(procs, tmp_path) -> None:
     from taskprio.logging import read_log
 
     assert "/turtlebot/kobuki/odom_ground_truth" not in read_log(run / "run.mcap").topics()
+
+
+ROBOT_PROBE = """
+import json, math
+import numpy as np
+from taskprio.interface import CommandError
+from taskprio.missions import load_scenario
+from taskprio.ros import RosRobot
+from taskprio.sim import KinematicSim
+
+world = load_scenario(mission="G").world
+robot = RosRobot()
+reference = KinematicSim(world)
+scan, expected = robot.lidar_scan(), reference.lidar_scan()
+try:
+    robot.command_wheel_velocities(math.nan, 0.0)
+    nan_rejected = False
+except CommandError:
+    nan_rejected = True
+robot.set_suction(True)
+pump_on = robot.suction_on
+robot.set_suction(False)
+try:
+    robot.camera_info()
+    camera = "offered"
+except Exception as exc:
+    camera = f"{type(exc).__name__}: {exc}"
+print(json.dumps({
+    "angles": np.max(np.abs(scan.angles - expected.angles)).item(),
+    "finite_equal": bool(np.array_equal(np.isfinite(scan.ranges), np.isfinite(expected.ranges))),
+    "ranges": np.max(np.abs(np.where(np.isfinite(scan.ranges), scan.ranges, 0)
+                            - np.where(np.isfinite(expected.ranges), expected.ranges, 0))).item(),
+    "pose": robot.ground_truth_pose().tolist(), "box": robot.object_position("box").tolist(),
+    "arm": robot.arm_joint_positions().tolist(), "is_simulated": robot.is_simulated,
+    "nan_rejected": nan_rejected, "pump_on": pump_on, "pump_off": not robot.suction_on,
+    "camera": camera, "sent": [v.tolist() for v in robot.sent_commands],
+}))
+robot.close()
+"""
+
+
+def test_ros_robot_reads_what_the_simulator_has(procs, tmp_path) -> None:
+    """RosRobot's sensors over ROS equal the simulator's own (lidar angles included), the
+    pump service works, a NaN command is rejected before it is sent."""
+    start_sim(procs, "--world", "G", "--sim", "kinematic")
+    script = tmp_path / "probe.py"
+    script.write_text(ROBOT_PROBE)
+    probe = procs.start("probe", sys.executable, str(script))
+    assert probe.wait(60) == 0, output(probe)
+    r = json.loads(output(probe).strip().splitlines()[-1])
+    # LaserScan carries float32: 1e-7 relative
+    assert r["angles"] < 1e-6 and r["finite_equal"] and r["ranges"] < 1e-5
+    assert r["pose"] == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)
+    assert r["box"] == pytest.approx([1.5, 0.4, -0.06], abs=1e-9)
+    assert r["arm"] == pytest.approx([0.0] * 4) and r["is_simulated"]
+    assert r["nan_rejected"] and r["pump_on"] and r["pump_off"]
+    assert r["camera"].startswith("NotAvailableError: nobody publishes sensor_msgs/CameraInfo")
+    assert r["sent"] == [[0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]
