@@ -423,3 +423,14 @@ def test_ros_robot_reads_what_the_simulator_has(procs, tmp_path) -> None:
     assert r["nan_rejected"] and r["pump_on"] and r["pump_off"]
     assert r["camera"].startswith("NotAvailableError: nobody publishes sensor_msgs/CameraInfo")
     assert r["sent"] == [[0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]
+
+
+def test_check_reports_what_the_robot_offers(procs) -> None:
+    start_sim(procs, "--world", "G", "--sim", "kinematic", "--no-ground-truth")
+    check = procs.taskprio("check", "ros", "check")
+    assert check.wait(60) == 0, output(check)
+    text = output(check)
+    assert "joint states on /turtlebot/joint_states: about" in text
+    assert "swiftpro/joint1" in text and "lidar: offered" in text
+    assert "camera info: not offered (nobody publishes sensor_msgs/CameraInfo" in text
+    assert "ground truth for evaluation: no" in text

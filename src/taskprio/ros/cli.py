@@ -3,6 +3,7 @@
     taskprio ros sim [--world SCENARIO] [--sim mujoco|kinematic] [--speed X] [--rate HZ]
                      [--camera-rate HZ] [--duration S] [--no-ground-truth]
     taskprio ros mission NAME [--scenario FILE] [--out DIR] [--quiet] [--no-plots]
+    taskprio ros check [--scenario FILE]     # is everything a mission needs there?
 
 ``SCENARIO`` is a mission name (its shipped scenario) or a scenario file; its ``[ros]``
 section names the topics. Exit status: 0 success, 1 mission failed, 2 bad input, 3 the
@@ -52,6 +53,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     m.add_argument("--quiet", action="store_true", help="no progress display")
     m.add_argument("--no-plots", action="store_true", help="do not draw the PNG plots")
 
+    c = rsub.add_parser("check", help="connect to the robot (nothing moves) and report what it "
+                                      "offers: joint states and their rate, sensors, ground "
+                                      "truth")
+    c.add_argument("--scenario", type=Path, help="scenario file whose [ros] section to use")
+
 
 def _error(text: str, code: int) -> int:
     print(f"taskprio: error: {text}", file=sys.stderr)
@@ -74,7 +80,7 @@ def main(args: argparse.Namespace) -> int:
     problem = _import_rospy()
     if problem:
         return _error(problem, EXIT_BAD_INPUT)
-    return {"sim": _sim, "mission": _mission}[args.ros_command](args)
+    return {"sim": _sim, "mission": _mission, "check": _check}[args.ros_command](args)
 
 
 def _sim(args: argparse.Namespace) -> int:
@@ -149,3 +155,55 @@ def _mission(args: argparse.Namespace) -> int:
     if not s["success"]:
         print(f"reason: {s['failure_reason']}")
     return EXIT_OK if s["success"] else EXIT_FAILED
+
+
+def _check(args: argparse.Namespace) -> int:
+    import time
+
+    import numpy as np
+
+    from taskprio.interface import NotAvailableError
+
+    from .robot import RosRobot, RosTopicError, master_uri
+    from .settings import RosSettingsError, load_ros_settings
+
+    try:
+        settings = load_ros_settings(args.scenario)
+    except RosSettingsError as exc:
+        return _error(str(exc), EXIT_BAD_INPUT)
+    try:
+        robot = RosRobot(settings, node_name="taskprio_check")
+    except RosTopicError as exc:
+        return _error(str(exc), EXIT_NO_ROBOT)
+    import rospy
+
+    try:
+        print(f"ROS master {master_uri()}, /use_sim_time "
+              f"{bool(rospy.get_param('/use_sim_time', False))}")
+        n0, t0 = robot.joint_states_received, time.monotonic()
+        time.sleep(1.0)
+        rate = (robot.joint_states_received - n0) / (time.monotonic() - t0)
+        names = [*settings.arm_joint_names, *settings.wheel_joint_names]
+        values = [*robot.arm_joint_positions(), *robot.wheel_joint_positions()]
+        print(f"joint states on {settings.joint_states_topic}: about {rate:.0f} Hz")
+        for name, value in zip(names, values, strict=True):
+            print(f"  {name:40s} {value: .4f} rad")
+        print(f"commands: {settings.wheel_command_topic}, {settings.arm_command_topic} "
+              f"(subscribed); pump: {settings.pump_service} (served)")
+        for what, probe in (("lidar", robot.lidar_scan), ("camera info", robot.camera_info),
+                            ("camera image", robot.camera_image),
+                            ("ground truth", robot.ground_truth_pose)):
+            try:
+                value = probe()
+                extra = ""
+                if what == "lidar":
+                    extra = f", {int(np.isfinite(value.ranges).sum())}/{len(value.ranges)} hits"
+                elif what == "camera image":
+                    extra = f", {value.shape[1]} x {value.shape[0]}"
+                print(f"{what}: offered{extra}")
+            except NotAvailableError as exc:
+                print(f"{what}: not offered ({exc})")
+        print("ground truth for evaluation: " + ("yes" if robot.is_simulated else "no"))
+    finally:
+        robot.close()
+    return EXIT_OK

@@ -128,6 +128,8 @@ class RosRobot(RobotInterface):
         self._suction = False
         self._latest: dict[str, object] = {}
         self._events_cond = threading.Condition()
+        #: Joint-state messages received (with at least one known joint).
+        self.joint_states_received = 0
         #: Commands replaced by zeros because the joint states were stale.
         self.suppressed_commands = 0
         #: Control periods that ended later than one period (the loop resynchronised).
@@ -246,6 +248,7 @@ class RosRobot(RobotInterface):
                 got = True
             if not got:
                 return
+            self.joint_states_received += 1
             self._js_wall, self._js_stamp = now, stamp
             if np.all(self._seen):
                 self.watchdog.state_received(at=float(np.min(self._arrival)))
