@@ -88,6 +88,12 @@ class Processes:
         return proc.returncode
 
     def stop_all(self) -> None:
+        """SIGTERM to every group at once, then wait for each (SIGKILL after 5 s)."""
+        for proc, _ in self.procs:
+            if proc.poll() is None:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(proc.pid, signal.SIGCONT)
+                    os.killpg(proc.pid, signal.SIGTERM)
         for proc, _ in reversed(self.procs):
             self.stop(proc, timeout=5.0)
 

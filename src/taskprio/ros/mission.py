@@ -159,6 +159,8 @@ def run_ros_mission(
     except BaseException as exc:
         if received:
             why = received[0]
+        elif robot.abort_reason is not None:  # the node's shutdown hook
+            why = robot.abort_reason
         elif rospy.is_shutdown():
             why = "ROS node shutdown"
         else:

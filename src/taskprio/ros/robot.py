@@ -125,6 +125,8 @@ class RosRobot(RobotInterface):
         self._sent = {"wheel": np.zeros(2), "arm": np.zeros(4)}
         self._closed = False
         self._aborted = False  # after abort() nothing but zeros goes out
+        #: Why :meth:`abort` stopped the robot (``None``: it did not).
+        self.abort_reason: str | None = None
         self._suction = False
         self._latest: dict[str, object] = {}
         self._events_cond = threading.Condition()
@@ -505,6 +507,7 @@ class RosRobot(RobotInterface):
             return
         with self.watchdog.lock:
             self._aborted = True
+            self.abort_reason = reason
         with contextlib.suppress(Exception):
             self.watchdog.stop_robot(f"abort: {reason}: wheels and arm stopped")
         if self.settings.pump_off_on_abort and self._suction:
