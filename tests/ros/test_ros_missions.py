@@ -124,8 +124,8 @@ def test_mission_g_over_ros_kinematic(procs, master, tmp_path: Path, roscore) ->
 
 def test_frozen_sim_gets_zero_commands_and_sigterm_stops_the_robot(procs, tmp_path) -> None:
     """SIGSTOP on the sim node (real time): zero wheel and arm commands reach the robot's
-    topics within 0.2 s of the last joint state and nothing else until it resumes; SIGTERM on the mission
-    then leaves the robot stopped and a complete log."""
+    topics within 0.2 s of the last joint state and nothing else until it resumes; SIGTERM
+    on the mission then leaves the robot stopped and a complete log."""
     sim = start_sim(procs, "--world", "G", "--sim", "kinematic")
     observed = start_observer(procs, tmp_path)
     run = tmp_path / "run"
