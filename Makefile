@@ -43,8 +43,11 @@ ros-deps:
 		fi; \
 	fi
 
-$(STAMP): pyproject.toml
+# A venv made before it saw the system's packages (no rospy) is rebuilt.
+$(STAMP): pyproject.toml Makefile
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), f"taskprio needs Python >= 3.11, PYTHON={sys.executable} is {sys.version.split()[0]}"'
+	@if [ -f $(VENV)/pyvenv.cfg ] && ! grep -q '^include-system-site-packages = true' $(VENV)/pyvenv.cfg; then \
+		echo "rebuilding $(VENV) with --system-site-packages (for rospy)"; rm -rf $(VENV); fi
 	$(PYTHON) -m venv --system-site-packages $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
