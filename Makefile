@@ -30,10 +30,11 @@ system-deps:
 
 # ROS 1 (Noetic-compatible rospy 1.15 and roscore) from Debian's packages, for
 # /usr/bin/python3 only; installed only if missing and only where we are root with apt-get.
-ROS_DEBS := ros-core python3-rospy python3-rosgraph python3-rostopic python3-sensor-msgs \
-	python3-nav-msgs python3-geometry-msgs python3-std-srvs python3-tf2-msgs
+ROS_DEBS := ros-core python3-rospy python3-rosgraph python3-rosgraph-msgs python3-rosnode \
+	python3-rosservice python3-sensor-msgs python3-nav-msgs python3-geometry-msgs \
+	python3-std-srvs python3-tf2-msgs
 ros-deps:
-	@if ! command -v roscore >/dev/null || ! /usr/bin/python3 -c 'import rospy, rostopic, sensor_msgs.msg, nav_msgs.msg, std_srvs.srv, tf2_msgs.msg, rosgraph_msgs.msg' 2>/dev/null; then \
+	@if ! command -v roscore >/dev/null || ! /usr/bin/python3 -c 'import rospy, rosnode, rosservice, sensor_msgs.msg, nav_msgs.msg, geometry_msgs.msg, std_srvs.srv, tf2_msgs.msg, rosgraph_msgs.msg' 2>/dev/null; then \
 		if [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null; then \
 			echo "installing ROS 1 from Debian: $(ROS_DEBS)"; \
 			(apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
