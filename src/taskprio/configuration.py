@@ -18,8 +18,9 @@ class Configuration:
 
     Args:
         robot: the kinematic model.
-        q: configuration (shape ``(robot.nq,)``); validated, so a wrong shape or a NaN raises
-            ``ValueError`` naming the problem.
+        q: configuration (shape ``(robot.nq,)``); validated once here, so a wrong shape or a
+            NaN raises ``ValueError`` naming the problem. The cached quantities come from the
+            robot's unchecked kernels (``robot._ee_position`` ...): ``q`` is not checked again.
     """
 
     __slots__ = ("_jacobian", "_points", "_position", "_yaw", "q", "q_list", "robot")
@@ -38,21 +39,21 @@ class Configuration:
     def ee_position(self) -> np.ndarray:
         """Cup tip position, shape (3,), m (world frame for the whole robot)."""
         if self._position is None:
-            self._position = self.robot.ee_position(self.q)
+            self._position = self.robot._ee_position(self.q)
         return self._position
 
     @property
     def ee_yaw(self) -> float:
         """Cup yaw about z (down), rad."""
         if self._yaw is None:
-            self._yaw = self.robot.ee_yaw(self.q)
+            self._yaw = self.robot._finite_yaw(self.q)
         return self._yaw
 
     @property
     def jacobian(self) -> np.ndarray:
         """Cup Jacobian, 6 x nv."""
         if self._jacobian is None:
-            self._jacobian = self.robot.jacobian(self.q)
+            self._jacobian = self.robot._jacobian(self.q)
         return self._jacobian
 
     def point_position(self, point: str) -> np.ndarray:
@@ -62,7 +63,8 @@ class Configuration:
         key = ("pos", point)
         value = self._points.get(key)
         if value is None:
-            value = self._points[key] = self.robot.point_position(self.q, point)
+            self.robot._check_point(point)
+            value = self._points[key] = self.robot._point_position(self.q, point)
         return value
 
     def point_jacobian(self, point: str) -> np.ndarray:
@@ -72,5 +74,6 @@ class Configuration:
         key = ("jac", point)
         value = self._points.get(key)
         if value is None:
-            value = self._points[key] = self.robot.point_jacobian(self.q, point)
+            self.robot._check_point(point)
+            value = self._points[key] = self.robot._point_jacobian(self.q, point)
         return value

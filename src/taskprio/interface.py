@@ -22,6 +22,7 @@ import numpy as np
 
 from taskprio.kinematics.unicycle import wheel_speeds
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
+from taskprio.validation import check_vector, short_repr
 
 __all__ = [
     "CameraInfo",
@@ -30,6 +31,10 @@ __all__ = [
     "NotAvailableError",
     "RobotInterface",
 ]
+
+
+_WHEELS = ("left", "right")
+_ARM_RATES = ("dq1", "dq2", "dq3", "dq4")
 
 
 class CommandError(ValueError):
@@ -137,26 +142,29 @@ class RobotInterface(ABC):
     def command_wheel_velocities(self, left: float, right: float) -> None:
         """Command wheel speeds, rad/s (positive rolls forward). Clipped to
         ``max_wheel_speed``; non-finite values raise :class:`CommandError`."""
-        cmd = self._check("wheel velocity command", [left, right], 2, self.max_wheel_speed)
+        cmd = self._check("wheel velocity command", [left, right], _WHEELS, self.max_wheel_speed)
         self._last_wheel_command = cmd
         self._apply_wheel_velocities(cmd)
 
     def command_base_velocity(self, v: float, w: float) -> None:
         """Command the base forward speed ``v`` (m/s) and yaw rate ``w`` (rad/s, about the
         world z axis, down). Converted to wheel speeds with the wheel radius and separation."""
-        self._check("base velocity command", [v, w], 2, math.inf)
+        v, w = self._check("base velocity command", [v, w], ("v", "w"), math.inf).tolist()
         left, right = wheel_speeds(v, w, self.params.wheel_radius, self.params.wheel_separation)
+        if not (math.isfinite(left) and math.isfinite(right)):
+            raise CommandError(f"base velocity command [v, w] = {short_repr([v, w])} is too "
+                               "large: its wheel speeds overflow")
         self.command_wheel_velocities(left, right)
 
     def command_arm_velocities(self, dq: np.ndarray) -> None:
         """Command arm joint rates ``dq1..dq4``, rad/s. Clipped to ``max_joint_speed``."""
-        cmd = self._check("arm velocity command", dq, 4, self.max_joint_speed)
+        cmd = self._check("arm velocity command", dq, _ARM_RATES, self.max_joint_speed)
         self._last_arm_command = cmd
         self._apply_arm_velocities(cmd)
 
     def command_zeta(self, zeta: np.ndarray) -> None:
         """Command the quasi-velocities ``[v, w, dq1..dq4]`` of the whole robot at once."""
-        z = self._check("zeta command", zeta, 6, math.inf)
+        z = self._check("zeta command", zeta, ("v", "w", *_ARM_RATES), math.inf)
         self.command_base_velocity(z[0], z[1])
         self.command_arm_velocities(z[2:])
 
@@ -175,15 +183,14 @@ class RobotInterface(ABC):
         """The arm joint rates last sent (after clipping), rad/s."""
         return self._last_arm_command.copy()
 
-    def _check(self, what: str, values: object, size: int, limit: float) -> np.ndarray:
-        try:
-            arr = np.array(values, dtype=float).reshape(-1)
-        except (TypeError, ValueError) as exc:
-            raise CommandError(f"{what} must be {size} numbers, got {values!r}") from exc
-        if arr.shape != (size,):
-            raise CommandError(f"{what} must have {size} values, got {arr.size}: {values!r}")
-        if not np.all(np.isfinite(arr)):
-            raise CommandError(f"{what} contains a non-finite value: {arr.tolist()}")
+    def _check(
+        self, what: str, values: object, names: tuple[str, ...], limit: float
+    ) -> np.ndarray:
+        """``values`` as a new finite float vector (one entry per name), clipped to
+        ``±limit`` (counted in :attr:`clipped_commands`); :class:`CommandError` otherwise."""
+        arr = check_vector(what, values, len(names), names, error=CommandError)
+        if arr is values:
+            arr = arr.copy()
         if math.isfinite(limit):
             over = np.abs(arr) > limit
             if np.any(over):

@@ -77,5 +77,5 @@ def test_bad_chains_and_inputs():
         DHChain(d=(0, 0, 0), theta=(0, 0, 0), a=(0, 0), alpha=(0, 0, 0), revolute=(True,) * 3)
     with pytest.raises(ValueError, match="finite"):
         DHChain(d=(math.nan,), theta=(0,), a=(0,), alpha=(0,), revolute=(True,))
-    with pytest.raises(ValueError, match="expected 3 joint values"):
+    with pytest.raises(ValueError, match=r"joint values must have shape \(3,\)"):
         PLANAR.jacobian([0.1, 0.2])

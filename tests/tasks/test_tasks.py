@@ -131,12 +131,12 @@ def test_set_based_error_pushes_away(robot):
 @pytest.mark.parametrize(
     ("factory", "message"),
     [
-        (lambda: PositionTask([0, 0]), "3 values"),
+        (lambda: PositionTask([0, 0]), r"PositionTask: target must have shape \(3,\)"),
         (lambda: PositionTask([0, np.nan, 0]), "finite"),
         (lambda: PositionTask([0, 0, 0], gain=-1.0), "gain"),
         (lambda: PositionTask([0, 0, 0], gain=[1, 2]), "gain"),
         (lambda: OrientationTask(np.inf), "finite"),
-        (lambda: ConfigurationTask([0, 0, 0]), "4 values"),
+        (lambda: ConfigurationTask([0, 0, 0]), r"shape \(4,\), got shape \(3,\)"),
         (lambda: JointLimitTask("q1", lower=1.0, upper=-1.0), "lower limit 1.0 must be below"),
         (lambda: JointLimitTask("q1", activation=0.2, release=0.1), "release threshold"),
         (lambda: JointLimitTask("q1", activation=-0.1), "activation threshold"),

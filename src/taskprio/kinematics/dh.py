@@ -15,6 +15,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from taskprio.validation import check_vector, short_repr
+
 __all__ = ["DHChain", "JointFrames", "dh_transform"]
 
 
@@ -77,11 +79,13 @@ class DHChain:
     def transforms(
         self, joints: Sequence[float] | np.ndarray, base: np.ndarray | None = None
     ) -> list[np.ndarray]:
-        """Frames ``T_0 .. T_n`` in the base frame (``T_0 = base``, identity by default)."""
-        q = np.asarray(joints, dtype=float)
-        if q.shape != (self.n,):
-            raise ValueError(f"expected {self.n} joint values, got shape {q.shape}")
-        T = np.eye(4) if base is None else np.asarray(base, dtype=float)
+        """Frames ``T_0 .. T_n`` in the base frame (``T_0 = base``, identity by default).
+
+        ``ValueError`` for joints that are not ``n`` finite numbers or a base that is not a
+        finite 4 x 4 matrix.
+        """
+        q = check_vector("joint values", joints, self.n)
+        T = np.eye(4) if base is None else _check_base(base)
         frames = [T]
         for i in range(self.n):
             if self.revolute[i]:
@@ -127,9 +131,14 @@ class DHChain:
         The recursion runs on Python floats: for the short chain of a mobile base this is
         several times faster than composing 4 x 4 numpy matrices.
         """
+        q = check_vector("joint values", joints, self.n).tolist()
+        return self._joint_frames(q, None if base is None else _check_base(base))
+
+    def _joint_frames(
+        self, joints: Sequence[float], base: np.ndarray | Sequence[Sequence[float]] | None
+    ) -> JointFrames:
+        """:meth:`joint_frames` without the checks (joints and base already checked)."""
         n = self.n
-        if len(joints) != n:
-            raise ValueError(f"expected {n} joint values, got {len(joints)}")
         if base is None:
             r00, r01, r02 = 1.0, 0.0, 0.0
             r10, r11, r12 = 0.0, 1.0, 0.0
@@ -188,11 +197,16 @@ class DHChain:
         :meth:`joint_frames` for the same joints and base) skips the recursion."""
         if frames is None:
             frames = self.joint_frames(joints, base)
+        xyz = None if point is None else check_vector("point p", point, 3).tolist()
+        return self._columns(frames, xyz)
+
+    def _columns(
+        self, frames: JointFrames, point: Sequence[float] | None
+    ) -> list[tuple[float, float, float, float, float, float]]:
+        """:meth:`jacobian_columns` from known frames, for a point given as 3 floats (no
+        checks)."""
         axes, origins, o_n = frames
-        if point is None:
-            px, py, pz = o_n
-        else:
-            px, py, pz = point.tolist() if isinstance(point, np.ndarray) else point
+        px, py, pz = o_n if point is None else point
         columns = []
         for i in range(self.n):
             zx, zy, zz = axes[i]
@@ -204,3 +218,16 @@ class DHChain:
             else:
                 columns.append((zx, zy, zz, 0.0, 0.0, 0.0))
         return columns
+
+
+def _check_base(base: object) -> np.ndarray:
+    """A base pose as a finite 4 x 4 float array, or ``ValueError``."""
+    try:
+        arr = np.asarray(base, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"base pose must be a 4 x 4 matrix, got {short_repr(base)}") from exc
+    if arr.shape != (4, 4):
+        raise ValueError(f"base pose must be a 4 x 4 matrix, got shape {arr.shape}: "
+                         f"{short_repr(base)}")
+    check_vector("base pose", arr.reshape(16), 16)
+    return arr

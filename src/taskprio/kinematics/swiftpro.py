@@ -6,7 +6,9 @@ horizontal reach, the cup sits at ``(E* cos q1, E* sin q1)`` and its height foll
 The cup always points straight down and turns with ``q1 + q4`` about z.
 
 Functions take the arm joints ``q = [q1, q2, q3, q4]`` (rad) and a
-:class:`~taskprio.robots.params.SwiftProParams`; positions are in m in frame ``A``.
+:class:`~taskprio.robots.params.SwiftProParams`; positions are in m in frame ``A``. They
+check ``q`` (four finite numbers, else ``ValueError``); the robot models call the unchecked
+``_``-prefixed forms on a configuration they have checked once.
 """
 
 from __future__ import annotations
@@ -16,12 +18,21 @@ import math
 import numpy as np
 
 from taskprio.robots.params import SWIFTPRO, SwiftProParams
+from taskprio.validation import check_scalar, check_vector
 
 __all__ = ["arm_ee_jacobian", "arm_ee_position", "arm_link_positions", "arm_reach"]
 
 
+def _arm_q(q: object, p: SwiftProParams) -> list[float]:
+    return check_vector("arm joints q", q, 4, p.joint_names).tolist()
+
+
 def arm_reach(q2: float, q3: float, p: SwiftProParams = SWIFTPRO) -> float:
     """Horizontal distance ``E*`` from the arm's z axis to the cup axis, eq. (4), m."""
+    return _arm_reach(check_scalar("q2", q2), check_scalar("q3", q3), p)
+
+
+def _arm_reach(q2: float, q3: float, p: SwiftProParams) -> float:
     return (
         p.upper_arm * math.cos(q3) - p.lower_arm * math.sin(q2) + p.wrist_offset + p.shoulder_offset
     )
@@ -29,8 +40,12 @@ def arm_reach(q2: float, q3: float, p: SwiftProParams = SWIFTPRO) -> float:
 
 def arm_ee_position(q: np.ndarray, p: SwiftProParams = SWIFTPRO) -> np.ndarray:
     """Tip of the suction cup in frame ``A``, eq. (5)-(7), m."""
-    q1, q2, q3 = (q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q])[:3]
-    r = arm_reach(q2, q3, p)
+    return _arm_ee_position(_arm_q(q, p), p)
+
+
+def _arm_ee_position(q: list[float], p: SwiftProParams) -> np.ndarray:
+    q1, q2, q3 = q[:3]
+    r = _arm_reach(q2, q3, p)
     z = p.cup_drop - p.base_height - p.lower_arm * math.cos(q2) - p.upper_arm * math.sin(q3)
     return np.array([r * math.cos(q1), r * math.sin(q1), z])
 
@@ -41,7 +56,11 @@ def arm_link_positions(q: np.ndarray, p: SwiftProParams = SWIFTPRO) -> np.ndarra
 
     Eq. (41)-(42) of the report print ``L_2`` where the shoulder's ``L_1`` is meant.
     """
-    q1, q2, q3 = (q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q])[:3]
+    return _arm_link_positions(_arm_q(q, p), p)
+
+
+def _arm_link_positions(q: list[float], p: SwiftProParams) -> np.ndarray:
+    q1, q2, q3 = q[:3]
     c1, s1 = math.cos(q1), math.sin(q1)
     radial = [
         0.0,
@@ -68,9 +87,13 @@ def arm_ee_jacobian(q: np.ndarray, p: SwiftProParams = SWIFTPRO) -> np.ndarray:
     only ``q1 + q4`` turns it about z. (Eq. 9's rows ``[0 0 -1 0]`` and ``[0 -1 0 0]`` are
     the rotation rates of the links, not of the cup.)
     """
-    q1, q2, q3 = (q.tolist() if isinstance(q, np.ndarray) else [float(v) for v in q])[:3]
+    return _arm_ee_jacobian(_arm_q(q, p), p)
+
+
+def _arm_ee_jacobian(q: list[float], p: SwiftProParams) -> np.ndarray:
+    q1, q2, q3 = q[:3]
     c1, s1 = math.cos(q1), math.sin(q1)
-    r = arm_reach(q2, q3, p)
+    r = _arm_reach(q2, q3, p)
     dr2 = -p.lower_arm * math.cos(q2)
     dr3 = -p.upper_arm * math.sin(q3)
     J = np.zeros((6, 4))

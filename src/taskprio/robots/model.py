@@ -8,7 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from taskprio.validation import check_vector
+from taskprio.validation import check_scalar, check_vector, short_repr
 
 __all__ = ["JointLimits", "RobotModel", "check_vector"]
 
@@ -68,43 +68,131 @@ class RobotModel(ABC):
         return int(joint)
 
     # -------------------------------------------------------------- kinematics
-    @abstractmethod
-    def ee_position(self, q: np.ndarray) -> np.ndarray:
-        """Tip of the suction cup, shape (3,), m, in the model's reference frame."""
+    # Every public method checks its inputs once (check_vector: shape, finiteness) and
+    # calls the matching unchecked kernel ``_name``, which subclasses implement. Callers that
+    # have checked ``q`` already (Configuration, the controller's hot path) call the kernels.
+    def ee_position(self, q: object) -> np.ndarray:
+        """Tip of the suction cup, shape (3,), m, in the model's reference frame.
 
-    @abstractmethod
-    def ee_yaw(self, q: np.ndarray) -> float:
-        """Yaw of the cup about the reference z axis (down), rad."""
+        Raises:
+            ValueError: ``q`` is not ``nq`` finite numbers (the message names the entries).
+        """
+        return self._ee_position(self.check_configuration(q))
 
-    @abstractmethod
-    def jacobian(self, q: np.ndarray) -> np.ndarray:
-        """Geometric Jacobian of the cup, 6 x nv, rows ``[vx, vy, vz, wx, wy, wz]``."""
+    def ee_yaw(self, q: object) -> float:
+        """Yaw of the cup about the reference z axis (down), rad, not wrapped.
 
-    @abstractmethod
-    def link_positions(self, q: np.ndarray) -> np.ndarray:
-        """Points along the robot, shape (k, 3), from the base to the cup tip."""
+        Raises:
+            ValueError: a bad ``q``, or angles so large that their sum overflows.
+        """
+        return self._finite_yaw(self.check_configuration(q))
 
-    @abstractmethod
-    def point_position(self, q: np.ndarray, point: str) -> np.ndarray:
-        """Position of a named point (``"ee"``, ``"base"``), shape (3,)."""
+    def jacobian(self, q: object) -> np.ndarray:
+        """Geometric Jacobian of the cup, 6 x nv, rows ``[vx, vy, vz, wx, wy, wz]``.
 
-    @abstractmethod
-    def point_jacobian(self, q: np.ndarray, point: str) -> np.ndarray:
-        """Linear Jacobian of a named point, 3 x nv."""
+        Raises:
+            ValueError: a bad ``q``.
+        """
+        return self._jacobian(self.check_configuration(q))
 
-    @abstractmethod
-    def integrate(self, q: np.ndarray, zeta: np.ndarray, dt: float) -> np.ndarray:
-        """Configuration after applying ``zeta`` for ``dt`` seconds."""
+    def link_positions(self, q: object) -> np.ndarray:
+        """Points along the robot, shape (k, 3), from the base to the cup tip, m.
 
-    def ee_pose(self, q: np.ndarray) -> np.ndarray:
-        """Pose of the cup, 4 x 4: the cup's z axis points down, its x axis at ``ee_yaw``."""
-        yaw = self.ee_yaw(q)
+        Raises:
+            ValueError: a bad ``q``.
+        """
+        return self._link_positions(self.check_configuration(q))
+
+    def point_position(self, q: object, point: str) -> np.ndarray:
+        """Position of a named point (one of :attr:`points`), shape (3,), m.
+
+        Raises:
+            ValueError: a bad ``q`` or an unknown point.
+        """
+        q = self.check_configuration(q)
+        self._check_point(point)
+        return self._point_position(q, point)
+
+    def point_jacobian(self, q: object, point: str) -> np.ndarray:
+        """Linear Jacobian of a named point, 3 x nv.
+
+        Raises:
+            ValueError: a bad ``q`` or an unknown point.
+        """
+        q = self.check_configuration(q)
+        self._check_point(point)
+        return self._point_jacobian(q, point)
+
+    def integrate(self, q: object, zeta: object, dt: float) -> np.ndarray:
+        """Configuration after applying ``zeta`` for ``dt`` seconds (``dt >= 0``).
+
+        Raises:
+            ValueError: a bad ``q``, ``zeta`` or ``dt``, or a result too large to represent.
+        """
+        q, zeta, dt = self._check_step(q, zeta, dt)
+        return self._integrate(q, zeta, dt)
+
+    def ee_pose(self, q: object) -> np.ndarray:
+        """Pose of the cup, 4 x 4: the cup's z axis points down, its x axis at ``ee_yaw``.
+
+        Raises:
+            ValueError: a bad ``q``.
+        """
+        q = self.check_configuration(q)
+        yaw = self._finite_yaw(q)
         c, s = math.cos(yaw), math.sin(yaw)
         T = np.eye(4)
         T[:2, :2] = [[c, -s], [s, c]]
-        T[:3, 3] = self.ee_position(q)
+        T[:3, 3] = self._ee_position(q)
         return T
 
+    # -------------------------------------------------------------- kernels (unchecked)
+    @abstractmethod
+    def _ee_position(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`ee_position` for a checked ``q``."""
+
+    @abstractmethod
+    def _ee_yaw(self, q: np.ndarray) -> float:
+        """:meth:`ee_yaw` for a checked ``q`` (may overflow to inf for absurd angles)."""
+
+    @abstractmethod
+    def _jacobian(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`jacobian` for a checked ``q``."""
+
+    @abstractmethod
+    def _link_positions(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`link_positions` for a checked ``q``."""
+
+    @abstractmethod
+    def _point_position(self, q: np.ndarray, point: str) -> np.ndarray:
+        """:meth:`point_position` for a checked ``q`` and a known point."""
+
+    @abstractmethod
+    def _point_jacobian(self, q: np.ndarray, point: str) -> np.ndarray:
+        """:meth:`point_jacobian` for a checked ``q`` and a known point."""
+
+    @abstractmethod
+    def _integrate(self, q: np.ndarray, zeta: np.ndarray, dt: float) -> np.ndarray:
+        """:meth:`integrate` for checked inputs; ``ValueError`` if the result overflows."""
+
+    # -------------------------------------------------------------- helpers
+    def _check_step(self, q: object, zeta: object, dt: object) -> tuple[np.ndarray, np.ndarray,
+                                                                         float]:
+        q = self.check_configuration(q)
+        zeta = self.check_velocity(zeta)
+        dt = check_scalar("time step dt", dt)
+        if dt < 0:
+            raise ValueError(f"time step dt must be >= 0, got {dt!r}")
+        return q, zeta, dt
+
+    def _finite_yaw(self, q: np.ndarray) -> float:
+        yaw = self._ee_yaw(q)
+        if not math.isfinite(yaw):
+            raise ValueError(f"cup yaw overflows for configuration q {short_repr(q)} "
+                             "(angles too large to compute with)")
+        return yaw
+
     def _check_point(self, point: str) -> None:
-        if point not in self.points:
-            raise ValueError(f"unknown point {point!r}; known points: {list(self.points)}")
+        if not isinstance(point, str) or point not in self.points:
+            raise ValueError(f"unknown point {short_repr(point)}; known points: "
+                             f"{list(self.points)}")

@@ -7,12 +7,13 @@ import math
 import numpy as np
 
 from taskprio.kinematics.swiftpro import (
-    arm_ee_jacobian,
-    arm_ee_position,
-    arm_link_positions,
+    _arm_ee_jacobian,
+    _arm_ee_position,
+    _arm_link_positions,
 )
 from taskprio.robots.model import JointLimits, RobotModel
 from taskprio.robots.params import SWIFTPRO, SwiftProParams
+from taskprio.validation import short_repr
 
 __all__ = ["SwiftPro"]
 
@@ -20,7 +21,10 @@ __all__ = ["SwiftPro"]
 class SwiftPro(RobotModel):
     """Kinematics of the arm alone: the controller of tasks E and F (base standing still).
 
-    Positions are in the arm frame ``A`` (z down, at the centre of the arm's base).
+    Positions are in the arm frame ``A`` (z down, at the centre of the arm's base). Points:
+    ``"ee"`` (cup tip) and ``"base"`` (origin of ``A``). :meth:`ee_yaw` is ``q1 + q4``;
+    :meth:`link_positions` gives the arm base origin, shoulder, elbow, wrist and cup tip
+    (5 x 3); :meth:`integrate` is ``q + zeta * dt`` (the arm is velocity-controlled).
     """
 
     points = ("ee", "base")
@@ -38,30 +42,30 @@ class SwiftPro(RobotModel):
         )
         self.max_velocity = np.array(params.max_joint_velocity)
 
-    def ee_position(self, q: np.ndarray) -> np.ndarray:
-        return arm_ee_position(q, self.params)
+    def _ee_position(self, q: np.ndarray) -> np.ndarray:
+        return _arm_ee_position(q.tolist(), self.params)
 
-    def ee_yaw(self, q: np.ndarray) -> float:
-        """``q1 + q4``, rad."""
-        return float(q[0]) + float(q[3])
+    def _ee_yaw(self, q: np.ndarray) -> float:
+        q1, _, _, q4 = q.tolist()
+        return q1 + q4
 
-    def jacobian(self, q: np.ndarray) -> np.ndarray:
-        return arm_ee_jacobian(q, self.params)
+    def _jacobian(self, q: np.ndarray) -> np.ndarray:
+        return _arm_ee_jacobian(q.tolist(), self.params)
 
-    def link_positions(self, q: np.ndarray) -> np.ndarray:
-        """Arm base origin, shoulder, elbow, wrist, cup tip (5 x 3)."""
-        return arm_link_positions(q, self.params)
+    def _link_positions(self, q: np.ndarray) -> np.ndarray:
+        return _arm_link_positions(q.tolist(), self.params)
 
-    def point_position(self, q: np.ndarray, point: str) -> np.ndarray:
-        self._check_point(point)
-        return self.ee_position(q) if point == "ee" else np.zeros(3)
+    def _point_position(self, q: np.ndarray, point: str) -> np.ndarray:
+        return self._ee_position(q) if point == "ee" else np.zeros(3)
 
-    def point_jacobian(self, q: np.ndarray, point: str) -> np.ndarray:
-        self._check_point(point)
-        return self.jacobian(q)[:3] if point == "ee" else np.zeros((3, 4))
+    def _point_jacobian(self, q: np.ndarray, point: str) -> np.ndarray:
+        return self._jacobian(q)[:3] if point == "ee" else np.zeros((3, 4))
 
-    def integrate(self, q: np.ndarray, zeta: np.ndarray, dt: float) -> np.ndarray:
-        """``q + zeta * dt`` (the arm is velocity-controlled)."""
-        if not math.isfinite(dt) or dt < 0:
-            raise ValueError(f"time step dt must be finite and >= 0, got {dt}")
-        return np.asarray(q, dtype=float) + np.asarray(zeta, dtype=float) * dt
+    def _integrate(self, q: np.ndarray, zeta: np.ndarray, dt: float) -> np.ndarray:
+        out = [a + b * dt for a, b in zip(q.tolist(), zeta.tolist(), strict=True)]
+        if not all(map(math.isfinite, out)):
+            raise ValueError(
+                f"integrating velocity zeta {short_repr(zeta)} for dt={dt!r} s from "
+                f"configuration q {short_repr(q)} overflows (values too large to compute with)"
+            )
+        return np.array(out)

@@ -17,10 +17,11 @@ import math
 import numpy as np
 
 from taskprio.kinematics.dh import DHChain, JointFrames
-from taskprio.kinematics.swiftpro import arm_link_positions
-from taskprio.kinematics.unicycle import integrate_unicycle
+from taskprio.kinematics.swiftpro import _arm_link_positions
+from taskprio.kinematics.unicycle import _integrate_unicycle
 from taskprio.robots.model import JointLimits, RobotModel
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
+from taskprio.validation import short_repr
 
 __all__ = ["TurtlebotSwiftPro"]
 
@@ -53,20 +54,33 @@ class TurtlebotSwiftPro(RobotModel):
         self._frames_cache: tuple[tuple[float, float, float], JointFrames] | None = None
 
     # -------------------------------------------------------------- frames
-    def arm_frame(self, q: np.ndarray) -> np.ndarray:
-        """Pose of the arm frame ``A`` in the world, 4 x 4 (eq. 13: ``W_T_R @ R_T_A``)."""
-        return self.base_chain.forward((q[2], 0.0), base=np.array(_translation(q[0], q[1])))
+    def arm_frame(self, q: object) -> np.ndarray:
+        """Pose of the arm frame ``A`` in the world, 4 x 4 (eq. 13: ``W_T_R @ R_T_A``).
 
-    def base_pose(self, q: np.ndarray) -> np.ndarray:
-        """Pose of the base frame ``R`` (centre of the Kobuki on the floor), 4 x 4."""
-        c, s = math.cos(q[2]), math.sin(q[2])
+        ``ValueError`` for a bad ``q``.
+        """
+        return self._arm_frame(self.check_configuration(q))
+
+    def base_pose(self, q: object) -> np.ndarray:
+        """Pose of the base frame ``R`` (centre of the Kobuki on the floor), 4 x 4.
+
+        ``ValueError`` for a bad ``q``.
+        """
+        x, y, th = self.check_configuration(q).tolist()[:3]
+        c, s = math.cos(th), math.sin(th)
         T = np.eye(4)
         T[:2, :2] = [[c, -s], [s, c]]
-        T[0, 3], T[1, 3] = q[0], q[1]
+        T[0, 3], T[1, 3] = x, y
         return T
 
+    def _arm_frame(self, q: np.ndarray) -> np.ndarray:
+        x, y, th = q.tolist()[:3]
+        frames = self.base_chain.transforms((th, 0.0), base=np.array(_translation(x, y)))
+        return frames[-1]
+
     # -------------------------------------------------------------- kinematics
-    def ee_position(self, q: np.ndarray) -> np.ndarray:
+    # Kernels on a checked q (RobotModel's public methods check it and call these).
+    def _ee_position(self, q: np.ndarray) -> np.ndarray:
         """Cup tip in the world, eq. (10)-(12), m."""
         x, y, th, q1, q2, q3 = _floats(q, 6)
         arm = self.params.arm
@@ -89,21 +103,22 @@ class TurtlebotSwiftPro(RobotModel):
             ]
         )
 
-    def ee_yaw(self, q: np.ndarray) -> float:
+    def _ee_yaw(self, q: np.ndarray) -> float:
         """``theta + mount_yaw + q1 + q4`` (``theta - pi/2 + q1 + q4``), rad, not wrapped."""
         _, _, th, q1, _, _, q4 = _floats(q, 7)
         return th + self.params.arm_mount_yaw + q1 + q4
 
-    def link_positions(self, q: np.ndarray) -> np.ndarray:
+    def _link_positions(self, q: np.ndarray) -> np.ndarray:
         """World points, 6 x 3: base centre (floor), arm base, shoulder, elbow, wrist, cup tip
         (appendix A, eq. 30-46)."""
-        x, y, th = _floats(q, 3)
-        arm_points = arm_link_positions(q[3:7], self.params.arm)
+        values = q.tolist()
+        x, y, th = values[:3]
+        arm_points = _arm_link_positions(values[3:7], self.params.arm)
         pts = [np.array([x, y, 0.0])]
         pts += [self._arm_to_world(x, y, th, p) for p in arm_points]
         return np.array(pts)
 
-    def jacobian(self, q: np.ndarray) -> np.ndarray:
+    def _jacobian(self, q: np.ndarray) -> np.ndarray:
         """6 x 6 Jacobian of the cup for ``zeta = [v, w, dq1..dq4]``.
 
         Base columns from the DH chain (Algorithm 1) at the cup tip; arm columns are the
@@ -136,9 +151,7 @@ class TurtlebotSwiftPro(RobotModel):
             - arm.upper_arm * math.sin(q3),
         )
         # DH joint 1 is the yaw (w), joint 2 the forward translation (v).
-        col_w, col_v = self.base_chain.jacobian_columns(
-            (th, 0.0), point=p, frames=self._base_frames(x, y, th)
-        )
+        col_w, col_v = self.base_chain._columns(self._base_frames(x, y, th), p)
         sq2, cq3 = arm.lower_arm * math.sin(q2), -arm.upper_arm * math.cos(q3)
         return np.array(
             [
@@ -151,20 +164,19 @@ class TurtlebotSwiftPro(RobotModel):
             ]
         )
 
-    def point_position(self, q: np.ndarray, point: str) -> np.ndarray:
-        self._check_point(point)
+    def _point_position(self, q: np.ndarray, point: str) -> np.ndarray:
         if point == "ee":
-            return self.ee_position(q)
+            return self._ee_position(q)
         if point == "base":
             x, y = _floats(q, 2)
             return np.array([x, y, 0.0])
-        return self.arm_frame(q)[:3, 3]
+        return self._arm_frame(q)[:3, 3]
 
-    def point_jacobian(self, q: np.ndarray, point: str) -> np.ndarray:
+    def _point_jacobian(self, q: np.ndarray, point: str) -> np.ndarray:
         """Linear Jacobian (3 x 6) of ``"ee"``, ``"base"`` (centre on the floor) or
         ``"arm_base"``; base columns from Algorithm 1."""
         if point == "ee":
-            return self.jacobian(q)[:3]
+            return self._jacobian(q)[:3]
         x, y, th = _floats(q, 3)
         if point == "base":
             # Algorithm 1 at the base centre: the revolute column vanishes (the point is on
@@ -173,8 +185,8 @@ class TurtlebotSwiftPro(RobotModel):
             return np.array([[math.cos(th), 0.0, 0.0, 0.0, 0.0, 0.0],
                              [math.sin(th), 0.0, 0.0, 0.0, 0.0, 0.0],
                              [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]])
-        col_w, col_v = self.base_chain.jacobian_columns(
-            (th, 0.0), point=self.point_position(q, point), frames=self._base_frames(x, y, th)
+        col_w, col_v = self.base_chain._columns(
+            self._base_frames(x, y, th), self._point_position(q, point).tolist()
         )
         return np.array([
             [col_v[0], col_w[0], 0.0, 0.0, 0.0, 0.0],
@@ -183,17 +195,31 @@ class TurtlebotSwiftPro(RobotModel):
         ])
 
     def integrate(
+        self, q: object, zeta: object, dt: float, method: str = "exact"
+    ) -> np.ndarray:
+        """Configuration after ``dt`` s (>= 0) at constant ``zeta``: the base follows the
+        unicycle (``"exact"`` arc or ``"euler"`` eq. 25), the arm joints integrate linearly.
+
+        Raises:
+            ValueError: a bad ``q``, ``zeta``, ``dt`` or method, or a result too large to
+                represent.
+        """
+        q, zeta, dt = self._check_step(q, zeta, dt)
+        return self._integrate(q, zeta, dt, method)
+
+    def _integrate(
         self, q: np.ndarray, zeta: np.ndarray, dt: float, method: str = "exact"
     ) -> np.ndarray:
-        """Configuration after ``dt`` s at constant ``zeta``: the base follows the unicycle
-        (``"exact"`` arc or ``"euler"`` eq. 25), the arm joints integrate linearly."""
-        if not math.isfinite(dt) or dt < 0:
-            raise ValueError(f"time step dt must be finite and >= 0, got {dt}")
-        q = np.asarray(q, dtype=float)
-        out = np.empty(7)
-        out[:3] = integrate_unicycle(q[:3], float(zeta[0]), float(zeta[1]), dt, method)
-        out[3:] = q[3:] + np.asarray(zeta[2:], dtype=float) * dt
-        return out
+        x, y, th, *arm = q.tolist()
+        v, w, *rates = zeta.tolist()
+        out = [*_integrate_unicycle(x, y, th, v, w, dt, method)]
+        out += [a + r * dt for a, r in zip(arm, rates, strict=True)]
+        if not all(map(math.isfinite, out[3:])):
+            raise ValueError(
+                f"integrating arm rates {short_repr(rates)} for dt={dt!r} s from "
+                f"{short_repr(arm)} overflows (values too large to compute with)"
+            )
+        return np.array(out)
 
     # -------------------------------------------------------------- helpers
     def _base_frames(self, x: float, y: float, th: float) -> JointFrames:
@@ -203,7 +229,7 @@ class TurtlebotSwiftPro(RobotModel):
         cached = self._frames_cache
         if cached is not None and cached[0] == key:
             return cached[1]
-        frames = self.base_chain.joint_frames((th, 0.0), _translation(x, y))
+        frames = self.base_chain._joint_frames((th, 0.0), _translation(x, y))
         self._frames_cache = (key, frames)
         return frames
 

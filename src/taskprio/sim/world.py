@@ -13,16 +13,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from taskprio.validation import check_vector
+
 __all__ = ["Box", "CylinderObstacle", "Wall", "World"]
 
 
 def _finite_vector(name: str, value: object, size: int) -> tuple[float, ...]:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (size,):
-        raise ValueError(f"{name} must have {size} elements, got shape {arr.shape}: {value!r}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    return tuple(float(v) for v in arr)
+    """``value`` as a tuple of ``size`` finite floats (:func:`check_vector`), or ValueError."""
+    return tuple(check_vector(name, value, size).tolist())
 
 
 @dataclass(frozen=True)

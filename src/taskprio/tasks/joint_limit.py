@@ -6,6 +6,7 @@ import numpy as np
 
 from taskprio.configuration import Configuration
 from taskprio.tasks.task import Task
+from taskprio.validation import check_scalar
 
 __all__ = ["JointLimitTask"]
 
@@ -50,10 +51,10 @@ class JointLimitTask(Task):
     ) -> None:
         super().__init__(gain, None, name or f"JointLimit[{joint}]")
         self.joint = joint
-        self.lower = None if lower is None else self._scalar("lower limit", lower)
-        self.upper = None if upper is None else self._scalar("upper limit", upper)
-        self.alpha = self._scalar("activation threshold", activation)
-        self.delta = self._scalar("release threshold", release)
+        self.lower = None if lower is None else check_scalar(f"{self.name}: lower limit", lower)
+        self.upper = None if upper is None else check_scalar(f"{self.name}: upper limit", upper)
+        self.alpha = check_scalar(f"{self.name}: activation threshold", activation)
+        self.delta = check_scalar(f"{self.name}: release threshold", release)
         if self.alpha < 0:
             raise ValueError(f"{self.name}: activation threshold must be >= 0, got {activation}")
         if self.delta <= self.alpha:

@@ -8,6 +8,7 @@ import numpy as np
 
 from taskprio.configuration import Configuration
 from taskprio.tasks.task import Task
+from taskprio.validation import check_scalar, check_vector
 
 __all__ = ["ObstacleTask"]
 
@@ -55,8 +56,8 @@ class ObstacleTask(Task):
         self.shape = shape
         self.point = point
         self.centre = centre  # type: ignore[assignment]
-        r_a = self._scalar("activation radius", activation_radius)
-        r_d = self._scalar("release radius", release_radius)
+        r_a = check_scalar(f"{self.name}: activation radius", activation_radius)
+        r_d = check_scalar(f"{self.name}: release radius", release_radius)
         if r_a <= 0:
             raise ValueError(f"{self.name}: activation radius must be > 0, got {r_a}")
         if r_d <= r_a:
@@ -74,7 +75,7 @@ class ObstacleTask(Task):
 
     @centre.setter
     def centre(self, value: np.ndarray) -> None:
-        self._centre = self._vector("centre", value, 3)
+        self._centre = check_vector(f"{self.name}: centre", value, 3).copy()
         self._centre_xyz = tuple(self._centre.tolist())
 
     def _offset(self, configuration: Configuration) -> tuple[float, float, float]:

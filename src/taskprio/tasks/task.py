@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 
 import numpy as np
 
 from taskprio.configuration import Configuration
+from taskprio.validation import check_scalar, check_vector, short_repr
 
 __all__ = ["TargetTask", "Task"]
 
@@ -53,15 +53,13 @@ class Task(ABC):
 
     @gain.setter
     def gain(self, value: float | np.ndarray) -> None:
-        arr = np.asarray(value, dtype=float)
-        if arr.ndim == 0:
-            arr = np.full(self.dim, float(arr))
-        if arr.shape != (self.dim,):
-            raise ValueError(
-                f"{self.name}: gain must be a scalar or {self.dim} values, got {value!r}"
-            )
-        if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-            raise ValueError(f"{self.name}: gain must be finite and >= 0, got {value!r}")
+        what = f"{self.name}: gain"
+        if np.ndim(value) == 0:  # type: ignore[arg-type]
+            arr = np.full(self.dim, check_scalar(what, value))
+        else:
+            arr = check_vector(what, value, self.dim).copy()
+        if np.any(arr < 0):
+            raise ValueError(f"{what} must be >= 0, got {short_repr(value)}")
         self._gain = arr
 
     @property
@@ -71,7 +69,10 @@ class Task(ABC):
 
     @feedforward.setter
     def feedforward(self, value: np.ndarray | None) -> None:
-        self._feedforward = None if value is None else self._vector("feedforward", value)
+        self._feedforward = (
+            None if value is None
+            else check_vector(f"{self.name}: feedforward", value, self.dim).copy()
+        )
 
     # ------------------------------------------------------------- the task
     @abstractmethod
@@ -95,28 +96,6 @@ class Task(ABC):
 
     def reset(self) -> None:  # noqa: B027 - equality tasks keep no state
         """Forget any state kept between steps (set-based activation)."""
-
-    # ------------------------------------------------------------- helpers
-    def _vector(self, what: str, value: object, size: int | None = None) -> np.ndarray:
-        size = self.dim if size is None else size
-        try:
-            arr = np.asarray(value, dtype=float).reshape(-1)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{self.name}: {what} must be {size} numbers, got {value!r}") from exc
-        if arr.shape != (size,):
-            raise ValueError(f"{self.name}: {what} must have {size} values, got {value!r}")
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"{self.name}: {what} must be finite, got {arr.tolist()}")
-        return arr
-
-    def _scalar(self, what: str, value: object) -> float:
-        try:
-            f = float(value)  # type: ignore[arg-type]
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"{self.name}: {what} must be a number, got {value!r}") from exc
-        if not math.isfinite(f):
-            raise ValueError(f"{self.name}: {what} must be finite, got {value!r}")
-        return f
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(name={self.name!r})"
@@ -145,7 +124,8 @@ class TargetTask(Task):
 
     @target.setter
     def target(self, value: float | np.ndarray) -> None:
+        what = f"{self.name}: {self.target_label}"
         if self.target_size == 0:
-            self._target = self._scalar(self.target_label, value)
+            self._target = check_scalar(what, value)
         else:
-            self._target = self._vector(self.target_label, value, self.target_size)
+            self._target = check_vector(what, value, self.target_size).copy()
