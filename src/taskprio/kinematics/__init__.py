@@ -7,10 +7,17 @@ from taskprio.kinematics.swiftpro import (
     arm_link_positions,
     arm_reach,
 )
-from taskprio.kinematics.unicycle import body_velocity, integrate_unicycle, wheel_speeds, wrap_angle
+from taskprio.kinematics.unicycle import (
+    angle_difference,
+    body_velocity,
+    integrate_unicycle,
+    wheel_speeds,
+    wrap_angle,
+)
 
 __all__ = [
     "DHChain",
+    "angle_difference",
     "arm_ee_jacobian",
     "arm_ee_position",
     "arm_link_positions",

@@ -19,7 +19,13 @@ import numpy as np
 
 from taskprio.validation import check_scalar, check_vector, short_repr
 
-__all__ = ["body_velocity", "integrate_unicycle", "wheel_speeds", "wrap_angle"]
+__all__ = [
+    "angle_difference",
+    "body_velocity",
+    "integrate_unicycle",
+    "wheel_speeds",
+    "wrap_angle",
+]
 
 
 def wheel_speeds(v: float, w: float, radius: float, separation: float) -> tuple[float, float]:
@@ -108,8 +114,19 @@ def _overflow(pose: tuple[float, float, float], v: float, w: float, dt: float) -
 
 
 def wrap_angle(angle: float) -> float:
-    """Wrap an angle to ``(-pi, pi]``, rad."""
+    """Wrap an angle to ``(-pi, pi]``, rad; ``ValueError`` for a non-finite angle."""
+    if not math.isfinite(angle):
+        raise ValueError(f"cannot wrap the non-finite angle {angle!r} rad")
     a = math.fmod(angle + math.pi, 2.0 * math.pi)
     if a <= 0.0:
         a += 2.0 * math.pi
     return a - math.pi
+
+
+def angle_difference(a: float, b: float) -> float:
+    """``a - b`` wrapped to ``(-pi, pi]``, rad; finite for any finite angles (when ``a - b``
+    overflows, both are wrapped first)."""
+    d = a - b
+    if not math.isfinite(d):
+        d = wrap_angle(a) - wrap_angle(b)
+    return wrap_angle(d)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from taskprio.configuration import Configuration
-from taskprio.kinematics.unicycle import wrap_angle
+from taskprio.kinematics.unicycle import angle_difference
 from taskprio.tasks.task import TargetTask
 
 __all__ = ["BaseOrientationTask"]
@@ -24,7 +24,7 @@ class BaseOrientationTask(TargetTask):
 
     def compute_error(self, configuration: Configuration) -> np.ndarray:
         self._require_base(configuration)
-        return np.array([wrap_angle(self._target - configuration.q[2])])
+        return np.array([angle_difference(self._target, configuration.q_list[2])])
 
     def compute_jacobian(self, configuration: Configuration) -> np.ndarray:
         self._require_base(configuration)

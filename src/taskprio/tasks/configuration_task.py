@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from taskprio.configuration import Configuration
-from taskprio.kinematics.unicycle import wrap_angle
+from taskprio.kinematics.unicycle import angle_difference
 from taskprio.tasks.task import TargetTask
 
 __all__ = ["ConfigurationTask"]
@@ -28,7 +28,7 @@ class ConfigurationTask(TargetTask):
     def compute_error(self, configuration: Configuration) -> np.ndarray:
         e = np.empty(4)
         e[:3] = self._target[:3] - configuration.ee_position
-        e[3] = wrap_angle(self._target[3] - configuration.ee_yaw)
+        e[3] = angle_difference(float(self._target[3]), configuration.ee_yaw)
         return e
 
     def compute_jacobian(self, configuration: Configuration) -> np.ndarray:

@@ -86,8 +86,7 @@ class ObstacleTask(Task):
 
     def distance(self, configuration: Configuration) -> float:
         """Distance of the point from the obstacle centre (x-y only for a cylinder), m."""
-        dx, dy, dz = self._offset(configuration)
-        return math.sqrt(dx * dx + dy * dy + dz * dz)
+        return math.hypot(*self._offset(configuration))
 
     def compute_activation(self, configuration: Configuration) -> float:
         d = self.distance(configuration)
@@ -102,7 +101,7 @@ class ObstacleTask(Task):
 
     def compute_jacobian(self, configuration: Configuration) -> np.ndarray:
         dx, dy, dz = self._offset(configuration)
-        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        d = math.hypot(dx, dy, dz)  # no overflow of the squares
         # At the very centre any direction is "away": take the world x axis.
         n = np.array([dx / d, dy / d, dz / d]) if d > 1e-9 else np.array([1.0, 0.0, 0.0])
         return (n @ configuration.point_jacobian(self.point)).reshape(1, -1)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from taskprio.configuration import Configuration
-from taskprio.kinematics.unicycle import wrap_angle
+from taskprio.kinematics.unicycle import angle_difference
 from taskprio.tasks.task import TargetTask
 
 __all__ = ["OrientationTask"]
@@ -33,7 +33,7 @@ class OrientationTask(TargetTask):
         super().__init__(target_yaw, gain, feedforward, name)
 
     def compute_error(self, configuration: Configuration) -> np.ndarray:
-        return np.array([wrap_angle(self._target - configuration.ee_yaw)])
+        return np.array([angle_difference(self._target, configuration.ee_yaw)])
 
     def compute_jacobian(self, configuration: Configuration) -> np.ndarray:
         return configuration.jacobian[5:6]
