@@ -571,7 +571,8 @@ def _inverse3(a: list[list[float]], shift: float) -> list[list[float]] | None:
     c00, c01, c02 = a11 * a22 - a12 * a12, a02 * a12 - a01 * a22, a01 * a12 - a02 * a11
     c11, c12, c22 = a00 * a22 - a02 * a02, a01 * a02 - a00 * a12, a00 * a11 - a01 * a01
     det = a00 * c00 + a01 * c01 + a02 * c02
-    if not det > 1e-30 * trace * trace * trace * k * k * k:
+    t = trace * k  # the trace of the (rescaled) matrix
+    if not det > 1e-30 * t * t * t:
         return None
     inv_det = k / det
     return [
