@@ -192,6 +192,10 @@ BAD_COMMANDS: list[tuple[str, Callable[[RobotInterface], None]]] = [
     ("zeta short", lambda s: s.command_zeta(np.zeros(5))),
     ("zeta nan", lambda s: s.command_zeta([0.1, 0.0, 0.0, 0.0, 0.0, math.nan])),
     ("zeta matrix", lambda s: s.command_zeta(np.zeros((2, 6)))),
+    ("arm matrix", lambda s: s.command_arm_velocities(np.zeros((1, 4)))),
+    ("arm none", lambda s: s.command_arm_velocities(None)),  # type: ignore[arg-type]
+    ("wheel text", lambda s: s.command_wheel_velocities("1", 0.0)),  # type: ignore[arg-type]
+    ("base huge", lambda s: s.command_base_velocity(1e308, 1e308)),  # wheel speeds overflow
 ]
 
 
@@ -215,6 +219,32 @@ def test_bad_commands_raise_and_send_nothing(
 
 def test_command_error_is_a_value_error() -> None:
     assert issubclass(CommandError, ValueError)
+
+
+def test_command_errors_name_the_command_and_the_entry(make: SimFactory) -> None:
+    sim = make()
+    with pytest.raises(CommandError, match=r"^arm velocity command has non-finite entries "
+                                           r"\['dq2'\]: \[0.1, nan, 0.0, 0.0\]$"):
+        sim.command_arm_velocities([0.1, math.nan, 0.0, 0.0])
+    with pytest.raises(CommandError, match=r"zeta command must have shape \(6,\), got shape"):
+        sim.command_zeta(np.zeros(5))
+    with pytest.raises(CommandError, match=r"wheel velocity command has non-finite entries "
+                                           r"\['right'\]"):
+        sim.command_wheel_velocities(0.0, math.inf)
+    with pytest.raises(CommandError, match=r"base velocity command .* too large"):
+        sim.command_base_velocity(1e308, 0.0)
+    big = np.full(10**6, math.nan)
+    with pytest.raises(CommandError) as info:
+        sim.command_zeta(big)
+    assert len(str(info.value)) < 200
+
+
+def test_a_command_array_is_copied_not_kept(make: SimFactory) -> None:
+    sim = make()
+    dq = np.array([0.1, 0.0, 0.0, 0.0])
+    sim.command_arm_velocities(dq)
+    dq[0] = math.nan  # the caller reuses its array
+    assert np.all(np.isfinite(sim.last_arm_command))
 
 
 def test_out_of_limit_commands_are_clipped_and_counted(make: SimFactory) -> None:
