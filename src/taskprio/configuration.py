@@ -63,8 +63,10 @@ class Configuration:
         key = ("pos", point)
         value = self._points.get(key)
         if value is None:
-            self.robot._check_point(point)
-            value = self._points[key] = self.robot._point_position(self.q, point)
+            robot = self.robot
+            if type(point) is not str or point not in robot.points:
+                robot._check_point(point)  # raises, naming the known points
+            value = self._points[key] = robot._point_position(self.q, point)
         return value
 
     def point_jacobian(self, point: str) -> np.ndarray:
@@ -74,6 +76,8 @@ class Configuration:
         key = ("jac", point)
         value = self._points.get(key)
         if value is None:
-            self.robot._check_point(point)
-            value = self._points[key] = self.robot._point_jacobian(self.q, point)
+            robot = self.robot
+            if type(point) is not str or point not in robot.points:
+                robot._check_point(point)
+            value = self._points[key] = robot._point_jacobian(self.q, point)
         return value
