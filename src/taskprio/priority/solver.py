@@ -173,11 +173,18 @@ class TaskPriority:
             report's "tuned" DLS: exact inversion away from singularities). ``None`` applies
             the constant ``damping`` everywhere, as the report's plain DLS.
         max_velocity: per-DOF limits of ``|zeta_i|`` for velocity scaling (scalar or nv
-            values, > 0); default the robot's ``max_velocity``.
-        weights: diagonal of the weighting matrix ``W`` (nv values, > 0; a larger weight uses
-            that DOF less), or ``None`` for no weighting. Changeable at run time.
+            values, finite, >= ``MIN_MAX_VELOCITY`` = 1e-300); default the robot's
+            ``max_velocity``.
+        weights: diagonal of the weighting matrix ``W`` (nv values in ``WEIGHT_RANGE`` =
+            [1e-300, 1e300]; a larger weight uses that DOF less), or ``None`` for no
+            weighting. Changeable at run time.
         rank_tolerance: singular values below this count as zero in the projector's exact
-            pseudo-inverse.
+            pseudo-inverse, and directions whose damped singular value
+            ``sqrt(s**2 + lambda**2)`` is below it are not inverted by DLS either (finite,
+            >= ``MIN_RANK_TOLERANCE`` = 1e-150).
+
+    Every parameter is checked when assigned (``ValueError`` naming it); see the module
+    docstring for the numerical guards of :meth:`step`.
 
     Example:
         >>> import numpy as np
@@ -208,10 +215,7 @@ class TaskPriority:
         self.damping_region = damping_region
         self.max_velocity = robot.max_velocity if max_velocity is None else max_velocity
         self.weights = weights
-        tol = check_scalar("rank_tolerance", rank_tolerance)
-        if not tol >= MIN_RANK_TOLERANCE:
-            raise ValueError(f"rank_tolerance must be >= {MIN_RANK_TOLERANCE}, got {tol!r}")
-        self.rank_tolerance = tol
+        self.rank_tolerance = rank_tolerance
         self.last: StepRecord | None = None
         self._eye = np.eye(robot.nv)
 
@@ -243,6 +247,18 @@ class TaskPriority:
         if value < 0:
             raise ValueError(f"damping must be >= 0, got {value!r}")
         self._damping = value
+
+    @property
+    def rank_tolerance(self) -> float:
+        """Singular values below this count as zero (see the class docstring)."""
+        return self._rank_tolerance
+
+    @rank_tolerance.setter
+    def rank_tolerance(self, value: float) -> None:
+        tol = check_scalar("rank_tolerance", value)
+        if not tol >= MIN_RANK_TOLERANCE:
+            raise ValueError(f"rank_tolerance must be >= {MIN_RANK_TOLERANCE}, got {tol!r}")
+        self._rank_tolerance = tol
 
     @property
     def damping_region(self) -> float | None:
@@ -419,7 +435,7 @@ class TaskPriority:
         by ``1 / tol``. A Jacobian whose ``trace(Jt Jt^T)`` lies outside
         ``[2**-300, 2**300]`` is solved rescaled (:meth:`_inverses_scaled`).
         """
-        tol = self.rank_tolerance
+        tol = self._rank_tolerance
         tol2 = tol * tol
         m = Jt.shape[0]
         if m == 1:
@@ -467,7 +483,7 @@ class TaskPriority:
             dls, pinv = self._inverses_eigh(
                 Jn, Jn @ Jn.T, _pow2_scaled(self._damping, -e),
                 None if region is None else _pow2_scaled(region, -e),
-                _pow2_scaled(self.rank_tolerance, -e),
+                _pow2_scaled(self._rank_tolerance, -e),
             )
             return np.ldexp(dls, -e), (None if pinv is None else np.ldexp(pinv, -e))
 
