@@ -115,3 +115,40 @@ def test_check_vector_accepts_exactly_the_finite_vectors_of_the_right_size(value
     else:
         assert ok
         assert out.tolist() == values
+
+
+def _huge_inputs():
+    from taskprio import TaskPriority
+    from taskprio.kinematics import DHChain, integrate_unicycle
+    from taskprio.robots import swiftpro, turtlebot_swiftpro
+    from taskprio.tasks import JointPositionTask, ObstacleTask, PositionTask
+
+    robot, arm = turtlebot_swiftpro(), swiftpro()
+    big = np.full(2 * 10**6, math.nan)  # 16 MB
+    text = "x" * 10**6
+    return {
+        "robot q": lambda: robot.ee_position(big),
+        "arm integrate": lambda: arm.integrate(np.zeros(4), big, 0.1),
+        "dt": lambda: arm.integrate(np.zeros(4), np.zeros(4), big),
+        "point": lambda: robot.point_position(np.zeros(7), text),
+        "joint": lambda: JointPositionTask(text, 0.0).compute_error(
+            __import__("taskprio").Configuration(robot, np.zeros(7))),
+        "target": lambda: PositionTask(big),
+        "gain": lambda: PositionTask([0, 0, 0], gain=big),
+        "centre": lambda: ObstacleTask(big, 0.3, 0.4),
+        "shape": lambda: ObstacleTask([0, 0, 0], 0.3, 0.4, shape=text),
+        "tasks": lambda: TaskPriority(robot, [big]),
+        "weights": lambda: TaskPriority(robot, [], weights=big),
+        "max_velocity": lambda: TaskPriority(robot, [], max_velocity=big),
+        "method": lambda: integrate_unicycle([0, 0, 0], 0.0, 0.0, 0.1, text),
+        "dh": lambda: DHChain(d=tuple(big[:1000]), theta=(0.0,) * 1000, a=(0.0,) * 1000,
+                              alpha=(0.0,) * 1000, revolute=(True,) * 1000),
+    }
+
+
+@pytest.mark.parametrize("case", sorted(_huge_inputs()))
+def test_errors_about_huge_values_in_every_layer_are_one_short_line(case):
+    with pytest.raises(ValueError) as info:
+        _huge_inputs()[case]()
+    message = str(info.value)
+    assert "\n" not in message and len(message) < 300, message[:400]

@@ -67,7 +67,7 @@ class DHChain:
                     f"DH column {name!r} has {len(values)} entries, the chain has {n} joints"
                 )
             if not all(math.isfinite(v) for v in values):
-                raise ValueError(f"DH column {name!r} must be finite, got {values}")
+                raise ValueError(f"DH column {name!r} must be finite, got {short_repr(values)}")
         object.__setattr__(self, "_cos_alpha", tuple(math.cos(a) for a in self.alpha))
         object.__setattr__(self, "_sin_alpha", tuple(math.sin(a) for a in self.alpha))
 

@@ -99,7 +99,9 @@ def _integrate_unicycle(
         x += chord * math.cos(mid)
         y += chord * math.sin(mid)
     else:
-        raise ValueError(f"unknown integration method {method!r}; use 'euler' or 'exact'")
+        raise ValueError(
+            f"unknown integration method {short_repr(method)}; use 'euler' or 'exact'"
+        )
     th += dth
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(th)):
         raise _overflow(pose, v, w, dt)

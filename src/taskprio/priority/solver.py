@@ -230,10 +230,10 @@ class TaskPriority:
         tasks = list(tasks)
         for t in tasks:
             if not isinstance(t, Task):
-                raise ValueError(f"tasks must be Task instances, got {t!r}")
+                raise ValueError(f"tasks must be Task instances, got {short_repr(t)}")
         names = [t.name for t in tasks]
         if len(set(names)) != len(names):
-            raise ValueError(f"task names must be unique, got {names}")
+            raise ValueError(f"task names must be unique, got {short_repr(names)}")
         self._tasks = tasks
 
     @property

@@ -59,10 +59,12 @@ class RobotModel(ABC):
         names = self.config_names[self.arm_q_index[0] :]
         if isinstance(joint, str):
             if joint not in names:
-                raise ValueError(f"unknown joint {joint!r}; arm joints are {list(names)}")
+                raise ValueError(f"unknown joint {short_repr(joint)}; arm joints are {list(names)}")
             return names.index(joint)
         if isinstance(joint, bool) or not isinstance(joint, int | np.integer):
-            raise ValueError(f"joint must be a name {list(names)} or an index 0..3, got {joint!r}")
+            raise ValueError(
+                f"joint must be a name {list(names)} or an index 0..3, got {short_repr(joint)}"
+            )
         if not 0 <= int(joint) < len(self.arm_q_index):
             raise ValueError(f"joint index {joint} out of range 0..{len(self.arm_q_index) - 1}")
         return int(joint)

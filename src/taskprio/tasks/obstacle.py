@@ -8,7 +8,7 @@ import numpy as np
 
 from taskprio.configuration import Configuration
 from taskprio.tasks.task import Task
-from taskprio.validation import check_scalar, check_vector
+from taskprio.validation import check_scalar, check_vector, short_repr
 
 __all__ = ["ObstacleTask"]
 
@@ -52,7 +52,9 @@ class ObstacleTask(Task):
     ) -> None:
         super().__init__(gain, None, name or f"Obstacle[{point}]")
         if shape not in ("sphere", "cylinder"):
-            raise ValueError(f"{self.name}: shape must be 'sphere' or 'cylinder', got {shape!r}")
+            raise ValueError(
+                f"{self.name}: shape must be 'sphere' or 'cylinder', got {short_repr(shape)}"
+            )
         self.shape = shape
         self.point = point
         self.centre = centre  # type: ignore[assignment]
