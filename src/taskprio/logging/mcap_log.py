@@ -4,19 +4,25 @@ Every record is CDR-encoded with a ``ros2msg`` schema (see :mod:`.msgdefs`) and 
 carries the ``ros2`` profile. Timestamps are the robot's (simulated) time ``t`` in seconds;
 they become ``header.stamp`` and the MCAP ``log_time``/``publish_time`` in nanoseconds.
 
-Robustness: the writer closes a (small) chunk and flushes the file at least every
-``flush_interval`` seconds of wall-clock time, so a process killed without
-:meth:`RunLogger.close` loses at most that much. A logger that is garbage-collected or
-left open at interpreter exit is closed by an ``atexit`` hook. :func:`read_messages` reads
-files without a summary or with a truncated tail by scanning records sequentially and
-stopping at the first incomplete one (the ``mcap recover`` CLI does the same for other
-tools).
+Robustness: the file is a complete, indexed MCAP after every chunk, and a chunk is written
+at least every ``flush_interval`` seconds of wall-clock time (default 1 s), so a process
+killed without :meth:`RunLogger.close` (SIGKILL) leaves a file that every MCAP reader opens,
+holding everything up to about the last second (see :mod:`.mcap_writer`). A logger that is
+garbage-collected or left open at interpreter exit is closed by an ``atexit`` hook.
+:func:`read_log` also reads damaged files (a partial copy, a crash in the middle of a
+write) by scanning records sequentially and stopping at the first incomplete one, and
+:func:`repair_log` (``taskprio repair``) rewrites such a file as a complete MCAP.
+
+Messages are CDR-encoded by :mod:`.cdr` (byte for byte what rosbag2 writes) and written by
+:mod:`.mcap_writer`: about 2 us per message, so the state can be logged at the full
+control rate.
 """
 
 from __future__ import annotations
 
 import atexit
 import contextlib
+import functools
 import json
 import math
 import threading
@@ -25,18 +31,16 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any
 
 import numpy as np
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.well_known import MessageEncoding, SchemaEncoding
-from mcap.writer import CompressionType
-from mcap.writer import Writer as McapWriter
-from mcap_ros2._dynamic import serialize_dynamic
 from mcap_ros2.decoder import DecoderFactory
 
-from . import topics
+from . import cdr, topics
+from .mcap_writer import McapFileWriter
 from .msgdefs import full_definition, schema_name
 
 __all__ = [
@@ -75,10 +79,6 @@ def seconds_to_ns(t: float) -> int:
     return round(t * 1e9)
 
 
-def _stamp(ns: int) -> dict[str, int]:
-    return {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000}
-
-
 def quaternion_from_yaw(yaw: float) -> dict[str, float]:
     """Quaternion (x, y, z, w) of a rotation by ``yaw`` rad about the frame's z axis."""
     return {"x": 0.0, "y": 0.0, "z": math.sin(yaw / 2), "w": math.cos(yaw / 2)}
@@ -86,33 +86,37 @@ def quaternion_from_yaw(yaw: float) -> dict[str, float]:
 
 def quaternion_from_matrix(R: np.ndarray) -> dict[str, float]:
     """Unit quaternion (x, y, z, w, with w >= 0) of a 3x3 rotation matrix."""
-    R = np.asarray(R, dtype=float)[:3, :3]
-    tr = float(np.trace(R))
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = (
+        np.asarray(R, dtype=float)[:3, :3].tolist())
+    tr = r00 + r11 + r22
     if tr > 0:
         s = 2.0 * math.sqrt(tr + 1.0)
-        w, x = 0.25 * s, (R[2, 1] - R[1, 2]) / s
-        y, z = (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        w, x = (R[2, 1] - R[1, 2]) / s, 0.25 * s
-        y, z = (R[0, 1] + R[1, 0]) / s, (R[0, 2] + R[2, 0]) / s
-    elif R[1, 1] > R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        w, x = (R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s
-        y, z = 0.25 * s, (R[1, 2] + R[2, 1]) / s
+        w, x = 0.25 * s, (r21 - r12) / s
+        y, z = (r02 - r20) / s, (r10 - r01) / s
+    elif r00 > r11 and r00 > r22:
+        s = 2.0 * math.sqrt(1.0 + r00 - r11 - r22)
+        w, x = (r21 - r12) / s, 0.25 * s
+        y, z = (r01 + r10) / s, (r02 + r20) / s
+    elif r11 > r22:
+        s = 2.0 * math.sqrt(1.0 + r11 - r00 - r22)
+        w, x = (r02 - r20) / s, (r01 + r10) / s
+        y, z = 0.25 * s, (r12 + r21) / s
     else:
-        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        w, x = (R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s
-        y, z = (R[1, 2] + R[2, 1]) / s, 0.25 * s
-    q = np.array([x, y, z, w])
-    q /= np.linalg.norm(q)
-    if q[3] < 0:
-        q = -q
-    return {"x": float(q[0]), "y": float(q[1]), "z": float(q[2]), "w": float(q[3])}
+        s = 2.0 * math.sqrt(1.0 + r22 - r00 - r11)
+        w, x = (r10 - r01) / s, (r02 + r20) / s
+        y, z = (r12 + r21) / s, 0.25 * s
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if w < 0:
+        n = -n
+    return {"x": x / n, "y": y / n, "z": z / n, "w": w / n}
 
 
 def _floats(values: Iterable[float] | np.ndarray) -> list[float]:
-    return [float(v) for v in np.asarray(values, dtype=float).ravel()]
+    if type(values) is np.ndarray:
+        return values.astype(float, copy=False).ravel().tolist()
+    if type(values) in (list, tuple):
+        return [float(v) for v in values]  # type: ignore[union-attr]
+    return np.asarray(values, dtype=float).ravel().tolist()
 
 
 class RunLogger:
@@ -123,8 +127,13 @@ class RunLogger:
     :meth:`close` in a ``finally`` block. All methods take the robot time ``t`` in s.
     Thread-safe: one lock serialises writes.
 
-    :param chunk_size: uncompressed chunk size in bytes before a chunk is closed.
-    :param flush_interval: wall-clock seconds between forced chunk flushes (0: every message).
+    The file is a complete, indexed MCAP after every chunk (see
+    :mod:`~taskprio.logging.mcap_writer`): a chunk is written when ``flush_interval``
+    seconds of wall-clock time have passed since the last one or it holds ``chunk_size``
+    bytes, so a process killed without :meth:`close` loses about the last second.
+
+    :param chunk_size: uncompressed chunk size in bytes before a chunk is written.
+    :param flush_interval: wall-clock seconds between chunk writes (0: after every message).
     :param compression: ``"zstd"``, ``"lz4"`` or ``"none"``.
     """
 
@@ -132,7 +141,7 @@ class RunLogger:
         self,
         path: StrPath,
         *,
-        chunk_size: int = 128 * 1024,
+        chunk_size: int = 1024 * 1024,
         flush_interval: float = 1.0,
         compression: str = "zstd",
     ) -> None:
@@ -141,24 +150,19 @@ class RunLogger:
             p = p / "run.mcap"
         p.parent.mkdir(parents=True, exist_ok=True)
         self.path: Path = p
-        comp = {
-            "zstd": CompressionType.ZSTD,
-            "lz4": CompressionType.LZ4,
-            "none": CompressionType.NONE,
-        }[compression]
-        self._fh: BinaryIO = open(p, "wb")  # noqa: SIM115 - closed in close()
-        self._writer = McapWriter(self._fh, chunk_size=chunk_size, compression=comp)
-        self._writer.start(profile="ros2", library="taskprio RunLogger (mcap python)")
-        self._fh.flush()
+        comp = {"zstd": "zstd", "lz4": "lz4", "none": ""}.get(compression)
+        if comp is None:
+            raise ValueError(f"compression must be 'zstd', 'lz4' or 'none', got "
+                             f"{compression!r}")
+        self._writer = McapFileWriter(p, profile="ros2", library="taskprio RunLogger",
+                                      compression=comp)
         self._schemas: dict[str, int] = {}
-        self._encoders: dict[str, Any] = {}
         self._channels: dict[str, tuple[int, str]] = {}
-        self._seq: dict[str, int] = {}
         self._lock = threading.RLock()
+        self._chunk_size = int(chunk_size)
         self._flush_interval = float(flush_interval)
         self._last_flush = time.monotonic()
         self._closed = False
-        self.message_count = 0
         atexit.register(self.close)
 
     # --- lifecycle ----------------------------------------------------------------------
@@ -177,8 +181,13 @@ class RunLogger:
         """True once :meth:`close` has run."""
         return self._closed
 
+    @property
+    def message_count(self) -> int:
+        """Messages written so far."""
+        return self._writer.message_count
+
     def flush(self) -> None:
-        """Close the current chunk and flush everything written so far to the OS."""
+        """Write the chunk in progress; the file on disk is then complete up to here."""
         with self._lock:
             if self._closed:
                 return
@@ -186,39 +195,52 @@ class RunLogger:
             self._last_flush = time.monotonic()
 
     def close(self) -> None:
-        """Finalise the file (summary, indexes, footer). Idempotent; safe in ``finally``."""
+        """Finalise the file (last chunk, summary, footer). Idempotent; safe in ``finally``."""
         with self._lock:
             if self._closed:
                 return
             self._closed = True
             atexit.unregister(self.close)
-            try:
-                self._writer.finish()
-            finally:
-                self._fh.close()
+            self._writer.close()
 
     # --- low level -------------------------------------------------------------------
     def _channel(self, topic: str, msg_type: str) -> int:
-        if topic in self._channels:
-            cid, typ = self._channels[topic]
-            if typ != msg_type:
-                raise ValueError(f"topic {topic} already carries {typ}, not {msg_type}")
-            return cid
-        if msg_type not in self._schemas:
-            text = full_definition(msg_type)
-            name = schema_name(msg_type)
-            self._schemas[msg_type] = self._writer.register_schema(
-                name, SchemaEncoding.ROS2, text.encode()
-            )
-            self._encoders[msg_type] = serialize_dynamic(name, text)[name]
-        cid = self._writer.register_channel(
-            topic=topic,
-            message_encoding=MessageEncoding.CDR,
-            schema_id=self._schemas[msg_type],
-            metadata={"offered_qos_profiles": _qos_yaml(topic == topics.TF_STATIC)},
-        )
+        entry = self._channels.get(topic)
+        if entry is not None:
+            if entry[1] != msg_type:
+                raise ValueError(f"topic {topic} already carries {entry[1]}, not {msg_type}")
+            return entry[0]
+        schema_id = self._schemas.get(msg_type)
+        if schema_id is None:
+            schema_id = self._schemas[msg_type] = len(self._schemas) + 1
+            self._writer.add_schema(schema_id, schema_name(msg_type), SchemaEncoding.ROS2,
+                                    full_definition(msg_type).encode())
+        cid = len(self._channels) + 1
+        self._writer.add_channel(
+            cid, topic, MessageEncoding.CDR, schema_id,
+            {"offered_qos_profiles": _qos_yaml(topic == topics.TF_STATIC)})
         self._channels[topic] = (cid, msg_type)
         return cid
+
+    def write_cdr(self, t: float, topic: str, msg_type: str, data: bytes) -> None:
+        """Write one message already CDR-encoded (see :mod:`~taskprio.logging.cdr`).
+
+        :param t: robot time, s (log and publish time).
+        """
+        self._write(seconds_to_ns(t), topic, msg_type, data)
+
+    def _write(self, ns: int, topic: str, msg_type: str, data: bytes) -> None:
+        with self._lock:
+            if self._closed:
+                raise RuntimeError(f"RunLogger for {self.path} is closed")
+            entry = self._channels.get(topic)
+            cid = entry[0] if entry is not None and entry[1] == msg_type else self._channel(
+                topic, msg_type)
+            writer = self._writer
+            writer.add_message(cid, ns, ns, data)
+            if (writer.chunk_bytes >= self._chunk_size
+                    or time.monotonic() - self._last_flush >= self._flush_interval):
+                self.flush()
 
     def write(self, t: float, topic: str, msg_type: str, message: Mapping[str, Any]) -> None:
         """Write one message given as a (nested) dict; ``msg_type`` is ``pkg/Type``.
@@ -226,25 +248,12 @@ class RunLogger:
         :param t: robot time, s (log and publish time).
         """
         ns = seconds_to_ns(t)
-        with self._lock:
-            if self._closed:
-                raise RuntimeError(f"RunLogger for {self.path} is closed")
-            cid = self._channel(topic, msg_type)
-            data = self._encoders[msg_type](message)
-            seq = self._seq.get(topic, 0)
-            self._seq[topic] = seq + 1
-            self._writer.add_message(
-                channel_id=cid, log_time=ns, publish_time=ns, data=data, sequence=seq
-            )
-            self.message_count += 1
-            now = time.monotonic()
-            if now - self._last_flush >= self._flush_interval:
-                self._writer.flush()
-                self._last_flush = now
+        self._write(ns, topic, msg_type, cdr.encode(msg_type, message))
 
     @staticmethod
-    def _header(t: float, frame_id: str) -> dict[str, Any]:
-        return {"stamp": _stamp(seconds_to_ns(t)), "frame_id": frame_id}
+    def _stamp(t: float) -> tuple[int, int, int]:
+        ns = seconds_to_ns(t)
+        return ns, ns // 1_000_000_000, ns % 1_000_000_000
 
     # --- typed helpers ---------------------------------------------------------------
     def joint_states(
@@ -264,18 +273,9 @@ class RunLogger:
         vel = [] if velocities is None else _floats(velocities)
         if len(pos) != len(names) or (vel and len(vel) != len(names)):
             raise ValueError("names, positions and velocities must have the same length")
-        self.write(
-            t,
-            topic,
-            "sensor_msgs/JointState",
-            {
-                "header": self._header(t, ""),
-                "name": list(names),
-                "position": pos,
-                "velocity": vel,
-                "effort": [],
-            },
-        )
+        ns, sec, nsec = self._stamp(t)
+        self._write(ns, topic, "sensor_msgs/JointState",
+                    cdr.encode_joint_state(sec, nsec, "", names, pos, vel))
 
     def odometry(
         self,
@@ -295,29 +295,11 @@ class RunLogger:
         """
         x, y, th = _floats(pose_xytheta)[:3]
         v, w = _floats(twist_vw)[:2]
-        self.write(
-            t,
-            topic,
-            "nav_msgs/Odometry",
-            {
-                "header": self._header(t, frame_id),
-                "child_frame_id": child_frame_id,
-                "pose": {
-                    "pose": {
-                        "position": {"x": x, "y": y, "z": float(z)},
-                        "orientation": quaternion_from_yaw(th),
-                    },
-                    "covariance": [0.0] * 36,
-                },
-                "twist": {
-                    "twist": {
-                        "linear": {"x": v, "y": 0.0, "z": 0.0},
-                        "angular": {"x": 0.0, "y": 0.0, "z": w},
-                    },
-                    "covariance": [0.0] * 36,
-                },
-            },
-        )
+        ns, sec, nsec = self._stamp(t)
+        self._write(ns, topic, "nav_msgs/Odometry", cdr.encode_odometry(
+            sec, nsec, frame_id, child_frame_id,
+            (x, y, float(z), 0.0, 0.0, math.sin(th / 2), math.cos(th / 2)),
+            (v, 0.0, 0.0, 0.0, 0.0, w)))
 
     def transforms(
         self,
@@ -326,23 +308,16 @@ class RunLogger:
         topic: str = topics.TF,
     ) -> None:
         """tf2_msgs/TFMessage from ``(parent, child, 4x4 homogeneous matrix)`` triples (m)."""
+        ns, sec, nsec = self._stamp(t)
         tfs = []
         for parent, child, M in frames:
             M = np.asarray(M, dtype=float)
             if M.shape != (4, 4):
                 raise ValueError(f"transform {parent}->{child} must be 4x4, got {M.shape}")
-            tx, ty, tz = (float(v) for v in M[:3, 3])
-            tfs.append(
-                {
-                    "header": self._header(t, parent),
-                    "child_frame_id": child,
-                    "transform": {
-                        "translation": {"x": tx, "y": ty, "z": tz},
-                        "rotation": quaternion_from_matrix(M[:3, :3]),
-                    },
-                }
-            )
-        self.write(t, topic, "tf2_msgs/TFMessage", {"transforms": tfs})
+            q = quaternion_from_matrix(M)
+            tx, ty, tz = M[:3, 3].tolist()
+            tfs.append((sec, nsec, parent, child, (tx, ty, tz, q["x"], q["y"], q["z"], q["w"])))
+        self._write(ns, topic, "tf2_msgs/TFMessage", cdr.encode_tf_message(tfs))
 
     def static_transforms(self, t: float, frames: Iterable[tuple[str, str, np.ndarray]]) -> None:
         """Like :meth:`transforms`, on ``/tf_static`` (write once at the start)."""
@@ -362,30 +337,20 @@ class RunLogger:
         """
         data = _floats(values)
         lab = label if label is not None else topics.DEFAULT_LABELS.get(topic, "data")
-        self.write(
-            t,
-            topic,
-            "std_msgs/Float64MultiArray",
-            {
-                "layout": {
-                    "dim": [{"label": lab, "size": len(data), "stride": len(data)}],
-                    "data_offset": 0,
-                },
-                "data": data,
-            },
-        )
+        self._write(seconds_to_ns(t), topic, "std_msgs/Float64MultiArray",
+                    cdr.encode_float64_multi_array(lab, data))
 
     def scalar(self, t: float, topic: str, value: float) -> None:
         """std_msgs/Float64 (units are the topic's, e.g. m for ``/taskprio/ee_error_norm``)."""
-        self.write(t, topic, "std_msgs/Float64", {"data": float(value)})
+        self._write(seconds_to_ns(t), topic, "std_msgs/Float64", cdr.encode_float64(float(value)))
 
     def flag(self, t: float, topic: str, value: bool) -> None:
         """std_msgs/Bool."""
-        self.write(t, topic, "std_msgs/Bool", {"data": bool(value)})
+        self._write(seconds_to_ns(t), topic, "std_msgs/Bool", cdr.encode_bool(bool(value)))
 
     def text(self, t: float, topic: str, value: str) -> None:
         """std_msgs/String."""
-        self.write(t, topic, "std_msgs/String", {"data": str(value)})
+        self._write(seconds_to_ns(t), topic, "std_msgs/String", cdr.encode_string(str(value)))
 
     def pose(
         self,
@@ -397,18 +362,10 @@ class RunLogger:
     ) -> None:
         """geometry_msgs/PoseStamped: position xyz (m) and yaw about z (rad) in ``frame_id``."""
         x, y, z = _floats(position)[:3]
-        self.write(
-            t,
-            topic,
-            "geometry_msgs/PoseStamped",
-            {
-                "header": self._header(t, frame_id),
-                "pose": {
-                    "position": {"x": x, "y": y, "z": z},
-                    "orientation": quaternion_from_yaw(float(yaw)),
-                },
-            },
-        )
+        yaw = float(yaw)
+        ns, sec, nsec = self._stamp(t)
+        self._write(ns, topic, "geometry_msgs/PoseStamped", cdr.encode_pose_stamped(
+            sec, nsec, frame_id, (x, y, z, 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))))
 
     def tasks(
         self,
@@ -423,9 +380,13 @@ class RunLogger:
         """
         if not (len(names) == len(errors) == len(activations)):
             raise ValueError("names, errors and activations must have the same length")
+        ns = seconds_to_ns(t)
         for name, err, act in zip(names, errors, activations, strict=True):
-            self.float_array(t, topics.task_error_topic(name), err, label="error")
-            self.scalar(t, topics.task_activation_topic(name), float(act))
+            error_topic, activation_topic = _task_topics(name)
+            self._write(ns, error_topic, "std_msgs/Float64MultiArray",
+                        cdr.encode_float64_multi_array("error", _floats(err)))
+            self._write(ns, activation_topic, "std_msgs/Float64",
+                        cdr.encode_float64(float(act)))
 
     def compressed_image(
         self,
@@ -448,12 +409,9 @@ class RunLogger:
         )
         if not ok:
             raise RuntimeError("JPEG encoding failed")
-        self.write(
-            t,
-            topic,
-            "sensor_msgs/CompressedImage",
-            {"header": self._header(t, frame_id), "format": "jpeg", "data": buf.tobytes()},
-        )
+        ns, sec, nsec = self._stamp(t)
+        self._write(ns, topic, "sensor_msgs/CompressedImage",
+                    cdr.encode_compressed_image(sec, nsec, frame_id, "jpeg", buf.tobytes()))
 
     def laser_scan(
         self,
@@ -469,23 +427,12 @@ class RunLogger:
     ) -> None:
         """sensor_msgs/LaserScan: angles in rad, ranges in m (inf/NaN for no return)."""
         r = _floats(ranges)
-        self.write(
-            t,
-            topic,
-            "sensor_msgs/LaserScan",
-            {
-                "header": self._header(t, frame_id),
-                "angle_min": float(angle_min),
-                "angle_max": float(angle_min + angle_increment * max(len(r) - 1, 0)),
-                "angle_increment": float(angle_increment),
-                "time_increment": 0.0 if len(r) == 0 else float(scan_time) / len(r),
-                "scan_time": float(scan_time),
-                "range_min": float(range_min),
-                "range_max": float(range_max),
-                "ranges": r,
-                "intensities": [],
-            },
-        )
+        angles = (float(angle_min), float(angle_min + angle_increment * max(len(r) - 1, 0)),
+                  float(angle_increment), 0.0 if len(r) == 0 else float(scan_time) / len(r),
+                  float(scan_time), float(range_min), float(range_max))
+        ns, sec, nsec = self._stamp(t)
+        self._write(ns, topic, "sensor_msgs/LaserScan",
+                    cdr.encode_laser_scan(sec, nsec, frame_id, angles, r))
 
     def metadata(self, name: str, data: Mapping[str, Any]) -> None:
         """MCAP metadata record; values that are not strings are JSON-encoded."""
@@ -494,8 +441,7 @@ class RunLogger:
             if self._closed:
                 raise RuntimeError(f"RunLogger for {self.path} is closed")
             self._writer.add_metadata(name, md)
-            self._writer.flush()
-            self._last_flush = time.monotonic()
+            self.flush()
 
     def joint_limits(
         self,
@@ -508,6 +454,11 @@ class RunLogger:
             "joint_limits",
             {"names": list(names), "lower": _floats(lower), "upper": _floats(upper)},
         )
+
+
+@functools.lru_cache(maxsize=256)
+def _task_topics(name: str) -> tuple[str, str]:
+    return topics.task_error_topic(name), topics.task_activation_topic(name)
 
 
 # --- reading -------------------------------------------------------------------------
