@@ -8,9 +8,13 @@
     taskprio scenario NAME            # print the default scenario file of a mission
     taskprio mjcf NAME --out DIR      # the MuJoCo model of a mission's world (or --empty)
     taskprio bench [--json FILE]      # time one controller step (Task H hierarchy)
+    taskprio repair RUN_DIR|FILE      # rewrite a damaged log as a complete MCAP
 
 Exit status: 0 on success, 1 when a mission fails, 2 on bad input (a bad scenario file,
-an unknown mission, a missing run folder).
+an unknown mission, a missing run folder, an ``--out`` that cannot be written; one line on
+stderr), 130 after Ctrl-C (SIGINT) and 143 after SIGTERM: ``128 + signal``, as a shell
+reports a process killed by that signal, but the robot was halted and the log and summary
+are complete (see :mod:`taskprio.missions.interrupts`).
 """
 
 from __future__ import annotations
@@ -19,16 +23,63 @@ import argparse
 import os
 import sys
 from pathlib import Path
+from typing import NoReturn
 
 __all__ = ["main"]
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_SIGINT = 130
+
+
+class _ArgumentParser(argparse.ArgumentParser):
+    """argparse with one-line errors: the problem and where to look, not the whole usage."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}; try '{self.prog} --help'\n")
+
+
+def _error(message: str) -> int:
+    print(f"taskprio: error: {message}", file=sys.stderr)
+    return EXIT_BAD_INPUT
+
+
+def _check_writable_dir(path: Path) -> str | None:
+    """Create ``path`` (a folder) if needed and check a file can be written in it; the
+    problem in words, or ``None``."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".taskprio-write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except FileExistsError:
+        return f"cannot use {path} as a folder: a file of that name exists"
+    except OSError as exc:
+        return f"cannot write into {path}: {exc.strerror or exc}"
+    if not path.is_dir():
+        return f"cannot use {path} as a folder: it is not a directory"
+    return None
+
+
+def _check_writable_file(path: Path) -> str | None:
+    """Check ``path`` can be written as a file (without leaving it behind if it did not
+    exist); the problem in words, or ``None``."""
+    if path.is_dir():
+        return f"cannot write {path}: it is a directory"
+    existed = path.exists()
+    try:
+        with open(path, "a"):
+            pass
+        if not existed:
+            path.unlink()
+    except OSError as exc:
+        return f"cannot write {path}: {exc.strerror or exc}"
+    return None
 
 
 def _parser() -> argparse.ArgumentParser:
     from taskprio.missions.scenario import MISSIONS
 
-    parser = argparse.ArgumentParser(
+    parser = _ArgumentParser(
         prog="taskprio",
         description="Task-priority control of a Turtlebot 2 + uArm Swift Pro: missions, "
                     "logs, plots.",
@@ -62,30 +113,46 @@ def _parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="time one controller step against textbook Algorithm 2")
     b.add_argument("--json", type=Path, help="write the figures to this JSON file")
+
+    r = sub.add_parser("repair", help="rewrite a damaged run log (killed run, partial copy) "
+                                      "as a complete MCAP")
+    r.add_argument("path", type=Path, help="run folder (or its .mcap file)")
+    r.add_argument("--force", action="store_true",
+                   help="rewrite even a log that is already complete")
+    parser.subcommands = sub.choices  # type: ignore[attr-defined]
     return parser
 
 
 def _mission(args: argparse.Namespace) -> int:
-    from taskprio.missions import ScenarioError, load_scenario, run_mission
+    from taskprio.missions.interrupts import Interrupted, interrupt_guard
 
-    if args.seed is not None and args.seed < 0:
-        print(f"taskprio: error: --seed must be >= 0, got {args.seed}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    try:
-        scenario = load_scenario(args.scenario, mission=args.name)
-    except ScenarioError as exc:
-        print(f"taskprio: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    if args.video and args.sim != "mujoco":
-        print("taskprio: warning: --video needs --sim mujoco; no video recorded",
-              file=sys.stderr)
-    try:
-        result = run_mission(scenario, sim=args.sim, out_dir=args.out, seed=args.seed,
-                             video=args.video, quiet=args.quiet)
-    except KeyboardInterrupt:
-        print("taskprio: interrupted; the log and summary of the run are complete",
-              file=sys.stderr)
-        return 130
+    # Signals are recorded from here on and acted on at safe points: a Ctrl-C while the
+    # scenario loads or the simulator starts still leaves a run folder with a summary.
+    with interrupt_guard():
+        from taskprio.missions import ScenarioError, default_run_dir, load_scenario, run_mission
+
+        if args.seed is not None and args.seed < 0:
+            return _error(f"--seed must be >= 0, got {args.seed}")
+        try:
+            scenario = load_scenario(args.scenario, mission=args.name)
+        except ScenarioError as exc:
+            return _error(str(exc))
+        run_dir = args.out if args.out is not None else default_run_dir(scenario.name)
+        problem = _check_writable_dir(run_dir)
+        if problem:
+            return _error(f"--out: {problem}")
+        if args.video and args.sim != "mujoco":
+            print("taskprio: warning: --video needs --sim mujoco; no video recorded",
+                  file=sys.stderr)
+        try:
+            result = run_mission(scenario, sim=args.sim, out_dir=run_dir, seed=args.seed,
+                                 video=args.video, quiet=args.quiet)
+        except Interrupted as exc:
+            done = ("the log and summary of the run are complete" if exc.summary_written
+                    else "no summary was written")
+            print(f"taskprio: {exc.reason}; {done} (run folder {exc.run_dir or run_dir})",
+                  file=sys.stderr)
+            return exc.exit_status
     s = result.summary
     print(f"{'SUCCESS' if s['success'] else 'FAILURE'}: mission {s['mission']} in "
           f"{s['sim_time_s']:.1f} s simulated ({s['wall_time_s']:.1f} s wall); "
@@ -128,17 +195,20 @@ def _mjcf(args: argparse.Namespace) -> int:
     if args.empty:
         world, name = World(), "turtlebot_swiftpro"
     elif args.name is None and args.scenario is None:
-        print("taskprio: error: give a mission NAME, --scenario FILE or --empty",
-              file=sys.stderr)
-        return EXIT_BAD_INPUT
+        return _error("give a mission NAME, --scenario FILE or --empty")
     else:
         try:
             scenario = load_scenario(args.scenario, mission=args.name)
         except ScenarioError as exc:
-            print(f"taskprio: error: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
+            return _error(str(exc))
         world, name = scenario.world, f"world_{scenario.name.replace('*', 'star')}"
-    path = write_mjcf(world, args.out, name)
+    problem = _check_writable_dir(args.out)
+    if problem:
+        return _error(f"--out: {problem}")
+    try:
+        path = write_mjcf(world, args.out, name)
+    except OSError as exc:
+        return _error(f"--out: cannot write the model into {args.out}: {exc.strerror or exc}")
     print(path)
     return EXIT_OK
 
@@ -146,20 +216,55 @@ def _mjcf(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from taskprio.benchmark import main as bench_main
 
-    return bench_main(["--json", str(args.json)] if args.json else [])
+    if args.json is not None:
+        problem = _check_writable_file(args.json)
+        if problem:
+            return _error(f"--json: {problem}")
+    try:
+        return bench_main(["--json", str(args.json)] if args.json else [])
+    except OSError as exc:
+        return _error(f"--json: cannot write {args.json}: {exc.strerror or exc}")
+
+
+def _repair(args: argparse.Namespace) -> int:
+    from taskprio.logging import repair_log
+
+    try:
+        result = repair_log(args.path, force=args.force)
+    except (FileNotFoundError, ValueError) as exc:
+        return _error(str(exc))
+    except OSError as exc:
+        return _error(f"cannot repair {args.path}: {exc.strerror or exc}")
+    if result.was_complete:
+        print(f"{result.path}: already complete ({result.messages} messages up to "
+              f"t = {result.end_time_s:.2f} s); nothing rewritten")
+    else:
+        print(f"{result.path}: rewritten as a complete MCAP with {result.messages} messages "
+              f"up to t = {result.end_time_s:.2f} s (reading stopped at: {result.error}); "
+              f"the damaged original is {result.backup}")
+    if result.summary_written:
+        print(f"{result.path.parent / 'summary.json'}: written (the run was killed)")
+    return EXIT_OK
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``taskprio`` command; returns the exit status."""
     os.environ.setdefault("MUJOCO_GL", "egl")
-    parser = _parser()
     try:
-        args = parser.parse_args(argv)
-    except SystemExit as exc:  # argparse: --help is 0, a usage error is 2
-        return int(exc.code or 0)
-    handler = {"mission": _mission, "plot": _plot, "scenario": _scenario, "mjcf": _mjcf,
-               "bench": _bench}[args.command]
-    return handler(args)
+        parser = _parser()
+        try:
+            args, extra = parser.parse_known_args(argv)
+            if extra:  # name the subcommand whose options were wrong
+                subcommand = parser.subcommands[args.command]  # type: ignore[attr-defined]
+                subcommand.error(f"unrecognized arguments: {' '.join(extra)}")
+        except SystemExit as exc:  # argparse: --help is 0, a usage error is 2
+            return int(exc.code or 0)
+        handler = {"mission": _mission, "plot": _plot, "scenario": _scenario, "mjcf": _mjcf,
+                   "bench": _bench, "repair": _repair}[args.command]
+        return handler(args)
+    except KeyboardInterrupt:  # outside a mission run: nothing to finish
+        print("taskprio: interrupted", file=sys.stderr)
+        return EXIT_SIGINT
 
 
 if __name__ == "__main__":

@@ -32,6 +32,7 @@ __all__ = [
     "ODOM",
     "ODOM_GROUND_TRUTH",
     "PUMP_STATE",
+    "SIM_WARNINGS",
     "TASKS_PREFIX",
     "TF",
     "TF_STATIC",
@@ -84,6 +85,8 @@ ARUCO_POSE = "/taskprio/aruco/marker_pose"
 ARUCO_DETECTIONS = "/taskprio/aruco/detections"
 #: std_msgs/String: mission events (sub-task starts and ends, detections, failure reasons).
 MISSION_EVENTS = "/taskprio/mission/events"
+#: Warnings of the simulator (MuJoCo's instability warnings, ...), std_msgs/String.
+SIM_WARNINGS = "/taskprio/sim/warnings"
 #: Prefix of the per-task topics ``<prefix>/<name>/error`` and ``<prefix>/<name>/activation``.
 TASKS_PREFIX = "/taskprio/tasks"
 

@@ -2,8 +2,10 @@
 
 Each run leaves a folder with ``run.mcap`` (ROS 2 message types), ``summary.json``, the
 report's three plots (``errors.png``, ``velocities.png``, ``xy_path.png``), the tree
-(``tree.txt``, ``tree.dot``) and, on request, ``video.mp4``. The log is closed properly
-even when the run is interrupted (Ctrl-C), so it stays readable.
+(``tree.txt``, ``tree.dot``) and, on request, ``video.mp4``. Ctrl-C and SIGTERM halt the
+robot and end the run with a complete log and summary, also during start-up (see
+:mod:`~taskprio.missions.interrupts`); the log survives even SIGKILL up to about the last
+second (see :mod:`taskprio.logging`).
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import signal
 import sys
 import time
 from dataclasses import dataclass
@@ -26,6 +29,7 @@ from taskprio.logging import RunLogger, topics
 from taskprio.sim import make_sim
 
 from .context import MissionContext
+from .interrupts import Interrupted, InterruptGuard, interrupt_guard
 from .scenario import Scenario
 from .trees import build_tree
 
@@ -73,41 +77,57 @@ def run_mission(
         make_plots: draw the three PNG plots at the end.
 
     Returns:
-        The :class:`MissionResult`; ``KeyboardInterrupt`` ends the run early with a complete
-        log and summary, and is re-raised afterwards.
+        The :class:`MissionResult`.
+
+    Raises:
+        Interrupted: (a :class:`KeyboardInterrupt`) after Ctrl-C or SIGTERM, also during
+            start-up: the robot was halted and the log and ``summary.json`` are complete
+            (see :mod:`~taskprio.missions.interrupts`); plots and video are skipped.
     """
     if seed is not None:
         scenario = scenario.with_seed(seed)
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(scenario.name)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    py_trees.blackboard.Blackboard.clear()
-    wall0 = time.monotonic()
-    robot = make_sim(sim, scenario.world)
-    stream = None if quiet else (out or sys.stdout)
-    ctx = MissionContext(robot, scenario, out=stream)
-    logger = RunLogger(run_dir / "run.mcap")
-    ctx.event_sink = lambda t, text: logger.text(t, topics.MISSION_EVENTS, text)
-    ctx.detection_sink = lambda t, marker_id, pose, distance: _log_detection(
-        logger, t, marker_id, pose, distance)
-    root = build_tree(ctx)
-    tree = py_trees.trees.BehaviourTree(root)
-    tree.setup()
-    (run_dir / "tree.txt").write_text(py_trees.display.unicode_tree(root) + "\n")
-    (run_dir / "tree.dot").write_text(py_trees.display.dot_tree(root).to_string())
-    ctx.say(f"mission {scenario.name} in the {sim} simulator, seed {scenario.world.seed}, "
-            f"log in {run_dir}")
+    with interrupt_guard() as guard:
+        return _run(scenario, sim, run_dir, video, quiet, out, make_plots, guard)
 
-    recorder = _Recorder(ctx, logger, scenario, video and sim == "mujoco")
-    interrupted = False
-    statuses: dict[str, Status] = {}
+
+def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
+         out: TextIO | None, make_plots: bool, guard: InterruptGuard) -> MissionResult:
+    run_dir.mkdir(parents=True, exist_ok=True)
+    wall0 = time.monotonic()
+    stream = None if quiet else (out or sys.stdout)
+    robot = ctx = logger = root = recorder = None
+    interrupted: Interrupted | None = None
+    final_status = Status.INVALID
     try:
+        guard.check()
+        py_trees.blackboard.Blackboard.clear()
+        robot = make_sim(sim, scenario.world)
+        guard.check()
+        ctx = MissionContext(robot, scenario, out=stream)
+        logger = RunLogger(run_dir / "run.mcap")
+        ctx.event_sink = lambda t, text: logger.text(t, topics.MISSION_EVENTS, text)
+        ctx.detection_sink = lambda t, marker_id, pose, distance: _log_detection(
+            logger, t, marker_id, pose, distance)
+        root = build_tree(ctx)
+        tree = py_trees.trees.BehaviourTree(root)
+        tree.setup()
+        (run_dir / "tree.txt").write_text(py_trees.display.unicode_tree(root) + "\n")
+        (run_dir / "tree.dot").write_text(py_trees.display.dot_tree(root).to_string())
+        guard.check()
+        ctx.say(f"mission {scenario.name} in the {sim} simulator, seed {scenario.world.seed}, "
+                f"log in {run_dir}")
+        recorder = _Recorder(ctx, logger, scenario, video and sim == "mujoco")
+        statuses: dict[str, Status] = {}
         recorder.start()
         step = 0
         while True:
+            guard.check()
             ctx.update_state()
             tree.tick()
             _log_status_changes(ctx, logger, root, statuses)
             recorder.record(step)
+            _log_sim_warnings(ctx, logger)
             if root.status in (Status.SUCCESS, Status.FAILURE):
                 break
             if ctx.time >= scenario.timeout_s:
@@ -115,20 +135,48 @@ def run_mission(
                 break
             robot.advance(ctx.dt)
             step += 1
-    except KeyboardInterrupt:
-        interrupted = True
-        ctx.fail("interrupted by the user (Ctrl-C)")
+    except Interrupted as exc:
+        interrupted = exc
+    except KeyboardInterrupt:  # raised by code of the user's, or with no guard installed
+        interrupted = Interrupted(signal.SIGINT)
     finally:
-        with contextlib.suppress(Exception):  # never let cleanup hide the real error
-            robot.stop()
-        final_status = root.status
-        root.stop(Status.INVALID)
-        recorder.finish()
-        ctx.event_sink = ctx.detection_sink = None
-        logger.close()
-    summary = _summary(ctx, scenario, sim, final_status, recorder, time.monotonic() - wall0,
-                       interrupted)
+        guard.finishing = True  # from here on, further signals are ignored
+        if robot is not None:
+            with contextlib.suppress(Exception):  # never let cleanup hide the real error
+                robot.stop()
+        if root is not None:
+            final_status = root.status
+            with contextlib.suppress(Exception):
+                root.stop(Status.INVALID)
+        if ctx is not None and interrupted is not None:
+            ctx.failure_reason = ""  # the interruption is the reason
+            ctx.fail(interrupted.reason)
+        if recorder is not None:
+            with contextlib.suppress(Exception):
+                _log_sim_warnings(ctx, logger)
+            recorder.finish()
+        if ctx is not None:
+            ctx.event_sink = ctx.detection_sink = None
+        if logger is not None:
+            logger.close()
+    wall = time.monotonic() - wall0
+    if ctx is None or recorder is None:  # stopped during start-up
+        assert interrupted is not None
+        summary = _startup_summary(scenario, sim, interrupted, wall)
+    else:
+        summary = _summary(ctx, scenario, sim, final_status, recorder, wall, interrupted)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if interrupted is not None:
+        if robot is not None:
+            with contextlib.suppress(Exception):
+                robot.close()
+        if stream is not None:
+            print(f"mission {scenario.name}: stopped ({summary['failure_reason']}); the log "
+                  f"and summary are complete", file=stream)
+        interrupted.run_dir = run_dir
+        interrupted.summary_written = True
+        raise interrupted
+    assert ctx is not None and robot is not None and recorder is not None
     if make_plots:
         from taskprio.plots import plot_run
 
@@ -141,9 +189,37 @@ def run_mission(
     robot.close()
     ctx.say(f"mission {scenario.name}: {'SUCCESS' if summary['success'] else 'FAILURE'}"
             + ("" if summary["success"] else f" ({summary['failure_reason']})"))
-    if interrupted:
-        raise KeyboardInterrupt
     return MissionResult(summary, run_dir)
+
+
+def _startup_summary(scenario: Scenario, sim: str, interrupted: Interrupted,
+                     wall: float) -> dict[str, Any]:
+    """The summary of a run stopped before its first tick."""
+    return {
+        "mission": scenario.name,
+        "success": False,
+        "failure_reason": f"{interrupted.reason} during start-up",
+        "interrupted_by": interrupted.signal_name,
+        "simulator": sim,
+        "seed": scenario.world.seed,
+        "scenario": str(scenario.source or ""),
+        "sim_time_s": 0.0,
+        "wall_time_s": round(wall, 3),
+        "subtasks": [],
+    }
+
+
+def _log_sim_warnings(ctx: MissionContext, logger: RunLogger) -> None:
+    """Move the simulator's warnings (MuJoCo's) into the log and the progress display."""
+    pop = getattr(ctx.robot, "pop_warnings", None)
+    if pop is None:
+        return
+    for text in pop():
+        count = int(ctx.extra_summary.get("simulator_warnings", 0)) + 1  # type: ignore[arg-type]
+        ctx.extra_summary["simulator_warnings"] = count
+        logger.text(ctx.time, topics.SIM_WARNINGS, text)
+        if count <= 3:
+            ctx.say(f"simulator warning: {text}")
 
 
 def _log_detection(logger: RunLogger, t: float, marker_id: int, pose: np.ndarray,
@@ -266,8 +342,10 @@ class _Recorder:
 
 
 def _summary(ctx: MissionContext, scenario: Scenario, sim: str, final_status: Status,
-             recorder: _Recorder, wall: float, interrupted: bool) -> dict[str, Any]:
-    success = final_status == Status.SUCCESS and not interrupted and not ctx.failure_reason
+             recorder: _Recorder, wall: float,
+             interrupted: Interrupted | None) -> dict[str, Any]:
+    success = (final_status == Status.SUCCESS and interrupted is None
+               and not ctx.failure_reason)
     errors = [r.final_error for r in ctx.subtasks if r.final_error is not None]
     summary: dict[str, Any] = {
         "mission": scenario.name,
@@ -295,5 +373,7 @@ def _summary(ctx: MissionContext, scenario: Scenario, sim: str, final_status: St
             for b in scenario.world.boxes
         }
     summary["picked_objects"] = list(ctx.picked)
+    if interrupted is not None:
+        summary["interrupted_by"] = interrupted.signal_name
     summary.update(ctx.extra_summary)
     return summary
