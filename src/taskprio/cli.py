@@ -124,13 +124,14 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _mission(args: argparse.Namespace) -> int:
+    from taskprio.missions import ScenarioError, default_run_dir, load_scenario, run_mission
     from taskprio.missions.interrupts import Interrupted, interrupt_guard
 
     # Signals are recorded from here on and acted on at safe points: a Ctrl-C while the
-    # scenario loads or the simulator starts still leaves a run folder with a summary.
-    with interrupt_guard():
-        from taskprio.missions import ScenarioError, default_run_dir, load_scenario, run_mission
-
+    # scenario loads or the simulator starts still leaves a run folder with a summary. When
+    # the process ends right after, late signals are ignored rather than allowed to kill it
+    # in the middle of its exit.
+    with interrupt_guard(ignore_after=args.exiting):
         if args.seed is not None and args.seed < 0:
             return _error(f"--seed must be >= 0, got {args.seed}")
         try:
@@ -247,8 +248,16 @@ def _repair(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``taskprio`` command; returns the exit status."""
+def main(argv: list[str] | None = None, *, exiting: bool | None = None) -> int:
+    """Entry point of the ``taskprio`` command; returns the exit status.
+
+    Args:
+        argv: the arguments (default ``sys.argv[1:]``).
+        exiting: the process exits after this call (default: when ``argv`` is ``None``, as
+            for the console script): after a mission, SIGINT and SIGTERM are then ignored
+            for the few milliseconds left, so that no late signal interrupts the exit (a
+            test calling ``main([...])`` keeps its handlers).
+    """
     os.environ.setdefault("MUJOCO_GL", "egl")
     try:
         parser = _parser()
@@ -259,6 +268,7 @@ def main(argv: list[str] | None = None) -> int:
                 subcommand.error(f"unrecognized arguments: {' '.join(extra)}")
         except SystemExit as exc:  # argparse: --help is 0, a usage error is 2
             return int(exc.code or 0)
+        args.exiting = argv is None if exiting is None else exiting
         handler = {"mission": _mission, "plot": _plot, "scenario": _scenario, "mjcf": _mjcf,
                    "bench": _bench, "repair": _repair}[args.command]
         return handler(args)

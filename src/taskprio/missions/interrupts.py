@@ -113,10 +113,11 @@ class InterruptGuard:
             self._previous[sig] = signal.signal(sig, self._handle)
         return True
 
-    def uninstall(self) -> None:
-        """Restore the handlers that were there before."""
+    def uninstall(self, ignore: bool = False) -> None:
+        """Restore the handlers that were there before (or ignore the signals from now on:
+        for a process that is about to exit)."""
         for sig, handler in self._previous.items():
-            signal.signal(sig, handler)  # type: ignore[arg-type]
+            signal.signal(sig, signal.SIG_IGN if ignore else handler)  # type: ignore[arg-type]
         self._previous.clear()
 
 
@@ -124,8 +125,13 @@ _active: InterruptGuard | None = None
 
 
 @contextlib.contextmanager
-def interrupt_guard() -> Iterator[InterruptGuard]:
-    """The active guard, or a new one installed for the duration of the block."""
+def interrupt_guard(ignore_after: bool = False) -> Iterator[InterruptGuard]:
+    """The active guard, or a new one installed for the duration of the block.
+
+    Args:
+        ignore_after: when the block ends, ignore SIGINT and SIGTERM instead of restoring
+            the previous handlers (for a program that exits right after).
+    """
     global _active
     if _active is not None:
         yield _active
@@ -139,4 +145,4 @@ def interrupt_guard() -> Iterator[InterruptGuard]:
     finally:
         if installed:
             _active = None
-            guard.uninstall()
+            guard.uninstall(ignore=ignore_after)
