@@ -81,8 +81,8 @@ def run_mission(
 
     Raises:
         Interrupted: (a :class:`KeyboardInterrupt`) after Ctrl-C or SIGTERM, also during
-            start-up: the robot was halted and the log and ``summary.json`` are complete
-            (see :mod:`~taskprio.missions.interrupts`); plots and video are skipped.
+            start-up: the robot was halted, the log and ``summary.json`` are complete (see
+            :mod:`~taskprio.missions.interrupts`) and the plots are drawn.
     """
     if seed is not None:
         scenario = scenario.with_seed(seed)
@@ -166,27 +166,28 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
     else:
         summary = _summary(ctx, scenario, sim, final_status, recorder, wall, interrupted)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    # The log and summary are complete; what follows only adds to the folder.
+    if ctx is not None and recorder is not None:
+        if make_plots:
+            from taskprio.plots import plot_run
+
+            try:
+                plot_run(run_dir, run_dir)
+            except (ValueError, FileNotFoundError) as exc:
+                ctx.say(f"plots not drawn: {exc}")
+        if recorder.frames:
+            recorder.write_video(run_dir)
+    if robot is not None:
+        with contextlib.suppress(Exception):
+            robot.close()
     if interrupted is not None:
-        if robot is not None:
-            with contextlib.suppress(Exception):
-                robot.close()
         if stream is not None:
             print(f"mission {scenario.name}: stopped ({summary['failure_reason']}); the log "
                   f"and summary are complete", file=stream)
         interrupted.run_dir = run_dir
         interrupted.summary_written = True
         raise interrupted
-    assert ctx is not None and robot is not None and recorder is not None
-    if make_plots:
-        from taskprio.plots import plot_run
-
-        try:
-            plot_run(run_dir, run_dir)
-        except (ValueError, FileNotFoundError) as exc:
-            ctx.say(f"plots not drawn: {exc}")
-    if recorder.frames:
-        recorder.write_video(run_dir)
-    robot.close()
+    assert ctx is not None
     ctx.say(f"mission {scenario.name}: {'SUCCESS' if summary['success'] else 'FAILURE'}"
             + ("" if summary["success"] else f" ({summary['failure_reason']})"))
     return MissionResult(summary, run_dir)
