@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 import subprocess
@@ -15,7 +16,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from taskprio.logging import RunLogger, read_log, read_messages, topics
+from taskprio.logging import RunLogger, read_log, read_messages, repair_log, topics
 from taskprio.logging.msgdefs import DEFINITIONS, SEPARATOR, full_definition, schema_name
 
 
@@ -229,7 +230,7 @@ def test_truncated_file_still_readable(tmp_path: Path, fraction: float) -> None:
 
 
 def test_unclosed_killed_process_keeps_data(tmp_path: Path) -> None:
-    """SIGKILL-like exit (os._exit, no close, no atexit): data up to the last flush survives."""
+    """Exit without close or atexit (os._exit): the file is complete up to the last chunk."""
     path = tmp_path / "run.mcap"
     script = textwrap.dedent(
         f"""
@@ -243,8 +244,66 @@ def test_unclosed_killed_process_keeps_data(tmp_path: Path) -> None:
     )
     subprocess.run([sys.executable, "-c", script], check=True, timeout=60)
     log = read_log(path)
-    assert not log.complete
+    assert log.complete
     assert len(log.messages) == 500
+    with open(path, "rb") as fh:  # the indexed reader needs the summary and footer
+        reader = make_reader(fh)
+        assert reader.get_summary().statistics.message_count == 500
+        assert sum(1 for _ in reader.iter_messages()) == 500
+
+
+def test_sigkill_loses_at_most_about_the_last_second(tmp_path: Path) -> None:
+    """Messages stamped with wall-clock time for 2.5 s, then SIGKILL: the indexed readers
+    see everything up to about 1 s (the chunk interval) before the kill."""
+    path = tmp_path / "run.mcap"
+    script = textwrap.dedent(
+        f"""
+        import os, signal, time
+        from taskprio.logging import RunLogger
+        log = RunLogger({str(path)!r})
+        t0 = time.monotonic()
+        while (t := time.monotonic() - t0) < 2.5:
+            log.scalar(t, "/taskprio/ee_error_norm", t)
+            time.sleep(0.002)
+        os.kill(os.getpid(), signal.SIGKILL)
+        """
+    )
+    proc = subprocess.run([sys.executable, "-c", script], check=False, timeout=60)
+    assert proc.returncode == -9
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        times = [m.log_time * 1e-9 for _, _, m in reader.iter_messages()]
+    assert times and times == sorted(times)
+    assert times[-1] > 2.5 - 1.0 - 0.3
+    rosbag2 = pytest.importorskip("rosbags.rosbag2")
+    with rosbag2.Reader(path) as bag:
+        assert bag.message_count == len(times)
+
+
+def test_repair_rewrites_a_cut_file_as_a_complete_one(tmp_path: Path) -> None:
+    path = tmp_path / "run.mcap"
+    with RunLogger(path, chunk_size=4096) as log:
+        log.metadata("mission", {"name": "G"})
+        for k in range(2000):
+            log.scalar(k * 0.01, topics.EE_ERROR_NORM, float(k))
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])  # a partial copy: no summary, no footer
+    with open(path, "rb") as fh, pytest.raises(Exception):  # noqa: B017
+        list(make_reader(fh).iter_messages())
+    result = repair_log(tmp_path)
+    assert not result.was_complete and result.backup is not None and result.backup.exists()
+    assert 500 < result.messages < 2000
+    with open(path, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        values = [m.data for _, _, _, m in reader.iter_decoded_messages()]
+    assert values == [float(k) for k in range(result.messages)]  # an intact prefix
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["killed"] and summary["mission"] == "G" and not summary["success"]
+    again = repair_log(path)
+    assert again.was_complete and again.messages == result.messages
+    with pytest.raises(ValueError, match="not an MCAP"):
+        (tmp_path / "x.mcap").write_bytes(b"hello")
+        repair_log(tmp_path / "x.mcap")
 
 
 def test_interrupt_then_close_in_finally(tmp_path: Path) -> None:
