@@ -29,6 +29,9 @@ from typing import Any
 from taskprio.perception.defaults import DEFAULT_BOX_SIZE, DEFAULT_MARKER_SIZE
 from taskprio.robots.params import TURTLEBOT
 from taskprio.sim.world import Box, CylinderObstacle, Wall, World
+from taskprio.validation import short_repr
+
+from .scenario_checks import check_scenario
 
 __all__ = [
     "MISSIONS",
@@ -149,14 +152,37 @@ def load_scenario(path: str | Path | None = None, mission: str | None = None) ->
         path = default_scenario_path(mission)
     path = Path(path)
     try:
-        text = path.read_text()
+        if path.is_file() and path.stat().st_size > MAX_SCENARIO_BYTES:
+            raise ScenarioError(f"{path}: {path.stat().st_size} bytes is too large for a "
+                                f"scenario file (at most {MAX_SCENARIO_BYTES} bytes)")
+        raw = path.read_bytes()
     except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read scenario file ({exc.strerror})") from exc
+        raise ScenarioError(f"{path}: cannot read scenario file "
+                            f"({exc.strerror or exc})") from exc
+    text = _decode(path, raw)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from exc
     return _Parser(path).scenario(data, mission)
+
+
+#: Largest scenario file read, bytes (the shipped ones are about 1 kB).
+MAX_SCENARIO_BYTES = 1_000_000
+
+
+def _decode(path: Path, raw: bytes) -> str:
+    """The text of a scenario file: UTF-8 (a leading byte-order mark is dropped)."""
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise ScenarioError(f"{path}: the file is UTF-16 text; TOML scenarios must be UTF-8 "
+                            "(save it as UTF-8)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw[: exc.start].count(b"\n") + 1
+        raise ScenarioError(f"{path}: not UTF-8 text: byte 0x{raw[exc.start]:02x} on line "
+                            f"{line} (offset {exc.start}); TOML scenarios must be UTF-8") from exc
+    return text.removeprefix("\ufeff")
 
 
 class _Parser:
@@ -169,7 +195,7 @@ class _Parser:
         self.path = path
 
     def fail(self, key: str, value: object, problem: str) -> ScenarioError:
-        return ScenarioError(f"{self.path}: {key} = {value!r}: {problem}")
+        return ScenarioError(f"{self.path}: {key} = {short_repr(value)}: {problem}")
 
     # ------------------------------------------------------------- typed getters
     def table(self, data: dict, key: str) -> dict:
@@ -268,21 +294,28 @@ class _Parser:
         seed = world_t.get("seed", 0)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise self.fail("world.seed", seed, "must be a non-negative integer")
-        world = World(
-            start_pose=start_pose,
-            start_arm=start_arm,
-            boxes=tuple(self.boxes(data.get("boxes", []))),
-            walls=tuple(self.walls(data.get("walls", []))),
-            obstacles=tuple(self.obstacles(data.get("obstacles", []))),
-            seed=seed,
-            lidar_noise=self.number(world_t, "world", "lidar_noise", 0.0, minimum=0.0),
-            wheel_slip=self.number(world_t, "world", "wheel_slip", 0.0, minimum=0.0),
-        )
+        try:
+            world = World(
+                start_pose=start_pose,
+                start_arm=start_arm,
+                boxes=tuple(self.boxes(data.get("boxes", []))),
+                walls=tuple(self.walls(data.get("walls", []))),
+                obstacles=tuple(self.obstacles(data.get("obstacles", []))),
+                seed=seed,
+                lidar_noise=self.number(world_t, "world", "lidar_noise", 0.0, minimum=0.0),
+                wheel_slip=self.number(world_t, "world", "wheel_slip", 0.0, minimum=0.0),
+            )
+        except ScenarioError:
+            raise
+        except ValueError as exc:
+            raise ScenarioError(f"{self.path}: {exc}") from exc
         targets = self.targets(name, self.table(data, "targets"), world)
-        return Scenario(name=name, world=world, controller=controller,
-                        description=description, home_arm=home_arm, timeout_s=timeout,
-                        log_rate_hz=log_rate, camera_rate_hz=camera_rate, targets=targets,
-                        source=self.path)
+        scenario = Scenario(name=name, world=world, controller=controller,
+                            description=description, home_arm=home_arm, timeout_s=timeout,
+                            log_rate_hz=log_rate, camera_rate_hz=camera_rate, targets=targets,
+                            source=self.path)
+        check_scenario(scenario, self.fail)
+        return scenario
 
     def controller(self, t: dict) -> ControllerSettings:
         d = ControllerSettings()
@@ -342,6 +375,10 @@ class _Parser:
             name = b.get("name")
             if not isinstance(name, str) or not name:
                 raise self.fail(f"{s}.name", name, "must be a non-empty string")
+            for j, other in enumerate(out):
+                if other.name == name:
+                    raise self.fail(f"{s}.name", name, f"boxes[{j}] has that name already; "
+                                    "box names must be unique")
             size = self.vector(b, s, "size", 3, DEFAULT_BOX_SIZE, positive=True)
             pos = self.vector(b, s, "position", (2, 3), None)
             if len(pos) == 2:  # on the floor
