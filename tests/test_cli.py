@@ -3,8 +3,13 @@
 from __future__ import annotations
 
 import json
+import random
 import subprocess
 import sys
+import time
+from pathlib import Path
+
+import pytest
 
 from taskprio.benchmark import main as bench_main
 from taskprio.cli import main
@@ -78,3 +83,115 @@ def test_console_script_runs():
     result = subprocess.run([sys.executable, "-m", "taskprio.cli", "--help"],
                             capture_output=True, text=True, check=False)
     assert result.returncode == 0 and "mission" in result.stdout
+
+
+def _one_line_error(capsys) -> str:
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+E_SCENARIO = ('[mission]\nname = "E"\n[[boxes]]\nname = "b"\nposition = [0.3, 0]\n'
+              '[targets]\nobject = "b"\n')
+
+
+@pytest.mark.parametrize(
+    ("data", "fragment"),
+    [
+        ('[mission]\nname = "E"\n'.encode("utf-16"), "UTF-16"),
+        (b"# \xe9t\xe9\n" + E_SCENARIO.encode(), "not UTF-8 text: byte 0xe9"),
+        (random.Random(1).randbytes(2000), "not UTF-8"),
+        (E_SCENARIO.replace("[targets]", '[[boxes]]\nname = "b"\nposition = [1, 1]\n[targets]')
+         .encode(), "boxes[1].name = 'b'"),
+        (E_SCENARIO.replace("[targets]", "[controller]\ncontrol_rate_hz = 1e9\n[targets]")
+         .encode(), "controller.control_rate_hz"),
+    ],
+)
+def test_bad_scenarios_give_one_line_and_exit_2(tmp_path, capsys, data, fragment):
+    path = tmp_path / "bad.toml"
+    path.write_bytes(data)
+    for argv in (["mission", "E", "--scenario", str(path), "--sim", "kinematic"],
+                 ["mjcf", "--scenario", str(path), "--out", str(tmp_path / "m")]):
+        assert main(argv) == 2
+        line = _one_line_error(capsys)
+        assert line.startswith("taskprio: error: ") and fragment in line, line
+
+
+def test_a_huge_value_prints_one_short_line_quickly(tmp_path, capsys):
+    numbers = ", ".join(["0.25"] * 150_000)
+    path = tmp_path / "huge.toml"
+    path.write_text(f'[mission]\nname = "D*"\n[targets]\nlocations = [[{numbers}]]\n')
+    t0 = time.monotonic()
+    assert main(["mission", "D*", "--scenario", str(path), "--sim", "kinematic"]) == 2
+    assert time.monotonic() - t0 < 10  # was half a minute for 50 MB: no formatting of it all
+    line = _one_line_error(capsys)
+    assert len(line) < 400 and "targets.locations[0]" in line
+
+
+def _unwritable_paths(tmp_path):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    return {"under /proc": Path("/proc/taskprio-test/run"), "an existing file": a_file,
+            "under a file": a_file / "run"}
+
+
+@pytest.mark.parametrize("case", ["under /proc", "an existing file", "under a file"])
+def test_an_out_that_cannot_be_written_gives_one_line_and_exit_2(tmp_path, capsys, case):
+    out = _unwritable_paths(tmp_path)[case]
+    assert main(["mission", "E", "--sim", "kinematic", "--quiet", "--out", str(out)]) == 2
+    line = _one_line_error(capsys)
+    assert line.startswith("taskprio: error: --out: ") and str(out) in line
+    assert main(["mjcf", "E", "--out", str(out)]) == 2
+    line = _one_line_error(capsys)
+    assert line.startswith("taskprio: error: --out: ") and str(out) in line
+
+
+@pytest.mark.parametrize("case", ["under /proc", "a directory", "under a file"])
+def test_bench_json_that_cannot_be_written_gives_one_line_and_exit_2(tmp_path, capsys, case):
+    path = {"under /proc": Path("/proc/taskprio-bench.json"), "a directory": tmp_path,
+            "under a file": _unwritable_paths(tmp_path)["under a file"]}[case]
+    t0 = time.monotonic()
+    assert main(["bench", "--json", str(path)]) == 2
+    assert time.monotonic() - t0 < 5  # checked before the benchmark runs
+    line = _one_line_error(capsys)
+    assert line.startswith("taskprio: error: --json: ") and str(path) in line
+
+
+@pytest.mark.parametrize(
+    ("argv", "hint"),
+    [
+        (["mission"], "try 'taskprio mission --help'"),
+        (["mission", "E", "--sim", "gazebo"], "try 'taskprio mission --help'"),
+        (["mission", "E", "--bogus"], "try 'taskprio mission --help'"),
+        (["plot"], "try 'taskprio plot --help'"),
+        (["fly"], "try 'taskprio --help'"),
+        ([], "try 'taskprio --help'"),
+    ],
+)
+def test_usage_errors_are_one_line_with_a_hint(capsys, argv, hint):
+    assert main(argv) == 2
+    line = _one_line_error(capsys)
+    assert "error: " in line and line.endswith(hint), line
+    assert "usage:" not in line
+
+
+def test_repair_command(tmp_path, capsys):
+    from taskprio.logging import RunLogger, topics
+
+    run = tmp_path / "run"
+    with RunLogger(run) as log:
+        log.metadata("mission", {"name": "G"})
+        for k in range(300):
+            log.scalar(k * 0.05, topics.EE_ERROR_NORM, float(k))
+    data = (run / "run.mcap").read_bytes()
+    (run / "run.mcap").write_bytes(data[: len(data) * 2 // 3])
+    assert main(["repair", str(run)]) == 0
+    out = capsys.readouterr().out
+    assert "rewritten as a complete MCAP" in out and "summary.json: written" in out
+    assert json.loads((run / "summary.json").read_text())["killed"] is True
+    assert main(["repair", str(run / "run.mcap")]) == 0
+    assert "already complete" in capsys.readouterr().out
+    assert main(["repair", str(tmp_path / "nothing")]) == 2
+    assert "no MCAP log" in _one_line_error(capsys)

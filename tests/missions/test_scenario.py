@@ -84,3 +84,103 @@ def test_seed_override_keeps_everything_else():
     other = sc.with_seed(42)
     assert other.world.seed == 42
     assert other.world.boxes == sc.world.boxes and other.targets == sc.targets
+
+
+E_BOX = ('[mission]\nname = "E"\n[[boxes]]\nname = "b"\nposition = [0.3, 0]\n'
+         '[targets]\nobject = "b"\n')
+G_HEAD = '[mission]\nname = "G"\n[[boxes]]\nname = "b"\nposition = [1.5, 0.4]\n'
+
+
+@pytest.mark.parametrize(
+    ("text", "fragments"),
+    [
+        ('[mission]\nname = "D*"\n[controller]\ncontrol_rate_hz = 1e9\n'
+         '[targets]\nlocations = [[1, 0, -0.2]]\n',
+         ["controller.control_rate_hz = 1000000000.0", "between 5 and 250 Hz"]),
+        ('[mission]\nname = "D*"\n[controller]\ncontrol_rate_hz = 0.5\n'
+         '[targets]\nlocations = [[1, 0, -0.2]]\n', ["controller.control_rate_hz = 0.5"]),
+        (E_BOX.replace("[0.3, 0]", "[0.1, 0.05]"),
+         ["boxes[0].position = [0.1, 0.05, -0.06]", "start footprint"]),
+        (E_BOX.replace("[0.3, 0]", "[0.3, 0, 0.2]"), ["boxes[0].position", "below the floor"]),
+        (E_BOX.replace("[0.3, 0]", "[0.3, 0, -3.0]"), ["boxes[0].position", "floats"]),
+        (E_BOX.replace("[0.3, 0]", "[0.3, 0]\nsize = [0.1, 0.1, 0.03]"),
+         ["targets.object = 'b'", "outside the heights the cup reaches"]),
+        (E_BOX.replace('[mission]\nname = "E"\n',
+                       '[mission]\nname = "E"\n[robot]\nstart_pose = [1e308, 0, 0]\n'),
+         ["robot.start_pose", "1e+308", "10 km"]),
+        (E_BOX.replace('[mission]\nname = "E"\n',
+                       '[mission]\nname = "E"\n[robot]\nstart_pose = [0, 0, 1e308]\n'),
+         ["robot.start_pose", "theta"]),
+        (E_BOX.replace('[mission]\nname = "E"\n',
+                       '[mission]\nname = "E"\n[robot]\nstart_pose = [500, 0, 0]\n'),
+         ["boxes[0].position", "from the robot's start pose", "within 100 m"]),
+        (E_BOX + '[[walls]]\nstart = [-1, 0]\nend = [1, 0]\n',
+         ["walls[0]", "runs through the robot's start footprint"]),
+        (E_BOX + '[[obstacles]]\ncentre = [0.3, 0.05]\n', ["boxes[0].position", "obstacles[0]"]),
+        (E_BOX + '[[boxes]]\nname = "c"\nposition = [0.32, 0.02]\n',
+         ["boxes[1].position", "overlaps boxes[0] ('b')"]),
+        (E_BOX + '[[boxes]]\nname = "b"\nposition = [1.0, 1.0]\n',
+         ["boxes[1].name = 'b'", "unique"]),
+        (G_HEAD + '[[walls]]\nstart = [0.8, -2]\nend = [0.8, 0]\n'
+                  '[targets]\nobject = "b"\nplace = [0.8, -0.9]\n',
+         ["targets.place = [0.8, -0.9]", "inside walls[0]"]),
+        (G_HEAD + '[[obstacles]]\ncentre = [0.85, -0.9]\nradius = 0.1\n'
+                  '[targets]\nobject = "b"\nplace = [0.8, -0.9]\n',
+         ["targets.place = [0.8, -0.9]", "inside obstacles[0]"]),
+        (G_HEAD + '[targets]\nobject = "b"\nplace = [5000, 0]\n',
+         ["targets.place = [5000.0, 0.0]", "within 100 m"]),
+    ],
+)
+def test_scenarios_that_make_no_sense_together_are_rejected(tmp_path, text, fragments):
+    path = write(tmp_path, text)
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}: ") and "\n" not in message
+    for fragment in fragments:
+        assert fragment in message, message
+
+
+def test_neighbours_that_only_touch_are_fine(tmp_path):
+    # A box touching another one and a wall, a place target beside a post: all valid.
+    text = (G_HEAD + '[[boxes]]\nname = "c"\nposition = [1.6, 0.4]\n'
+            '[[walls]]\nstart = [1.45, 1.0]\nend = [1.45, 0.5]\nthickness = 0.1\n'
+            '[[obstacles]]\ncentre = [0.8, -0.6]\nradius = 0.2\n'
+            '[targets]\nobject = "b"\nplace = [0.8, -0.9]\n')
+    sc = load_scenario(write(tmp_path, text))
+    assert [b.name for b in sc.world.boxes] == ["b", "c"]
+
+
+@pytest.mark.parametrize(
+    ("data", "fragment"),
+    [
+        ('[mission]\nname = "D*"\n'.encode("utf-16"), "UTF-16"),
+        (b'# caf\xe9\n[mission]\nname = "D*"\n', "byte 0xe9 on line 1"),
+        (bytes(range(128, 256)) * 4, "not UTF-8"),
+    ],
+)
+def test_scenarios_that_are_not_utf8_are_rejected(tmp_path, data, fragment):
+    path = tmp_path / "enc.toml"
+    path.write_bytes(data)
+    with pytest.raises(ScenarioError, match=fragment) as info:
+        load_scenario(path)
+    assert str(path) in str(info.value)
+
+
+def test_utf8_with_a_byte_order_mark_is_read(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + E_BOX.encode())
+    assert load_scenario(path).name == "E"
+
+
+def test_a_huge_value_is_quoted_in_one_short_line(tmp_path):
+    numbers = ", ".join(["1.5"] * 150_000)  # 750 kB on one key
+    path = write(tmp_path, f'[mission]\nname = "D*"\n[targets]\nlocations = [[{numbers}]]\n')
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    message = str(info.value)
+    assert "targets.locations[0]" in message and len(message) < 400
+    big = tmp_path / "big.toml"
+    big.write_text(f'[mission]\nname = "D*"\n[targets]\nlocations = [[{numbers * 10}]]\n')
+    with pytest.raises(ScenarioError, match="too large for a scenario file"):
+        load_scenario(big)
