@@ -15,6 +15,7 @@ import numpy as np
 from taskprio.interface import CameraInfo, LaserScan, RobotInterface
 from taskprio.perception.camera import camera_info_from_params
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
+from taskprio.sim.mujoco import warning_router
 from taskprio.sim.mujoco.frames import FLIP, mj_to_ned, yaw_mj_to_ned, yaw_ned_to_mj
 from taskprio.sim.mujoco.model import ARM_GROUP, ROBOT_GROUP, ModelSettings, build_mjcf
 from taskprio.sim.world import World
@@ -25,6 +26,8 @@ __all__ = ["MujocoSim"]
 SUCTION_GAP = 0.005
 #: How far below the top face (m) the cup tip may be (pressed into the box) and still grip.
 SUCTION_PRESS = 0.01
+#: Most MuJoCo warnings a simulator keeps until they are popped (later ones are counted).
+MAX_WARNINGS = 1000
 
 
 class MujocoSim(RobotInterface):
@@ -61,6 +64,10 @@ class MujocoSim(RobotInterface):
         self.settings = ModelSettings(**{**base.__dict__, "timestep": float(timestep)})
         self.world = world
         self.render_enabled = bool(render)
+        self._warnings: list[str] = []
+        #: MuJoCo warnings dropped because :data:`MAX_WARNINGS` were waiting.
+        self.dropped_warnings = 0
+        warning_router.subscribe(self)
         xml, assets = build_mjcf(world, params, self.settings)
         #: The MJCF text the model was compiled from (for debugging and export).
         self.mjcf = xml
@@ -402,6 +409,20 @@ class MujocoSim(RobotInterface):
         """True position of the suction cup tip, NED, m."""
         self._sync()
         return mj_to_ned(self.data.site_xpos[self._ee_site])
+
+    # ------------------------------------------------------------------ MuJoCo's warnings
+    def _mujoco_warning(self, text: str) -> None:
+        """Called by :mod:`~taskprio.sim.mujoco.warning_router` for each MuJoCo warning."""
+        if len(self._warnings) < MAX_WARNINGS:
+            self._warnings.append(f"t = {self.time:.3f} s: {text}")
+        else:
+            self.dropped_warnings += 1
+
+    def pop_warnings(self) -> list[str]:
+        """MuJoCo's warnings since the last call (an unstable simulation, ...), oldest
+        first, each prefixed with the simulated time; MuJoCo writes no MUJOCO_LOG.TXT."""
+        out, self._warnings = self._warnings, []
+        return out
 
     def close(self) -> None:
         """Free the renderers (the model and data are freed with the object)."""
