@@ -7,7 +7,7 @@ at ``y = -b/2`` in the base frame (y right), so turning right needs the left whe
     w_left  = (v + w * b / 2) / r
     w_right = (v - w * b / 2) / r
 
-(``shared/REFERENCE.md`` prints the z-up form, ``w_left = (v - w b/2) / r``, in which ``w``
+(``docs/reference.md`` also gives the z-up form, ``w_left = (v - w b/2) / r``, in which ``w``
 is the yaw rate about an *upward* axis; both describe the same wheels.)
 """
 

@@ -1,6 +1,6 @@
 """Topic names, frame ids and joint names of every log record, in one place.
 
-Names follow the University of Girona course stack (``shared/REFERENCE.md``) where the
+Names follow the University of Girona course stack (``docs/reference.md``) where the
 course stack has the signal; the controller's own signals live under ``/taskprio``.
 All frames are NED (x north/forward, y east/right, z down).
 """

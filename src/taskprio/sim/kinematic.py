@@ -5,7 +5,7 @@ dynamics: the base follows the unicycle model exactly (circular arcs at constant
 speeds), the arm joints integrate their commanded rates and stop at their limits (like the
 real arm's mechanical stops), and the suction cup attaches a box whose top face it touches.
 
-Frames (``shared/REFERENCE.md``): world NED (x north, y east, z **down**, m); base frame
+Frames (``docs/reference.md``): world NED (x north, y east, z **down**, m); base frame
 ``R`` with x forward, y right, z down; yaw ``theta`` about z down, positive turns right.
 
 Modelling choices, kept simple on purpose:
