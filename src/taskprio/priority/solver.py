@@ -1,6 +1,6 @@
 """The recursive task-priority redundancy resolution of the report (Algorithm 2).
 
-With the corrections of ``shared/REFERENCE.md``: the projector is updated with an exact
+With the corrections of ``docs/reference.md``: the projector is updated with an exact
 pseudo-inverse, ``P_i = P_{i-1} - pinv(Jbar_i) Jbar_i`` (the report prints +), while the
 velocity update uses damped least squares; solution weighting replaces ``J^T`` by
 ``W^-1 J^T`` in both inverses; velocity scaling (Algorithm 3) uses absolute values and keeps

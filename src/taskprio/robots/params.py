@@ -1,6 +1,6 @@
 """Every physical parameter of the Turtlebot 2 (Kobuki) + uArm Swift Pro, in one place.
 
-All values are SI (metres, radians, seconds). Frames follow ``shared/REFERENCE.md``:
+All values are SI (metres, radians, seconds). Frames follow ``docs/reference.md``:
 
 * world frame ``W``: NED (x north/forward, y east/right, z **down**); a point above the
   floor has negative z.

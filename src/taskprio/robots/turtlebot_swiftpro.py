@@ -1,7 +1,7 @@
 """The whole mobile manipulator: Kobuki base + uArm Swift Pro, world frame NED.
 
 Configuration ``q = [x, y, theta, q1, q2, q3, q4]``, quasi-velocities
-``zeta = [v, w, dq1, dq2, dq3, dq4]`` (``shared/REFERENCE.md``).
+``zeta = [v, w, dq1, dq2, dq3, dq4]`` (``docs/reference.md``).
 
 The base is modelled, as in the report's Table 2, by a DH chain of one revolute joint (the
 yaw ``theta`` about the world z axis through the base centre, height offset

@@ -16,7 +16,7 @@ _ONE.flags.writeable = False
 class JointLimitTask(Task):
     """Keep arm joint ``joint`` inside ``[lower, upper]`` (rad).
 
-    Activation with hysteresis (``shared/REFERENCE.md``, correction 2)::
+    Activation with hysteresis (``docs/reference.md``, correction 2)::
 
         a = -1  when a == 0 and q >= upper - activation   (push down)
         a = +1  when a == 0 and q <= lower + activation   (push up)

@@ -21,7 +21,7 @@ class ObstacleTask(Task):
 
     Task variable: the distance ``d = |p - P|`` (for a cylinder, measured in the x-y plane).
     It switches on when ``d <= activation_radius`` and off when ``d >= release_radius``
-    (``release_radius > activation_radius``; correction 3 of ``shared/REFERENCE.md``). While
+    (``release_radius > activation_radius``; correction 3 of ``docs/reference.md``). While
     active the desired ``d_dot`` is ``gain`` (m/s): the point is pushed straight away from the
     obstacle along ``n = (p - P) / d``. The Jacobian is ``n^T J_p`` (1 x nv), the
     one-dimensional form of Cieslak et al. (2020), which leaves motion tangent to the obstacle
