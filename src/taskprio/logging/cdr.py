@@ -109,16 +109,28 @@ def encode_string(text: str) -> bytes:
     return bytes(buf)
 
 
+_FMA: dict[tuple[str, int], tuple[bytes, struct.Struct]] = {}
+
+
 def encode_float64_multi_array(label: str, data: Sequence[float]) -> bytes:
     """std_msgs/Float64MultiArray with one layout dimension (size = stride = len(data))."""
-    buf = bytearray(_HEADER)
-    buf += _U32.pack(1)  # one dim
-    _string(buf, label)
-    _align(buf, 4)
-    buf += struct.pack("<II", len(data), len(data))
-    buf += _U32.pack(0)  # data_offset
-    _double_seq(buf, data)
-    return bytes(buf)
+    n = len(data)
+    cached = _FMA.get((label, n))
+    if cached is None:
+        buf = bytearray(_HEADER)
+        buf += _U32.pack(1)  # one dim
+        _string(buf, label)
+        _align(buf, 4)
+        buf += struct.pack("<II", n, n)
+        buf += _U32.pack(0)  # data_offset
+        buf += _U32.pack(n)
+        if n:
+            _align(buf, 8)
+        cached = (bytes(buf), struct.Struct(f"<{n}d"))
+        if len(_FMA) < 1024:
+            _FMA[(label, n)] = cached
+    prefix, doubles = cached
+    return prefix + doubles.pack(*data)
 
 
 def encode_pose_stamped(sec: int, nanosec: int, frame_id: str,
@@ -144,20 +156,46 @@ def encode_odometry(sec: int, nanosec: int, frame_id: str, child_frame_id: str,
     return bytes(buf)
 
 
+_JS: dict[tuple, tuple[bytes, struct.Struct]] = {}
+
+
 def encode_joint_state(sec: int, nanosec: int, frame_id: str, names: Sequence[str],
                        position: Sequence[float], velocity: Sequence[float] = (),
                        effort: Sequence[float] = ()) -> bytes:
     """sensor_msgs/JointState."""
+    key = (frame_id, tuple(names), len(position), len(velocity), len(effort))
+    cached = _JS.get(key)
+    if cached is None:
+        # Everything after the stamp is fixed by the key: one struct format packs it all.
+        block = _names_block(frame_id, names)
+        fmt = f"<iI{len(block)}s"
+        offset = 8 + len(block)  # from the end of the encapsulation header
+        for seq in (position, velocity, effort):
+            pad = -offset % 4
+            fmt += "x" * pad + "I"
+            offset += pad + 4
+            if len(seq):
+                pad = -offset % 8
+                fmt += "x" * pad + f"{len(seq)}d"
+                offset += pad + 8 * len(seq)
+        cached = (block, struct.Struct(fmt))
+        if len(_JS) < 256:
+            _JS[key] = cached
+    block, packer = cached
+    return _HEADER + packer.pack(sec, nanosec, block, len(position), *position, len(velocity),
+                                 *velocity, len(effort), *effort)
+
+
+def _names_block(frame_id: str, names: Sequence[str]) -> bytes:
+    """The bytes of a JointState between its stamp and its position count."""
     buf = bytearray(_HEADER)
-    _header(buf, sec, nanosec, frame_id)
+    buf += bytes(8)
+    _string(buf, frame_id)
     _align(buf, 4)
     buf += _U32.pack(len(names))
     for name in names:
         _string(buf, name)
-    _double_seq(buf, position)
-    _double_seq(buf, velocity)
-    _double_seq(buf, effort)
-    return bytes(buf)
+    return bytes(buf[12:])
 
 
 def encode_tf_message(

@@ -234,10 +234,10 @@ class RunLogger:
             if self._closed:
                 raise RuntimeError(f"RunLogger for {self.path} is closed")
             entry = self._channels.get(topic)
-            cid = entry[0] if entry is not None and entry[1] == msg_type else self._channel(
-                topic, msg_type)
+            if entry is None or entry[1] != msg_type:
+                entry = (self._channel(topic, msg_type), msg_type)
             writer = self._writer
-            writer.add_message(cid, ns, ns, data)
+            writer.add_message(entry[0], ns, ns, data)
             if (writer.chunk_bytes >= self._chunk_size
                     or time.monotonic() - self._last_flush >= self._flush_interval):
                 self.flush()

@@ -47,6 +47,7 @@ MAGIC = b"\x89MCAP0\r\n"
 _MESSAGE = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
 _MESSAGE_FIXED = 2 + 4 + 8 + 8
 _OP_MESSAGE = int(Opcode.MESSAGE)
+_NO_TIME = 2**64 - 1  # chunk start before its first message
 
 
 def _record(record: object) -> bytes:
@@ -74,7 +75,7 @@ class McapFileWriter:
         self._zstd = zstandard.ZstdCompressor(level=3) if compression == "zstd" else None
         self._chunk = bytearray()
         self._chunk_messages = 0
-        self._chunk_start = self._chunk_end = 0
+        self._chunk_start, self._chunk_end = _NO_TIME, 0
         self._index: dict[int, list[tuple[int, int]]] = {}
         self._schemas: list[bytes] = []
         self._channels: list[bytes] = []
@@ -117,22 +118,20 @@ class McapFileWriter:
         """Append one message to the chunk in progress (times in ns); its sequence number
         counts the channel's messages from 0."""
         chunk = self._chunk
-        count = self._channel_counts.get(channel_id, 0)
-        self._channel_counts[channel_id] = count + 1
+        counts = self._channel_counts
+        count = counts.get(channel_id, 0)
+        counts[channel_id] = count + 1
         index = self._index.get(channel_id)
         if index is None:
             index = self._index[channel_id] = []
         index.append((log_time, len(chunk)))
-        chunk += _MESSAGE.pack(_OP_MESSAGE, _MESSAGE_FIXED + len(data), channel_id,
-                               count, log_time, publish_time)
+        chunk += _MESSAGE.pack(_OP_MESSAGE, _MESSAGE_FIXED + len(data), channel_id, count,
+                               log_time, publish_time)
         chunk += data
-        if self._chunk_messages:
-            if log_time < self._chunk_start:
-                self._chunk_start = log_time
-            if log_time > self._chunk_end:
-                self._chunk_end = log_time
-        else:
-            self._chunk_start = self._chunk_end = log_time
+        if log_time > self._chunk_end:
+            self._chunk_end = log_time
+        if log_time < self._chunk_start:
+            self._chunk_start = log_time
         self._chunk_messages += 1
         self.message_count += 1
 
@@ -209,6 +208,7 @@ class McapFileWriter:
         self._chunk = bytearray()
         self._chunk_messages = 0
         self._index = {}
+        self._chunk_start, self._chunk_end = _NO_TIME, 0
         self._chunk_count += 1
 
     def _tail(self, data_end: int) -> bytes:

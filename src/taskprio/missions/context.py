@@ -26,6 +26,7 @@ from taskprio.tasks import (
     PositionTask,
     Task,
 )
+from taskprio.validation import short_repr
 
 from .scenario import ControllerSettings, Scenario
 
@@ -53,12 +54,14 @@ class Goal:
     def __post_init__(self) -> None:
         pos = tuple(float(v) for v in self.position)
         if len(pos) != 3 or not all(math.isfinite(v) for v in pos):
-            raise ValueError(f"goal position must be 3 finite numbers, got {self.position!r}")
+            raise ValueError("goal position must be 3 finite numbers, got "
+                             f"{short_repr(self.position)}")
         object.__setattr__(self, "position", pos)
         if self.yaw is not None and not math.isfinite(self.yaw):
-            raise ValueError(f"goal yaw must be finite, got {self.yaw!r}")
+            raise ValueError(f"goal yaw must be finite, got {short_repr(self.yaw)}")
         if self.controller not in ("whole", "arm"):
-            raise ValueError(f"goal controller must be 'whole' or 'arm', got {self.controller!r}")
+            raise ValueError("goal controller must be 'whole' or 'arm', got "
+                             f"{short_repr(self.controller)}")
 
 
 @dataclass

@@ -135,7 +135,8 @@ class Scenario:
 def default_scenario_path(mission: str) -> Path:
     """Path of the shipped scenario file of ``mission``."""
     if mission not in MISSIONS:
-        raise ScenarioError(f"unknown mission {mission!r}; missions: {', '.join(MISSIONS)}")
+        raise ScenarioError(f"unknown mission {short_repr(mission)}; missions: "
+                            f"{', '.join(MISSIONS)}")
     return Path(str(resources.files("taskprio.missions") / "scenarios" / MISSIONS[mission]))
 
 
@@ -195,6 +196,8 @@ class _Parser:
         self.path = path
 
     def fail(self, key: str, value: object, problem: str) -> ScenarioError:
+        if len(key) > 80:  # a key is quoted too, and may be as long as a value
+            key = key[:77] + "..."
         return ScenarioError(f"{self.path}: {key} = {short_repr(value)}: {problem}")
 
     # ------------------------------------------------------------- typed getters

@@ -19,6 +19,7 @@ import numpy as np
 
 from taskprio.robots.params import TURTLEBOT
 from taskprio.sim.world import Box, CylinderObstacle, Wall
+from taskprio.validation import short_repr
 
 __all__ = [
     "CONTROL_RATE_RANGE_HZ",
@@ -174,42 +175,44 @@ def check_scenario(scenario: object, fail: Fail) -> None:
     for i, box in enumerate(world.boxes):
         key = f"boxes[{i}].position"
         value = _xy(box.position)
-        near(key, value, box.position[:2], f"box {box.name!r}")
+        label = short_repr(box.name)
+        near(key, value, box.position[:2], f"box {label}")
         bottom = -(box.position[2] + box.size[2] / 2)  # height above the floor
         top = bottom + box.size[2]
         if bottom < -TOUCH_TOLERANCE:
             raise fail(key, value,
-                       f"box {box.name!r} reaches {-bottom:.3g} m below the floor (NED: the "
+                       f"box {label} reaches {-bottom:.3g} m below the floor (NED: the "
                        f"floor is z = 0 and z points down; a box on the floor has centre "
                        f"z = -size_z / 2 = {-box.size[2] / 2:g})")
         if bottom > high:
             raise fail(key, value,
-                       f"box {box.name!r} floats {bottom:.3g} m above the floor, above the "
+                       f"box {label} floats {bottom:.3g} m above the floor, above the "
                        f"highest point the cup reaches ({high:.3f} m)")
         rect = _box_rect(box)
         if _rect_circle_overlap(rect, footprint):
-            raise fail(key, value, f"box {box.name!r} overlaps {robot_words}")
+            raise fail(key, value, f"box {label} overlaps {robot_words}")
         for wall_key, wall, wall_rect in walls:
             if bottom < wall.height and _rect_rect_overlap(rect, wall_rect):
-                raise fail(key, value, f"box {box.name!r} overlaps {wall_key}")
+                raise fail(key, value, f"box {label} overlaps {wall_key}")
         for post_key, post, circle in posts:
             if bottom < post.height and _rect_circle_overlap(rect, circle):
-                raise fail(key, value, f"box {box.name!r} overlaps {post_key}")
+                raise fail(key, value, f"box {label} overlaps {post_key}")
         for j, other in enumerate(world.boxes[:i]):
             other_bottom = -(other.position[2] + other.size[2] / 2)
             if (bottom < other_bottom + other.size[2] - TOUCH_TOLERANCE
                     and other_bottom < top - TOUCH_TOLERANCE
                     and _rect_rect_overlap(rect, _box_rect(other))):
-                raise fail(key, value, f"box {box.name!r} overlaps boxes[{j}] "
-                                       f"({other.name!r})")
+                raise fail(key, value, f"box {label} overlaps boxes[{j}] "
+                                       f"({short_repr(other.name)})")
 
     name = targets.get("object")
+    label = short_repr(name)
     if name is not None:
         box = world.box(name)
         top = -(box.position[2] - box.size[2] / 2)
         if top > high + TOUCH_TOLERANCE or top < low - 0.005:
             raise fail("targets.object", name,
-                       f"the top of box {name!r} is {top:.3f} m above the floor, outside the "
+                       f"the top of box {label} is {top:.3f} m above the floor, outside the "
                        f"heights the cup reaches ({low:.3f} to {high:.3f} m)")
     for key in ("place", "known_object_position"):
         if key in targets:
@@ -223,13 +226,13 @@ def check_scenario(scenario: object, fail: Fail) -> None:
         for wall_key, _wall, wall_rect in walls:
             if _rect_rect_overlap(rect, wall_rect):
                 raise fail("targets.place", value,
-                           f"box {name!r} placed there would be inside {wall_key}")
+                           f"box {label} placed there would be inside {wall_key}")
         for post_key, _post, circle in posts:
             if _rect_circle_overlap(rect, circle):
                 raise fail("targets.place", value,
-                           f"box {name!r} placed there would be inside {post_key}")
+                           f"box {label} placed there would be inside {post_key}")
         for j, other in enumerate(world.boxes):
             if other.name != name and _rect_rect_overlap(rect, _box_rect(other)):
                 raise fail("targets.place", value,
-                           f"box {name!r} placed there would overlap boxes[{j}] "
-                           f"({other.name!r})")
+                           f"box {label} placed there would overlap boxes[{j}] "
+                           f"({short_repr(other.name)})")
