@@ -121,3 +121,30 @@ def test_task_h_without_a_camera_fails_with_the_reason(tmp_path):
     s = run("H", tmp_path).summary
     assert not s["success"]
     assert "no camera" in s["failure_reason"]
+
+
+def test_an_error_mid_run_still_leaves_a_complete_log_and_summary(tmp_path, monkeypatch):
+    real_make_sim = runner_module.make_sim
+
+    def make_failing_sim(kind, world):
+        sim = real_make_sim(kind, world)
+        advance = sim.advance
+
+        def advance_then_fail(dt):
+            advance(dt)
+            if sim.time > 2.0:
+                raise RuntimeError("wheel driver lost")
+
+        sim.advance = advance_then_fail
+        return sim
+
+    monkeypatch.setattr(runner_module, "make_sim", make_failing_sim)
+    with pytest.raises(RuntimeError, match="wheel driver lost"):
+        run("G", tmp_path)
+    run_dir = tmp_path / "G"
+    log = read_log(run_dir / "run.mcap")
+    assert log.complete and len(log.messages) > 100
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert not summary["success"]
+    assert summary["failure_reason"] == ("the run stopped on an error: RuntimeError: "
+                                         "wheel driver lost")

@@ -98,6 +98,7 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
     stream = None if quiet else (out or sys.stdout)
     robot = ctx = logger = root = recorder = None
     interrupted: Interrupted | None = None
+    crashed: Exception | None = None
     final_status = Status.INVALID
     try:
         guard.check()
@@ -139,6 +140,8 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
         interrupted = exc
     except KeyboardInterrupt:  # raised by code of the user's, or with no guard installed
         interrupted = Interrupted(signal.SIGINT)
+    except Exception as exc:  # a bug or a simulator error: still finish the log and summary
+        crashed = exc
     finally:
         guard.finishing = True  # from here on, further signals are ignored
         if robot is not None:
@@ -151,6 +154,9 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
         if ctx is not None and interrupted is not None:
             ctx.failure_reason = ""  # the interruption is the reason
             ctx.fail(interrupted.reason)
+        if ctx is not None and crashed is not None:
+            ctx.failure_reason = ""
+            ctx.fail(_crash_reason(crashed))
         if recorder is not None:
             with contextlib.suppress(Exception):
                 _log_sim_warnings(ctx, logger)
@@ -161,13 +167,13 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
             logger.close()
     wall = time.monotonic() - wall0
     if ctx is None or recorder is None:  # stopped during start-up
-        assert interrupted is not None
-        summary = _startup_summary(scenario, sim, interrupted, wall)
+        summary = _startup_summary(scenario, sim, interrupted, crashed, wall)
     else:
-        summary = _summary(ctx, scenario, sim, final_status, recorder, wall, interrupted)
+        summary = _summary(ctx, scenario, sim, final_status, recorder, wall, interrupted,
+                           crashed)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     # The log and summary are complete; what follows only adds to the folder.
-    if ctx is not None and recorder is not None:
+    if ctx is not None and recorder is not None and crashed is None:
         if make_plots:
             from taskprio.plots import plot_run
 
@@ -180,6 +186,8 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
     if robot is not None:
         with contextlib.suppress(Exception):
             robot.close()
+    if crashed is not None:
+        raise crashed
     if interrupted is not None:
         if stream is not None:
             print(f"mission {scenario.name}: stopped ({summary['failure_reason']}); the log "
@@ -193,14 +201,26 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
     return MissionResult(summary, run_dir)
 
 
-def _startup_summary(scenario: Scenario, sim: str, interrupted: Interrupted,
-                     wall: float) -> dict[str, Any]:
+def _crash_reason(exc: Exception) -> str:
+    text = str(exc)
+    if len(text) > 300:
+        text = text[:297] + "..."
+    return f"the run stopped on an error: {type(exc).__name__}: {text}"
+
+
+def _startup_summary(scenario: Scenario, sim: str, interrupted: Interrupted | None,
+                     crashed: Exception | None, wall: float) -> dict[str, Any]:
     """The summary of a run stopped before its first tick."""
+    if interrupted is not None:
+        reason, signal_name = f"{interrupted.reason} during start-up", interrupted.signal_name
+    else:
+        reason = _crash_reason(crashed) if crashed is not None else "start-up failed"
+        signal_name = None
     return {
         "mission": scenario.name,
         "success": False,
-        "failure_reason": f"{interrupted.reason} during start-up",
-        "interrupted_by": interrupted.signal_name,
+        "failure_reason": reason,
+        "interrupted_by": signal_name,
         "simulator": sim,
         "seed": scenario.world.seed,
         "scenario": str(scenario.source or ""),
@@ -343,9 +363,9 @@ class _Recorder:
 
 
 def _summary(ctx: MissionContext, scenario: Scenario, sim: str, final_status: Status,
-             recorder: _Recorder, wall: float,
-             interrupted: Interrupted | None) -> dict[str, Any]:
-    success = (final_status == Status.SUCCESS and interrupted is None
+             recorder: _Recorder, wall: float, interrupted: Interrupted | None,
+             crashed: Exception | None = None) -> dict[str, Any]:
+    success = (final_status == Status.SUCCESS and interrupted is None and crashed is None
                and not ctx.failure_reason)
     errors = [r.final_error for r in ctx.subtasks if r.final_error is not None]
     summary: dict[str, Any] = {
