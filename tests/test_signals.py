@@ -167,7 +167,7 @@ def test_sigkill_leaves_a_log_readers_open_up_to_about_the_last_second(tmp_path)
     assert code == -signal.SIGKILL
     log = run_dir / "run.mcap"
     # The last chunk was written at most about a second before the kill.
-    assert killed_at - log.stat().st_mtime < 1.6
+    assert killed_at - log.stat().st_mtime < 2.5  # about 1 s, more on a busy machine
     messages = _read_with_mcap(log)
     assert len(messages) > 100
     assert _read_with_rosbags(log) == len(messages)

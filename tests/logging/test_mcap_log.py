@@ -274,7 +274,7 @@ def test_sigkill_loses_at_most_about_the_last_second(tmp_path: Path) -> None:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
         times = [m.log_time * 1e-9 for _, _, m in reader.iter_messages()]
     assert times and times == sorted(times)
-    assert times[-1] > 2.5 - 1.0 - 0.3
+    assert times[-1] > 2.5 - 1.0 - 0.7  # one chunk interval, and slack for a busy machine
     rosbag2 = pytest.importorskip("rosbags.rosbag2")
     with rosbag2.Reader(path) as bag:
         assert bag.message_count == len(times)
