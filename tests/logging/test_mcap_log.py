@@ -378,3 +378,15 @@ def test_sanitize_name(name: str, token: str) -> None:
     assert topics.sanitize_name(name) == token
     assert topics.task_error_topic(name) == f"/taskprio/tasks/{token}/error"
     assert topics.task_activation_topic(name) == f"/taskprio/tasks/{token}/activation"
+
+
+@pytest.mark.parametrize("records", [[], [(5, 10)], [(1, 0), (2**60, 3), (7, 99)]])
+def test_message_index_records_match_mcaps_own(records: list[tuple[int, int]]) -> None:
+    from mcap.data_stream import RecordBuilder
+    from mcap.records import MessageIndex
+
+    from taskprio.logging.mcap_writer import _message_index
+
+    builder = RecordBuilder()
+    MessageIndex(channel_id=7, records=records).write(builder)
+    assert _message_index(7, records) == builder.end()

@@ -113,7 +113,9 @@ def quaternion_from_matrix(R: np.ndarray) -> dict[str, float]:
 
 def _floats(values: Iterable[float] | np.ndarray) -> list[float]:
     if type(values) is np.ndarray:
-        return values.astype(float, copy=False).ravel().tolist()
+        if values.dtype.kind == "f":
+            return values.ravel().tolist()
+        return values.astype(float).ravel().tolist()
     if type(values) in (list, tuple):
         return [float(v) for v in values]  # type: ignore[union-attr]
     return np.asarray(values, dtype=float).ravel().tolist()
@@ -231,10 +233,10 @@ class RunLogger:
 
     def _write(self, ns: int, topic: str, msg_type: str, data: bytes) -> None:
         with self._lock:
-            if self._closed:
-                raise RuntimeError(f"RunLogger for {self.path} is closed")
             entry = self._channels.get(topic)
-            if entry is None or entry[1] != msg_type:
+            if entry is None or entry[1] != msg_type or self._closed:
+                if self._closed:
+                    raise RuntimeError(f"RunLogger for {self.path} is closed")
                 entry = (self._channel(topic, msg_type), msg_type)
             writer = self._writer
             writer.add_message(entry[0], ns, ns, data)

@@ -33,7 +33,6 @@ from mcap.records import (
     DataEnd,
     Footer,
     Header,
-    MessageIndex,
     Metadata,
     MetadataIndex,
     Schema,
@@ -48,6 +47,15 @@ _MESSAGE = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence,
 _MESSAGE_FIXED = 2 + 4 + 8 + 8
 _OP_MESSAGE = int(Opcode.MESSAGE)
 _NO_TIME = 2**64 - 1  # chunk start before its first message
+
+
+def _message_index(channel_id: int, records: list[tuple[int, int]]) -> bytes:
+    """A MessageIndex record (opcode, length, channel, byte length of the (log time, offset)
+    pairs, the pairs): what ``mcap.records.MessageIndex`` writes, in one struct call."""
+    n = len(records)
+    flat = [v for pair in records for v in pair]
+    return struct.pack(f"<BQHI{2 * n}Q", Opcode.MESSAGE_INDEX, 2 + 4 + 16 * n, channel_id,
+                       16 * n, *flat)
 
 
 def _record(record: object) -> bytes:
@@ -193,7 +201,7 @@ class McapFileWriter:
         offsets: dict[int, int] = {}
         for channel_id, records in self._index.items():
             offsets[channel_id] = index_start + len(indexes)
-            indexes += _record(MessageIndex(channel_id=channel_id, records=records))
+            indexes += _message_index(channel_id, records)
         if self._start_time is None or self._chunk_start < self._start_time:
             self._start_time = self._chunk_start
         self._end_time = max(self._end_time, self._chunk_end)
