@@ -184,3 +184,38 @@ def test_a_huge_value_is_quoted_in_one_short_line(tmp_path):
     big.write_text(f'[mission]\nname = "D*"\n[targets]\nlocations = [[{numbers * 10}]]\n')
     with pytest.raises(ScenarioError, match="too large for a scenario file"):
         load_scenario(big)
+
+
+@pytest.mark.parametrize(
+    ("position", "fragment"),
+    [([0.9, 0.0], "the cup gets no closer than"),         # too far for the arm alone
+     ([0.2, 0.35], "behind the arm's sweep")],             # to the right: q1 would be > pi/2
+)
+def test_arm_only_missions_reject_objects_out_of_the_arms_reach(tmp_path, position, fragment):
+    for mission in ("E", "F"):
+        text = E_BOX.replace('name = "E"', f'name = "{mission}"').replace(
+            "[0.3, 0]", str(position))
+        with pytest.raises(ScenarioError) as info:
+            load_scenario(write(tmp_path, text))
+        message = str(info.value)
+        assert "targets.object = 'b'" in message and "out of the arm's reach" in message
+        assert fragment in message, message
+    # The whole robot drives there in G: the same object is fine.
+    text = G_HEAD.replace("[1.5, 0.4]", str(position)) + (
+        '[targets]\nobject = "b"\nplace = [0.8, -0.9]\n')
+    assert load_scenario(write(tmp_path, text)).name == "G"
+
+
+def test_arm_reach_agrees_with_the_kinematics():
+    from taskprio.missions.scenario_checks import arm_reach_problem
+    from taskprio.robots import turtlebot_swiftpro
+
+    robot = turtlebot_swiftpro()
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        q = np.array([*rng.uniform(-3, 3, 3), rng.uniform(-1.57, 1.57),
+                      *rng.uniform(-1.57, 0.05, 2), 0.0])
+        assert arm_reach_problem(q[:3], robot.ee_position(q)) is None
+        # 0.6 m higher: above anything the cup reaches.
+        p = robot.ee_position(q) - [0.0, 0.0, 0.6]
+        assert arm_reach_problem(q[:3], p) is not None

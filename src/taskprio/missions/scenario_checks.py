@@ -24,7 +24,9 @@ from taskprio.validation import short_repr
 __all__ = [
     "CONTROL_RATE_RANGE_HZ",
     "MAX_SCENE_RADIUS_M",
+    "REACH_TOLERANCE",
     "TOUCH_TOLERANCE",
+    "arm_reach_problem",
     "check_scenario",
     "cup_height_range",
 ]
@@ -58,6 +60,47 @@ def cup_height_range() -> tuple[float, float]:
             q = np.array([0.0, 0.0, 0.0, 0.0, q2, q3, 0.0])
             heights.append(-float(robot.ee_position(q)[2]))
     return min(heights), max(heights)
+
+
+#: How close (m) the cup must get to a point for it to count as reachable (the sub-task
+#: tolerance is 0.01 m).
+REACH_TOLERANCE = 0.015
+
+
+@functools.lru_cache(maxsize=1)
+def _arm_reach_grid() -> tuple[np.ndarray, np.ndarray]:
+    """Horizontal distance from the arm's axis and height above the floor of the cup tip
+    over a 161 x 161 grid of (q2, q3) inside their limits (eq. 10-12), m."""
+    arm, base = TURTLEBOT.arm, TURTLEBOT
+    q2 = np.linspace(arm.lower_limits[1], arm.upper_limits[1], 161)[:, None]
+    q3 = np.linspace(arm.lower_limits[2], arm.upper_limits[2], 161)[None, :]
+    reach = (arm.upper_arm * np.cos(q3) - arm.lower_arm * np.sin(q2) + arm.wrist_offset
+             + arm.shoulder_offset)
+    height = (base.arm_mount_height - arm.cup_drop + arm.base_height
+              + arm.lower_arm * np.cos(q2) + arm.upper_arm * np.sin(q3))
+    return reach.ravel(), height.ravel()
+
+
+def arm_reach_problem(start_pose: Sequence[float], point: Sequence[float]) -> str | None:
+    """Why the arm alone (the base still at ``start_pose``) cannot bring the cup tip to
+    ``point`` (world NED, m), or ``None`` if it can."""
+    x, y, theta = (float(v) for v in start_pose)
+    mx = TURTLEBOT.arm_mount_x
+    ax, ay = x + mx * math.cos(theta), y + mx * math.sin(theta)  # the arm's vertical axis
+    dx, dy = point[0] - ax, point[1] - ay
+    distance, height = math.hypot(dx, dy), -float(point[2])
+    lo, hi = TURTLEBOT.arm.lower_limits[0], TURTLEBOT.arm.upper_limits[0]
+    q1 = math.remainder(math.atan2(dy, dx) - theta - TURTLEBOT.arm_mount_yaw, math.tau)
+    slack = REACH_TOLERANCE / max(distance, 1e-6)
+    if not lo - slack <= q1 <= hi + slack:
+        return (f"it is behind the arm's sweep (the arm turns q1 in [{lo:.3f}, {hi:.3f}] rad; "
+                f"this point needs q1 = {q1:.3f})")
+    reach, heights = _arm_reach_grid()
+    gap = float(np.min(np.hypot(reach - distance, heights - height)))
+    if gap > REACH_TOLERANCE:
+        return (f"the cup gets no closer than {gap:.3f} m to it ({distance:.3f} m from the "
+                f"arm's axis, {height:.3f} m above the floor)")
+    return None
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -214,6 +257,17 @@ def check_scenario(scenario: object, fail: Fail) -> None:
             raise fail("targets.object", name,
                        f"the top of box {label} is {top:.3f} m above the floor, outside the "
                        f"heights the cup reaches ({low:.3f} to {high:.3f} m)")
+    if name is not None and scenario.name in ("E", "F"):  # type: ignore[attr-defined]
+        box = world.box(name)
+        top = box.top_centre
+        above = top - np.array([0.0, 0.0, targets["clearance"]])
+        for what, point in (("the top of", top), ("the approach point above", above)):
+            problem = arm_reach_problem(world.start_pose, point)
+            if problem:
+                raise fail("targets.object", name,
+                           f"{what} box {label} at {_xy(point)} is out of the arm's reach "
+                           f"from robot.start_pose (mission {scenario.name} moves the arm "
+                           f"only): {problem}")  # type: ignore[attr-defined]
     for key in ("place", "known_object_position"):
         if key in targets:
             near(f"targets.{key}", list(targets[key]), targets[key], f"targets.{key}")
