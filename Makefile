@@ -52,6 +52,7 @@ test-quick: lint
 bench: setup
 	$(PY) benchmarks/controller_step.py --json runs/bench_controller.json
 	$(PY) benchmarks/sim_speed.py --json runs/bench_sim.json
+	$(PY) benchmarks/log_step.py --json runs/bench_log.json
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .ruff_cache
