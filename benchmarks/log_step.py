@@ -80,6 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  share of mission wall : {100 * r['log_share']:8.1f} %")
     print(f"  mission real-time factor: {r['mission_rtf']:6.1f} x")
     if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(r, indent=2) + "\n")
         print(f"wrote {args.json}")
     return 0
