@@ -78,6 +78,7 @@ test-quick: lint
 bench: setup
 	$(PY) benchmarks/controller_step.py --json runs/bench_controller.json
 	$(PY) benchmarks/sim_speed.py --json runs/bench_sim.json
+	$(PY) benchmarks/log_step.py --json runs/bench_log.json
 	@if $(PY) -c 'import rospy' 2>/dev/null && command -v roscore >/dev/null; then \
 		$(PY) benchmarks/ros_loop.py --json runs/bench_ros.json; \
 	else echo "ROS 1 not installed: benchmarks/ros_loop.py skipped"; fi

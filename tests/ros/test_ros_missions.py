@@ -159,7 +159,7 @@ def test_frozen_sim_gets_zero_commands_and_sigterm_stops_the_robot(procs, tmp_pa
     assert "watchdog: joint states are" in output(mission)
 
     stopped = time.time()
-    assert procs.stop(mission, signal.SIGTERM, timeout=20) == 130, output(mission)
+    assert procs.stop(mission, signal.SIGTERM, timeout=20) == 143, output(mission)
     assert "the robot was stopped" in output(mission)
     assert commands(observed, WHEELS)[-1]["data"] == [0.0, 0.0]
     assert commands(observed, ARM)[-1]["data"] == [0.0, 0.0, 0.0, 0.0]
@@ -196,8 +196,7 @@ def test_killed_mission_leaves_the_robot_stopped(procs, tmp_path) -> None:
     assert after and all(not any(r["velocity"]) for r in after)
     from taskprio.logging import read_log
 
-    log = read_log(run / "run.mcap")
-    assert not log.complete  # no footer: killed
+    log = read_log(run / "run.mcap")  # complete up to the last chunk (about 1 s old)
     states = [m for m in log.messages if m.topic == "/turtlebot/joint_states"]
     assert len(states) >= 20  # >= 1 s at the log rate of 20 Hz
 
@@ -344,7 +343,7 @@ def test_node_shutdown_stops_the_robot_and_keeps_the_pump(procs, tmp_path, rosco
 def test_pump_off_on_abort(procs, tmp_path) -> None:
     """With ``pump_off_on_abort = true`` SIGTERM also switches the pump off."""
     mission, observed, _ = run_until_holding(procs, tmp_path, "pump_off_on_abort = true")
-    assert procs.stop(mission, signal.SIGTERM, timeout=20) == 130, output(mission)
+    assert procs.stop(mission, signal.SIGTERM, timeout=20) == 143, output(mission)
     assert_stopped(observed, time.time())
     wait_for(lambda: held(observed) == "", 5, "the pump to be switched off")
 

@@ -1,6 +1,6 @@
 """Topic names, frame ids and joint names of every log record, in one place.
 
-Names follow the University of Girona course stack (``shared/REFERENCE.md``) where the
+Names follow the University of Girona course stack (``docs/reference.md``) where the
 course stack has the signal; the controller's own signals live under ``/taskprio``.
 All frames are NED (x north/forward, y east/right, z down).
 """
@@ -32,6 +32,7 @@ __all__ = [
     "ODOM",
     "ODOM_GROUND_TRUTH",
     "PUMP_STATE",
+    "SIM_WARNINGS",
     "TASKS_PREFIX",
     "TF",
     "TF_STATIC",
@@ -84,6 +85,8 @@ ARUCO_POSE = "/taskprio/aruco/marker_pose"
 ARUCO_DETECTIONS = "/taskprio/aruco/detections"
 #: std_msgs/String: mission events (sub-task starts and ends, detections, failure reasons).
 MISSION_EVENTS = "/taskprio/mission/events"
+#: Warnings of the simulator (MuJoCo's instability warnings, ...), std_msgs/String.
+SIM_WARNINGS = "/taskprio/sim/warnings"
 #: Prefix of the per-task topics ``<prefix>/<name>/error`` and ``<prefix>/<name>/activation``.
 TASKS_PREFIX = "/taskprio/tasks"
 

@@ -7,7 +7,8 @@
 
 ``SCENARIO`` is a mission name (its shipped scenario) or a scenario file; its ``[ros]``
 section names the topics. Exit status: 0 success, 1 mission failed, 2 bad input, 3 the
-robot (a topic, a service, the ROS master) is not there, 130 interrupted (Ctrl-C, SIGTERM).
+robot (a topic, a service, the ROS master) is not there, 130 after Ctrl-C (or a ROS node
+shutdown) and 143 after SIGTERM (the robot was stopped, the log and summary are complete).
 """
 
 from __future__ import annotations
@@ -125,27 +126,31 @@ def _sim(args: argparse.Namespace) -> int:
 
 def _mission(args: argparse.Namespace) -> int:
     from taskprio.missions import ScenarioError, load_scenario
+    from taskprio.missions.interrupts import interrupt_guard
 
     from .mission import run_ros_mission
     from .robot import RosTopicError
     from .settings import RosSettingsError, load_ros_settings
 
-    try:
-        scenario = load_scenario(args.scenario, mission=args.name)
-        settings = load_ros_settings(scenario.source)
-    except (ScenarioError, RosSettingsError) as exc:
-        return _error(str(exc), EXIT_BAD_INPUT)
-    try:
-        result = run_ros_mission(scenario, settings, out_dir=args.out, quiet=args.quiet,
-                                 make_plots=not args.no_plots)
-    except RosTopicError as exc:
-        return _error(str(exc), EXIT_NO_ROBOT)
-    except (RuntimeError, OSError) as exc:  # a failed service call, a dead connection
-        return _error(f"mission aborted, the robot was stopped: {exc}", EXIT_FAILED)
-    except KeyboardInterrupt:
-        print("taskprio: interrupted; the robot was stopped, the log and summary of the run "
-              "are complete", file=sys.stderr)
-        return EXIT_INTERRUPTED
+    # As for `taskprio mission`: signals are recorded from here on and acted on at safe
+    # points (the robot is stopped at the next tick); late ones are ignored at exit.
+    with interrupt_guard(ignore_after=getattr(args, "exiting", False)):
+        try:
+            scenario = load_scenario(args.scenario, mission=args.name)
+            settings = load_ros_settings(scenario.source)
+        except (ScenarioError, RosSettingsError) as exc:
+            return _error(str(exc), EXIT_BAD_INPUT)
+        try:
+            result = run_ros_mission(scenario, settings, out_dir=args.out, quiet=args.quiet,
+                                     make_plots=not args.no_plots)
+        except RosTopicError as exc:
+            return _error(str(exc), EXIT_NO_ROBOT)
+        except (RuntimeError, OSError) as exc:  # a failed service call, a dead connection
+            return _error(f"mission aborted, the robot was stopped: {exc}", EXIT_FAILED)
+        except KeyboardInterrupt as exc:  # Interrupted (a signal) or a ROS node shutdown
+            print(f"taskprio: {getattr(exc, 'reason', 'interrupted')}; the robot was "
+                  "stopped, the log and summary of the run are complete", file=sys.stderr)
+            return getattr(exc, "exit_status", EXIT_INTERRUPTED)
     s = result.summary
     timing = s.get("ros", {}).get("timing", {})
     print(f"{'SUCCESS' if s['success'] else 'FAILURE'}: mission {s['mission']} over ROS in "

@@ -29,6 +29,7 @@ from std_msgs.msg import Float64, String
 
 from taskprio.logging import topics
 from taskprio.missions.context import MissionContext
+from taskprio.missions.interrupts import Interrupted, interrupt_guard
 from taskprio.missions.runner import MissionResult, default_run_dir, run_mission
 from taskprio.missions.scenario import Scenario
 
@@ -125,54 +126,48 @@ def run_ros_mission(
 ) -> MissionResult:
     """Connect a :class:`RosRobot` and run ``scenario`` on it.
 
-    Ctrl-C and SIGTERM stop the robot at once (:meth:`RosRobot.abort`, which also switches
-    the pump off with ``pump_off_on_abort``) and end the run with ``KeyboardInterrupt``
-    after the log and summary are completed. The summary gets a ``ros`` entry with the loop timing,
-    the latency and the watchdog's events.
+    Ctrl-C and SIGTERM stop the robot at the next tick (:meth:`RosRobot.abort`, which also
+    switches the pump off with ``pump_off_on_abort``) and end the run as in simulation
+    (:mod:`~taskprio.missions.interrupts`: ``Interrupted`` after the log and summary are
+    complete). The summary gets a ``ros`` entry with the loop timing, the latency, the
+    watchdog's events and how the run ended.
 
     Raises:
         RosTopicError: a required topic or service is missing (see :class:`RosRobot`).
     """
     out_dir = Path(out_dir) if out_dir is not None else default_run_dir(scenario.name)
-    received: list[str] = []
-    robot: RosRobot | None = None
-
-    def on_signal(signum: int, frame: object) -> None:
-        name = "Ctrl-C" if signum == signal.SIGINT else signal.Signals(signum).name
-        received.append(name)
-        signal.signal(signum, signal.SIG_IGN)  # one is enough; finish cleanly
-        if robot is not None:
-            robot.abort(name)  # stop now, not after the log is written
-        raise KeyboardInterrupt
-
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGTERM, signal.SIGINT)}
     publisher = StatePublisher(settings, scenario)
-    try:
+    with interrupt_guard() as guard:
         robot = RosRobot(settings, on_event=publisher.event)
-    except BaseException:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-        raise
-    try:
-        result = run_mission(scenario, sim="ros", out_dir=out_dir, quiet=quiet, out=out,
-                             make_plots=make_plots, robot=robot, on_tick=publisher.tick)
-    except BaseException as exc:
-        if received:
-            why = received[0]
-        elif robot.abort_reason is not None:  # the node's shutdown hook
-            why = robot.abort_reason
-        elif rospy.is_shutdown():
-            why = "ROS node shutdown"
-        else:
-            why = ("Ctrl-C" if isinstance(exc, KeyboardInterrupt)
-                   else f"{type(exc).__name__}: {exc}")
-        robot.abort(why)
-        robot.close()
-        _add_ros_summary(out_dir, robot, why)
-        raise
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+
+        def pending_signal() -> str | None:
+            """A signal the runner will act on at its next safe point: stop the robot now."""
+            return signal.Signals(guard.signum).name if guard.pending else None  # type: ignore[arg-type]
+
+        robot.stop_request = pending_signal
+
+        def tick(ctx: MissionContext) -> None:
+            reason = pending_signal()
+            if reason:
+                robot.abort(reason)
+            publisher.tick(ctx)
+
+        try:
+            result = run_mission(scenario, sim="ros", out_dir=out_dir, quiet=quiet, out=out,
+                                 make_plots=make_plots, robot=robot, on_tick=tick)
+        except BaseException as exc:
+            if robot.abort_reason is not None:
+                why = robot.abort_reason
+            elif isinstance(exc, Interrupted):
+                why = exc.signal_name
+            elif isinstance(exc, KeyboardInterrupt):
+                why = "Ctrl-C"
+            else:
+                why = f"{type(exc).__name__}: {exc}"
+            robot.abort(why)
+            robot.close()
+            _add_ros_summary(out_dir, robot, why)
+            raise
     robot.close()
     _add_ros_summary(result.run_dir, robot, None)
     result.summary["ros"] = _ros_summary(robot, None)

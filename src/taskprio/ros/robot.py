@@ -125,8 +125,12 @@ class RosRobot(RobotInterface):
         self._sent = {"wheel": np.zeros(2), "arm": np.zeros(4)}
         self._closed = False
         self._aborted = False  # after abort() nothing but zeros goes out
+        self._ros_down = False  # the node is shutting down: the run must end
         #: Why :meth:`abort` stopped the robot (``None``: it did not).
         self.abort_reason: str | None = None
+        #: Asked at the end of every :meth:`advance`: a reason to :meth:`abort` now, or
+        #: ``None`` (``taskprio ros mission`` asks for a pending Ctrl-C or SIGTERM).
+        self.stop_request: Callable[[], str | None] | None = None
         self._suction = False
         self._latest: dict[str, object] = {}
         self._events_cond = threading.Condition()
@@ -167,7 +171,7 @@ class RosRobot(RobotInterface):
             raise
         self._pump = rospy.ServiceProxy(s.pump_service, SetBool, persistent=True)
         self._t0 = rospy.get_time()
-        rospy.on_shutdown(lambda: self.abort("ROS node shutdown"))
+        rospy.on_shutdown(self._on_ros_shutdown)
         atexit.register(self._at_exit)
         self.watchdog.start()
 
@@ -273,10 +277,15 @@ class RosRobot(RobotInterface):
         """Wait until one control period ``dt`` (ROS time) after the previous one ended.
 
         A period that ended late by more than ``dt`` counts in :attr:`overruns` and the
-        schedule restarts from now. ``KeyboardInterrupt`` when ROS shuts down.
+        schedule restarts from now. ``KeyboardInterrupt`` when the ROS node shuts down;
+        after :meth:`abort` it returns at once (the caller is ending the run).
         """
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f"control period dt must be finite and > 0 s, got {dt!r}")
+        if self._ros_down or rospy.is_shutdown():
+            raise KeyboardInterrupt
+        if self._aborted:
+            return
         self.watchdog.set_period(dt)
         now = rospy.get_time()
         if self._deadline is None:
@@ -293,8 +302,11 @@ class RosRobot(RobotInterface):
             raise KeyboardInterrupt from None
         except rospy.ROSTimeMovedBackwardsException:
             raise RuntimeError("ROS time moved backwards (the simulator restarted?)") from None
-        if rospy.is_shutdown() or self._aborted:
+        if self._ros_down or rospy.is_shutdown():
             raise KeyboardInterrupt
+        reason = self.stop_request() if self.stop_request is not None else None
+        if reason:  # e.g. a signal the caller will act on right after: stop now
+            self.abort(reason)
         self._tick_wall.append(time.monotonic())
 
     # ------------------------------------------------------------------ joint states
@@ -528,6 +540,10 @@ class RosRobot(RobotInterface):
         with contextlib.suppress(Exception):
             self._pump.close()
         self._unregister()
+
+    def _on_ros_shutdown(self) -> None:
+        self._ros_down = True
+        self.abort("ROS node shutdown")
 
     def _at_exit(self) -> None:
         if not self._closed:
