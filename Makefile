@@ -63,9 +63,10 @@ demo: setup
 lint: setup
 	$(VENV)/bin/ruff check src tests benchmarks
 
-# Where make can install ROS (root with apt-get) the ROS tests must run: they fail instead of
-# skipping if rospy or roscore is missing there.
-ROS_REQUIRED := $(shell [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null && echo 1)
+# Where make can install ROS (root with apt-get, Debian's python) the ROS tests must run:
+# they fail instead of skipping if rospy or roscore is missing there.
+ROS_REQUIRED := $(shell [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null \
+	&& [ "$(PYTHON)" = /usr/bin/python3 ] && echo 1)
 
 # Every test, slow MuJoCo missions included.
 test: lint
