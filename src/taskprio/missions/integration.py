@@ -69,7 +69,8 @@ def parse_targets(parser: Any, t: dict, world: Any) -> dict[str, Any]:
     s = "targets"
     known = {"marker_ids", "places", "object_size", "marker_size", "clearance",
              "place_clearance", "vicinity_distance", "place_distance", "detection_range",
-             "map_size", "require_all", "detection_period"}
+             "map_size", "require_all", "detection_period", "wall_timeout_s",
+             "place_tolerance"}
     parser.unknown(t, s, known)
     ids = t.get("marker_ids")
     if (not isinstance(ids, list) or not ids or len(set(ids)) != len(ids)
@@ -95,6 +96,8 @@ def parse_targets(parser: Any, t: dict, world: Any) -> dict[str, Any]:
         "detection_range": parser.number(t, s, "detection_range", 2.5, positive=True),
         "detection_period": parser.number(t, s, "detection_period", 0.5, positive=True),
         "map_size": parser.number(t, s, "map_size", 16.0, positive=True),
+        "wall_timeout_s": parser.number(t, s, "wall_timeout_s", 900.0, positive=True),
+        "place_tolerance": parser.number(t, s, "place_tolerance", 0.03, positive=True),
     }
     require_all = t.get("require_all", True)
     if not isinstance(require_all, bool):
@@ -195,12 +198,21 @@ class Navigator:
             near = cm.nearest_traversable(goal, search_radius)
             if near is not None:
                 goal = near
-        plan = self.planner.plan(cm, here[:2], goal, goal_yaw)
+        start = here[:2]
+        prefix = None
+        if not cm.is_traversable(start)[0]:
+            # Pressed against an obstacle in the map (the DWA keeps to the scan's clearance,
+            # the map inflates more): plan from the nearest free spot, back off to it first.
+            near = cm.nearest_traversable(start, 0.5)
+            if near is not None:
+                prefix, start = start, near
+        plan = self.planner.plan(cm, start, goal, goal_yaw)
         if not plan.ok:
             return False, f"{plan.status.value}: {plan.message}"
-        self.path = plan.path
+        path = plan.path if prefix is None else np.vstack([prefix, plan.path])
+        self.path = path
         self.path_map_version = self.estimator.map_version
-        self.dwa.set_path(plan.path, goal_yaw)
+        self.dwa.set_path(path, goal_yaw)
         self.dwa.reset_velocity(*self.estimator.velocity)
         self._last_dwa = -math.inf
         return True, ""
@@ -639,14 +651,17 @@ class MarkPlaced(MissionBehaviour):
 
 class AllPlaced(MissionBehaviour):
     """SUCCESS when every wanted object that was found is placed and (``require_all``) every
-    wanted id was found; FAILURE naming the missing ones otherwise."""
+    wanted id was found; FAILURE naming the missing ones otherwise. On a simulator the
+    ground truth judges too: every placed object must lie within ``tolerance`` (m,
+    horizontally) of its place location."""
 
     records_subtask = False
 
     def __init__(self, name: str, ctx: MissionContext, state: IntegrationState,
-                 require_all: bool) -> None:
+                 require_all: bool, tolerance: float = math.inf) -> None:
         super().__init__(name, ctx)
         self.state, self.require_all = state, require_all
+        self.tolerance = float(tolerance)
 
     def update(self) -> Status:
         st = self.state
@@ -655,6 +670,19 @@ class AllPlaced(MissionBehaviour):
         if self.require_all and st.missing():
             return self.failure(f"area explored but objects never found: markers "
                                 f"{st.missing()}")
+        if self.ctx.robot.is_simulated:
+            off = []
+            for k, place in st.placed.items():
+                box = _true_box(self.ctx, k)
+                if box is None:
+                    continue
+                err = float(np.linalg.norm(self.ctx.robot.object_position(box.name)[:2]
+                                           - place))
+                if err > self.tolerance:
+                    off.append(f"marker {k} {err * 100:.1f} cm")
+            if off:
+                return self.failure(f"objects placed off their place locations (tolerance "
+                                    f"{self.tolerance * 100:.1f} cm): {', '.join(off)}")
         return Status.SUCCESS
 
 
@@ -829,12 +857,12 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         py_trees.composites.Selector("Fetch if an object is waiting", memory=True, children=[
             IfCurrent("No object waiting", ctx, state), fetch]),
     ])
-    root = Seq("Task I", memory=True, children=[
+    root = _MissionRoot("Task I", ctx, nav, estimator, state, t["wall_timeout_s"], children=[
         AdjustEE("Adjust_EE", ctx),
         RepeatUntil("Repeat until explored", cycle,
                     lambda: state.explored and state.current is None and not state.waiting()),
-        AllPlaced("Every wanted object placed", ctx, state, t["require_all"]),
-        _Report("Report", ctx, nav, estimator, state),
+        AllPlaced("Every wanted object placed", ctx, state, t["require_all"],
+                  t["place_tolerance"]),
     ])
     ctx.integration = (nav, estimator, state)  # type: ignore[attr-defined]
     return root
@@ -855,18 +883,41 @@ class _Forget(MissionBehaviour):
         return Status.SUCCESS
 
 
-class _Report(MissionBehaviour):
-    """Final figures into the summary (also written at every end by :func:`report`)."""
-
-    records_subtask = False
+class _MissionRoot(Seq):
+    """The root sequence of mission I: it fails the mission with a named reason once
+    ``wall_timeout_s`` seconds of wall-clock time have gone by (the runner's ``timeout_s``
+    bounds simulated time; this bounds a run that is slower than expected), and writes the
+    mission's figures into the summary whenever it ends (success, failure, time-out or
+    interruption)."""
 
     def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
-                 estimator: SlamEstimator, state: IntegrationState) -> None:
-        super().__init__(name, ctx)
-        self.nav, self.estimator, self.state = nav, estimator, state
+                 estimator: SlamEstimator, state: IntegrationState, wall_timeout: float,
+                 children: list[py_trees.behaviour.Behaviour]) -> None:
+        super().__init__(name, memory=True, children=children)
+        self.ctx, self.nav, self.estimator, self.state = ctx, nav, estimator, state
+        self.wall_timeout = float(wall_timeout)
+        self.wall_start: float | None = None
 
-    def update(self) -> Status:
+    def tick(self):  # type: ignore[no-untyped-def]
+        import time
+
+        now = time.monotonic()
+        if self.wall_start is None:
+            self.wall_start = now
+        if now - self.wall_start > self.wall_timeout:
+            self.nav.stop()
+            self.ctx.fail(f"mission timed out after {self.wall_timeout:.0f} s of wall-clock "
+                          f"time (at {self.ctx.time:.0f} s simulated)")
+            self.stop(Status.FAILURE)
+            yield self
+            return
+        yield from super().tick()
+
+    def terminate(self, new_status: Status) -> None:
+        super().terminate(new_status)
         from .integration_metrics import report
 
-        report(self.ctx, self.nav, self.estimator, self.state)
-        return Status.SUCCESS
+        try:
+            report(self.ctx, self.nav, self.estimator, self.state)
+        except Exception as exc:  # never hide the mission's own outcome
+            self.ctx.say(f"mission I figures not computed: {type(exc).__name__}: {exc}")

@@ -75,6 +75,9 @@ class SlamConfig:
     loop_min_separation: int = 10
     loop_max_candidates: int = 3
     loop_min_fitness: float = 0.8
+    #: Try the oldest candidates in the radius first (they carry the least drift), not the
+    #: nearest.
+    loop_oldest_first: bool = True
     #: Keyframes between two loop-closure searches (each closure re-optimises the graph).
     loop_interval: int = 5
 
@@ -230,6 +233,8 @@ class PoseGraphSlam:
         older = poses[: idx - cfg.loop_min_separation + 1]
         dist = np.hypot(older[:, 0] - here[0], older[:, 1] - here[1])
         order = [int(k) for k in np.argsort(dist) if dist[k] <= cfg.loop_search_radius]
+        if cfg.loop_oldest_first:
+            order.sort()
         for k in order[: cfg.loop_max_candidates]:
             self.stats["loop_tried"] += 1
             nbrs = [f for f in self.keyframes[max(k - 1, 0): k + 2] if f.index < idx]
