@@ -865,6 +865,13 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
                   t["place_tolerance"]),
     ])
     ctx.integration = (nav, estimator, state)  # type: ignore[attr-defined]
+
+    def write_map(run_dir: Any) -> None:
+        from .integration_metrics import draw_map
+
+        draw_map(run_dir / "map.png", ctx, estimator, state)
+
+    ctx.run_dir_hooks = [write_map]  # type: ignore[attr-defined]  # called by the runner
     return root
 
 

@@ -91,3 +91,72 @@ def report(ctx: Any, nav: Any, estimator: Any, state: Any) -> None:
         s["min_wall_clearance_m"] = round(float(clear.min()), 4)
     scores = map_scores(estimator.grid, world, np.asarray(world.start_pose[:2]))
     s.update({k: round(v, 4) for k, v in scores.items()})
+
+
+def draw_map(path: Any, ctx: Any, estimator: Any, state: Any) -> None:
+    """``map.png``: the final SLAM map (grey: free, black: occupied, light: unknown) with,
+    on a simulator, the true walls and posts overlaid; the SLAM, dead-reckoning and true
+    trajectories; where each wanted object was found, its place location and (simulator)
+    where it ended up."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    grid = estimator.grid
+    prob = 1.0 / (1.0 + np.exp(-grid.log_odds))
+    fig = Figure(figsize=(7.5, 7.0), dpi=110)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    x0, y0 = grid.origin
+    ext = [x0, x0 + grid.shape[0] * grid.resolution, y0, y0 + grid.shape[1] * grid.resolution]
+    ax.imshow(1.0 - prob.T, origin="lower", extent=ext, cmap="gray", vmin=0.0, vmax=1.0,
+              interpolation="nearest")
+    world = ctx.scenario.world
+    if ctx.robot.is_simulated:
+        for k, wall in enumerate(world.walls):
+            ax.plot([wall.start[0], wall.end[0]], [wall.start[1], wall.end[1]], "-",
+                    color="tab:red", lw=1.0, alpha=0.6, label="true walls" if k == 0 else None)
+        for ob in world.obstacles:
+            ax.add_patch(_circle(ob.centre, ob.radius, "tab:red"))
+    for pts, style, label in ((estimator.true_path, "-", "true"),
+                              (estimator.odometry_path, ":", "dead reckoning"),
+                              (estimator.slam_path, "--", "SLAM")):
+        if len(pts):
+            a = np.array(pts)
+            ax.plot(a[:, 1], a[:, 2], style, lw=1.0, label=f"{label} trajectory")
+    for k in state.wanted:
+        place = state.places[k]
+        ax.plot(place[0], place[1], "s", mfc="none", mec="tab:green", ms=9)
+        ax.annotate(f"place {k}", place, fontsize=7, color="tab:green",
+                    xytext=(4, 4), textcoords="offset points")
+        if k in state.found:
+            f = state.found[k]
+            ax.plot(f[0], f[1], "x", color="tab:orange", ms=7)
+            ax.annotate(f"found {k}", f[:2], fontsize=7, color="tab:orange",
+                        xytext=(4, -9), textcoords="offset points")
+    if ctx.robot.is_simulated:
+        for box in world.boxes:
+            p = ctx.robot.object_position(box.name)
+            ax.plot(p[0], p[1], "o", mfc="none", mec="tab:purple", ms=6)
+    ax.plot([], [], "s", mfc="none", mec="tab:green", label="place locations")
+    ax.plot([], [], "x", color="tab:orange", label="objects found (estimate)")
+    ax.plot([], [], "o", mfc="none", mec="tab:purple", label="objects now (truth)")
+    lo = np.array(world.start_pose[:2])
+    known = np.argwhere(~grid.unknown())
+    if len(known):
+        pts = grid.cell_to_world(known)
+        lo, hi = pts.min(axis=0) - 0.3, pts.max(axis=0) + 0.3
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("Mission I: SLAM map and trajectories")
+    ax.legend(fontsize=7, loc="upper right", framealpha=0.8)
+    fig.tight_layout()
+    fig.savefig(path)
+
+
+def _circle(centre: Any, radius: float, color: str) -> Any:
+    from matplotlib.patches import Circle
+
+    return Circle(tuple(centre), radius, fill=False, color=color, lw=1.0)

@@ -196,6 +196,11 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
                 ctx.say(f"plots not drawn: {exc}")
         if recorder.frames:
             recorder.write_video(run_dir)
+        for hook in getattr(ctx, "run_dir_hooks", ()):  # a mission's own outputs (map.png)
+            try:
+                hook(run_dir)
+            except Exception as exc:  # an output not drawn never hides the outcome
+                ctx.say(f"output not written: {type(exc).__name__}: {exc}")
     if robot is not None:
         with contextlib.suppress(Exception):
             robot.close()
