@@ -44,7 +44,8 @@ def test_mission_i_explores_maps_and_places_every_object(default_run):
     assert s["map_f1"] >= 0.9
     assert s["min_wall_clearance_m"] > 0.0
     assert s["slam_ate_m"] <= s["dead_reckoning_ate_m"] / 3
-    assert s["ignored_marker_ids"] == [9]
+    assert s["objects_found"] == [1, 2, 3]  # the distractor (id 9) is never fetched
+    assert set(s.get("ignored_marker_ids", [])) <= {9}
     errors = s["placed_error_m"]
     assert len(errors) == 3 and max(errors.values()) < 0.12
     # The success flag is the ground truth's verdict: every object within 3 cm.

@@ -618,6 +618,21 @@ def _record_detection_error(ctx: MissionContext, marker_id: int, top: np.ndarray
     true_top = ctx.robot.object_position(box.name) - np.array([0.0, 0.0, box.size[2] / 2])
     errors = ctx.extra_summary.setdefault("detection_error_m", {})
     errors[str(marker_id)] = round(float(np.linalg.norm(top - true_top)), 4)
+    # The same, split: the camera's own error (object in the base frame) and the SLAM
+    # pose's position error at that moment.
+    est, true = ctx.base_pose, ctx.robot.ground_truth_pose()
+    rel_est = _to_base(est, top[:2])
+    rel_true = _to_base(true, true_top[:2])
+    ctx.extra_summary.setdefault("detection_camera_error_m", {})[str(marker_id)] = round(
+        float(np.linalg.norm(rel_est - rel_true)), 4)
+    ctx.extra_summary.setdefault("slam_error_at_detection_m", {})[str(marker_id)] = round(
+        float(np.linalg.norm(est[:2] - true[:2])), 4)
+
+
+def _to_base(pose: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    d = np.asarray(xy, dtype=float) - pose[:2]
+    return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
 
 
 class MarkPlaced(MissionBehaviour):
@@ -645,6 +660,9 @@ class MarkPlaced(MissionBehaviour):
         if ctx.robot.is_simulated and box is not None:
             err = float(np.linalg.norm(ctx.robot.object_position(box.name)[:2] - place))
             ctx.extra_summary.setdefault("placed_error_m", {})[str(k)] = round(err, 4)
+            slam_err = float(np.linalg.norm(ctx.base_pose[:2] - ctx.robot.ground_truth_pose()[:2]))
+            ctx.extra_summary.setdefault("slam_error_at_place_m", {})[str(k)] = round(
+                slam_err, 4)
             ctx.say(f"marker {k} placed {err * 100:.1f} cm from its place location")
         return Status.SUCCESS
 

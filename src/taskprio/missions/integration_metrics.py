@@ -103,7 +103,7 @@ def draw_map(path: Any, ctx: Any, estimator: Any, state: Any) -> None:
 
     grid = estimator.grid
     prob = 1.0 / (1.0 + np.exp(-grid.log_odds))
-    fig = Figure(figsize=(7.5, 7.0), dpi=110)
+    fig = Figure(figsize=(7.5, 8.0), dpi=110)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(1, 1, 1)
     x0, y0 = grid.origin
@@ -151,7 +151,8 @@ def draw_map(path: Any, ctx: Any, estimator: Any, state: Any) -> None:
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title("Mission I: SLAM map and trajectories")
-    ax.legend(fontsize=7, loc="upper right", framealpha=0.8)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3,
+              framealpha=0.8)
     fig.tight_layout()
     fig.savefig(path)
 
