@@ -355,6 +355,10 @@ class Explore(MissionBehaviour):
         self.goal_time = 0.0
         #: Simulated seconds the robot may take to reach one exploration goal.
         self.goal_timeout = 60.0
+        #: Drops of a frontier goal (stuck, too slow) before it is blacklisted.
+        self.max_strikes = 3
+        self.strikes: dict[tuple[float, float], int] = {}
+        self.second_pass = False
 
     def initialise(self) -> None:
         super().initialise()
@@ -392,6 +396,14 @@ class Explore(MissionBehaviour):
             if frontier is not None:
                 self._go(frontier.goal, "frontier")
                 return Status.RUNNING
+            if self.explorer.blacklisted and not self.second_pass:
+                # Once, at the end: the map has grown since those goals failed.
+                self.second_pass = True
+                n = len(self.explorer.blacklisted)
+                self.explorer = FrontierExplorer(min_cluster_size=6, reach=0.6)
+                self.strikes = {}
+                ctx.say(f"{self.name}: retrying {n} blacklisted frontier goal(s) once")
+                return Status.RUNNING
             ctx.say("frontier exploration complete"
                     + (f"; missing markers {self.state.missing()}" if self.state.missing()
                        else ""))
@@ -416,9 +428,15 @@ class Explore(MissionBehaviour):
             self.ctx.say(f"{self.name}: {kind} {np.round(goal, 2).tolist()} skipped ({why})")
 
     def _drop_goal(self, why: str) -> None:
+        """Give up the current goal; a frontier is blacklisted after ``max_strikes`` drops
+        near the same place (a stuck DWA or a slow approach is often passing)."""
         self.nav.stop()
         if self.goal is not None and self.kind == "frontier":
-            self.explorer.blacklist(self.goal)
+            key = next((k for k in self.strikes if np.linalg.norm(np.array(k) - self.goal)
+                        < self.explorer.blacklist_radius), tuple(self.goal.tolist()))
+            self.strikes[key] = self.strikes.get(key, 0) + 1
+            if self.strikes[key] >= self.max_strikes:
+                self.explorer.blacklist(self.goal)
         self.ctx.say(f"{self.name}: {self.kind} {np.round(self.goal, 2).tolist()} dropped "
                      f"({why})")
         self.goal = None
@@ -438,7 +456,11 @@ class Explore(MissionBehaviour):
         """Reachable traversable points on a ``spacing`` lattice, nearest-first tour."""
         step = max(1, round(self.spacing / cm.resolution))
         comp = cm.components
-        here = cm.cells(pose[:2])[0]
+        start = pose[:2]
+        if not cm.is_traversable(start)[0]:  # pressed to an obstacle: its free neighbourhood
+            near = cm.nearest_traversable(start, 0.5)
+            start = start if near is None else near
+        here = cm.cells(start)[0]
         label = comp[tuple(np.clip(here, 0, np.array(cm.shape) - 1))]
         pts = []
         for i in range(step // 2, cm.shape[0], step):

@@ -58,8 +58,8 @@ METHODS = ("gicp", "point_to_line")
 #: Half the z spread used to give planar points a 3-D neighbourhood for GICP, m.
 _Z_SPREAD = 0.1
 #: GICP convergence thresholds (rad, m): small-gicp's defaults (1e-3 m) stop at a few mm.
-_GICP_EPS_ROT = 1e-5
-_GICP_EPS_TRANS = 1e-5
+_GICP_EPS_ROT = 1e-4
+_GICP_EPS_TRANS = 1e-4
 
 
 class ScanMatchError(ValueError):

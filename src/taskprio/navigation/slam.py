@@ -70,6 +70,9 @@ class SlamConfig:
     min_fitness: float = 0.7
     max_rmse: float = 0.04
     max_correction: tuple[float, float] = (0.3, 0.3)
+    #: A match that did not meet the solver's convergence test is still used with at least
+    #: this inlier fraction.
+    unconverged_min_fitness: float = 0.9
     #: Loop closure search: radius in the estimate (m), keyframes to skip back, candidates.
     loop_search_radius: float = 1.5
     loop_min_separation: int = 10
@@ -80,6 +83,10 @@ class SlamConfig:
     loop_oldest_first: bool = True
     #: Keyframes between two loop-closure searches (each closure re-optimises the graph).
     loop_interval: int = 5
+    #: Match every scan that makes no keyframe against the local submap too, so that the
+    #: pose between keyframes carries no odometry drift (biased wheels drift by degrees
+    #: per metre).
+    track_scans: bool = True
 
 
 @dataclass(frozen=True)
@@ -110,6 +117,9 @@ class PoseGraphSlam:
         self.graph = PoseGraph()
         self.keyframes: list[Keyframe] = []
         self._odom: np.ndarray | None = None
+        #: Latest scan-tracked pose between keyframes: ``(odometry pose then, pose
+        #: relative to the last keyframe)``.
+        self._track: tuple[np.ndarray, np.ndarray] | None = None
         #: Goes up whenever keyframe poses move (a loop closure was optimised).
         self.map_revision = 0
         #: ``(i, j)`` of every accepted loop closure.
@@ -129,6 +139,10 @@ class PoseGraphSlam:
         if not self.keyframes or self._odom is None:
             return self._initial.copy()
         last = self.keyframes[-1]
+        if self._track is not None:
+            odom_then, rel = self._track
+            return compose(compose(self.graph.pose(last.index), rel),
+                           relative(odom_then, self._odom))
         return compose(self.graph.pose(last.index), relative(last.odometry_pose, self._odom))
 
     def keyframe_poses(self) -> np.ndarray:
@@ -161,6 +175,8 @@ class PoseGraphSlam:
             cfg = self.config
             if (math.hypot(moved[0], moved[1]) < cfg.keyframe_distance
                     and abs(moved[2]) < cfg.keyframe_angle):
+                if cfg.track_scans:
+                    self._track_scan(scan, odom, moved)
                 return self.pose
         try:
             points = scan_points(
@@ -171,8 +187,23 @@ class PoseGraphSlam:
         self._add_keyframe(scan, points, odom)
         return self.pose
 
+    def _track_scan(self, scan: LaserScan, odom: np.ndarray, moved: np.ndarray) -> None:
+        """Pose between keyframes by matching ``scan`` against the local submap."""
+        cfg = self.config
+        try:
+            points = scan_points(scan, cfg.sensor_pose, cfg.max_range, min_points=20)
+        except ScanMatchError:
+            return
+        last = self.keyframes[-1]
+        ref = self.graph.pose(last.index)
+        submap = self._submap(self.keyframes[-cfg.submap_keyframes:], ref)
+        match = self._match(submap, points, moved, cfg.min_fitness)
+        if match is not None:
+            self._track = (odom.copy(), np.asarray(match.transform, dtype=float))
+
     def _add_keyframe(self, scan: LaserScan, points: np.ndarray, odom: np.ndarray) -> None:
         cfg = self.config
+        self._track = None
         if not self.keyframes:
             idx = self.graph.add_node(self._initial)
             self.keyframes.append(Keyframe(idx, scan, points, odom.copy()))
@@ -216,7 +247,11 @@ class PoseGraphSlam:
         except ScanMatchError:
             return None
         jump = relative(guess, m.transform)
-        if (not m.acceptable(min_fitness, cfg.max_rmse)
+        # small-gicp's convergence test is strict for noisy 2-D scans: a match that ran out
+        # of iterations with almost every point an inlier and a small RMSE is used too.
+        good = m.acceptable(min_fitness, cfg.max_rmse) or (
+            m.fitness >= max(min_fitness, cfg.unconverged_min_fitness) and m.rmse <= cfg.max_rmse)
+        if (not good
                 or math.hypot(jump[0], jump[1]) > cfg.max_correction[0]
                 or abs(jump[2]) > cfg.max_correction[1]):
             return None
