@@ -12,12 +12,17 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from taskprio.configuration import Configuration
+from taskprio.revision import REVISION, bump
 from taskprio.robots.model import RobotModel, check_vector
 from taskprio.tasks.task import Task
+
+if TYPE_CHECKING:
+    from taskprio.priority.compiled import TaskPriorityBatch
 
 __all__ = ["StepRecord", "TaskPriority", "scale_velocity"]
 
@@ -89,6 +94,11 @@ class TaskPriority:
             that DOF less), or ``None`` for no weighting. Changeable at run time.
         rank_tolerance: singular values below this count as zero in the projector's exact
             pseudo-inverse.
+        backend: ``"auto"`` (default) runs the compiled kernels of
+            :mod:`taskprio.priority.compiled` when every task is a built-in one and the robot
+            a built-in model, this Python code otherwise; ``"compiled"`` insists (a
+            ``ValueError`` says why it cannot); ``"python"`` always runs this code. Both give
+            the same results; the tasks' own state (set-based activations) stays in sync.
 
     Example:
         >>> import numpy as np
@@ -112,6 +122,7 @@ class TaskPriority:
         max_velocity: float | np.ndarray | None = None,
         weights: np.ndarray | None = None,
         rank_tolerance: float = 1e-6,
+        backend: str = "auto",
     ) -> None:
         self.robot = robot
         self.tasks = tasks  # type: ignore[assignment]
@@ -122,8 +133,67 @@ class TaskPriority:
         if not (math.isfinite(rank_tolerance) and rank_tolerance > 0):
             raise ValueError(f"rank_tolerance must be > 0, got {rank_tolerance}")
         self.rank_tolerance = float(rank_tolerance)
-        self.last: StepRecord | None = None
+        self._last_src: object = None
         self._eye = np.eye(robot.nv)
+        self._compiled = None
+        self.backend = backend
+
+    def __setattr__(self, name: str, value: object) -> None:
+        object.__setattr__(self, name, value)
+        if name[0] != "_":  # a setting changed: a compiled step repacks its parameters
+            bump()
+
+    # ------------------------------------------------------------- backend
+    @property
+    def backend(self) -> str:
+        """The backend asked for: ``"auto"``, ``"compiled"`` or ``"python"``."""
+        return self._backend
+
+    @backend.setter
+    def backend(self, value: str) -> None:
+        if value not in ("auto", "compiled", "python"):
+            raise ValueError(f"backend must be 'auto', 'compiled' or 'python', got {value!r}")
+        from taskprio.priority import compiled
+
+        self._compiled = None
+        if value == "compiled" and not compiled.available():
+            raise ValueError("backend='compiled' needs numba (pip install numba)")
+        if value == "compiled":
+            reason = compiled.unsupported_reason(self.robot, self._tasks)
+            if reason is not None:
+                raise ValueError(f"backend='compiled' cannot run this hierarchy: {reason}")
+        if value != "python" and compiled.available():
+            self._compiled = compiled.CompiledStep(self, strict=value == "compiled")
+        self._backend = value
+
+    @property
+    def active_backend(self) -> str:
+        """The backend that runs the next step: ``"compiled"`` or ``"python"``."""
+        c = self._compiled
+        return "compiled" if c is not None and c.supported() else "python"
+
+    def batch(self, n: int) -> TaskPriorityBatch:
+        """``n`` independent copies of this controller, stepped together: see
+        :class:`~taskprio.priority.compiled.TaskPriorityBatch`."""
+        from taskprio.priority.compiled import TaskPriorityBatch
+
+        return TaskPriorityBatch(self, n)
+
+    @property
+    def last(self) -> StepRecord | None:
+        """What the last step did (:class:`StepRecord`), built when read; ``None`` before
+        the first step."""
+        src = self._last_src
+        if src is None or type(src) is StepRecord:
+            return src
+        if len(src) == 5:  # the Python step
+            tasks, errors, activations, zeta, s = src
+            rec = StepRecord(tuple(t.name for t in tasks), tuple(errors), tuple(activations),
+                             zeta, s)
+        else:  # the compiled step: (zeta, its CompiledStep)
+            rec = src[1].record(src[0])
+        self._last_src = rec
+        return rec
 
     # ------------------------------------------------------------- parameters
     @property
@@ -212,6 +282,12 @@ class TaskPriority:
         Always finite and within ``max_velocity``. Records errors and activations in
         :attr:`last`. ``ValueError`` for a bad ``q``.
         """
+        compiled = self._compiled
+        if compiled is not None:
+            zeta = compiled.step(q)
+            if zeta is not None:
+                self._last_src = (zeta, compiled)
+                return zeta
         conf = Configuration(self.robot, q)
         zeta = np.zeros(self.robot.nv)
         P: np.ndarray | None = None  # None stands for the identity (no active task yet)
@@ -246,9 +322,7 @@ class TaskPriority:
         zeta, s = _scale(zeta, self._inv_max_velocity)  # Algorithm 3
         if not math.isfinite(zeta.sum()):  # cannot happen with validated inputs; never send NaN
             raise FloatingPointError(f"task-priority solution is not finite: {zeta.tolist()}")
-        self.last = StepRecord(
-            tuple(t.name for t in self._tasks), tuple(errors), tuple(activations), zeta, s
-        )
+        self._last_src = (self._tasks, errors, activations, zeta, s)
         return zeta
 
     def _lambda2(self, s_min: float) -> float:

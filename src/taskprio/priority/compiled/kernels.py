@@ -1,0 +1,734 @@
+"""numba kernels of the compiled controller backend: kinematics, tasks, the recursive solve.
+
+The same computation as :class:`~taskprio.priority.TaskPriority` with the built-in robots and
+tasks, written on scalars and preallocated scratch so that one step allocates nothing. The
+kernels mirror the Python reference operation by operation (same formulas, same branches,
+same order), so both agree to rounding; tests compare them on thousands of configurations.
+
+Everything compiled lives in this one file on purpose: numba's on-disk cache (``cache=True``)
+is keyed on the source file of each compiled function, so a kernel that called code of
+another file could be loaded stale after that file changed.
+
+Data layout (the constants below): a hierarchy is packed into ``ipar`` (int64, structure),
+``fpar`` (float64, parameters shared by every robot of a batch) and one float64 *work row*
+per robot (targets, set-based activation state and the step's record).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import float64, int64, njit, prange
+from numba.types import Array
+
+# ---------------------------------------------------------------- robots
+ROBOT_WHOLE = 0  #: TurtlebotSwiftPro: q = [x, y, theta, q1..q4], zeta = [v, w, dq1..dq4]
+ROBOT_ARM = 1  #: SwiftPro alone: q = zeta = [q1..q4]
+
+# ---------------------------------------------------------------- tasks
+T_POSITION = 0
+T_ORIENTATION = 1
+T_CONFIGURATION = 2
+T_JOINT_POSITION = 3
+T_BASE_ORIENTATION = 4
+T_JOINT_LIMIT = 5
+T_OBSTACLE = 6
+
+POINT_EE, POINT_BASE, POINT_ARM_BASE = 0, 1, 2
+SHAPE_SPHERE, SHAPE_CYLINDER = 0, 1
+
+# ---------------------------------------------------------------- ipar
+I_ROBOT, I_NQ, I_NV, I_NTASKS, I_WEIGHTED, I_REGION, I_POINTS = 0, 1, 2, 3, 4, 5, 6
+I_HEADER = 8
+#: Per task: type, dim, i0 (q index / point), i1 (zeta column / shape), has feedforward.
+IT_TYPE, IT_DIM, IT_I0, IT_I1, IT_FF = 0, 1, 2, 3, 4
+I_STRIDE = 5
+
+# ---------------------------------------------------------------- fpar
+F_DAMPING, F_REGION, F_RANK_TOL = 0, 1, 2
+F_INV_MAX = 3  #: nv values
+F_W_ISQRT = 9  #: nv values
+F_ROBOT = 15  #: robot geometry, F_ROBOT_SIZE values
+# Robot geometry (offsets from F_ROBOT).
+G_LOWER, G_UPPER, G_SHOULDER, G_WRIST, G_BASE_H, G_CUP = 0, 1, 2, 3, 4, 5
+G_MOUNT_X, G_MOUNT_H, G_MOUNT_YAW = 6, 7, 8
+G_DH = 9  #: base chain: d0, d1, theta0, theta1, a0, a1, cos(alpha0), cos(alpha1),
+#: sin(alpha0), sin(alpha1)
+F_ROBOT_SIZE = 19
+F_HEADER = F_ROBOT + F_ROBOT_SIZE
+#: Per task: gain[4], feedforward[4], then the set-based parameters (joint limit:
+#: lower, upper, alpha, delta; obstacle: cx, cy, cz, r_activation, r_release).
+FT_GAIN, FT_FF, FT_EXTRA = 0, 4, 8
+F_STRIDE = 13
+
+# ---------------------------------------------------------------- work row (per robot)
+#: Per task: target[4], activation, error[4].
+WT_TARGET, WT_ACT, WT_ERR = 0, 4, 5
+W_STRIDE = 9
+#: After the tasks: scale s, number of activation changes in the step.
+W_SCALE, W_CHANGES, W_STATUS = 0, 1, 2  #: (status: per robot, of a batch step)
+W_TAIL = 3
+
+# ---------------------------------------------------------------- status codes
+OK = 0
+BAD_SIZE = 1  #: q has the wrong length
+NOT_FINITE_Q = 2  #: q has a NaN or an infinity
+NOT_FINITE = 3  #: an intermediate result or zeta is not finite (extreme inputs)
+
+#: Scratch matrices (each 6 x 6) used by one step.
+S_JEE, S_JBASE, S_JARMB, S_P, S_J, S_JBAR, S_JT, S_DLS, S_PINV = 0, 1, 2, 3, 4, 5, 6, 7, 8
+S_PEND_PINV, S_PEND_JBAR, S_A, S_U, S_VEC, S_TMP = 9, 10, 11, 12, 13, 14
+S_COUNT = 15
+#: Rows of S_VEC: EE position, base point, arm-base point, xdot, eigenvalues, temporary.
+V_EE, V_BASE, V_ARMB, V_XDOT, V_EVAL, V_TMP = 0, 1, 2, 3, 4, 5
+I_WORK = 7  #: offset of the work row in the single-step buffer
+
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+_TWO_PI = 2.0 * math.pi
+
+
+# ============================================================== kinematics
+@njit(**_JIT)
+def wrap_angle(angle: float) -> float:
+    """:func:`taskprio.kinematics.unicycle.wrap_angle`."""
+    a = np.fmod(angle + math.pi, _TWO_PI)
+    if a <= 0.0:
+        a += _TWO_PI
+    return a - math.pi
+
+
+@njit(**_JIT)
+def _base_frames(x, y, th, fp, fr):
+    """DH frames of the base chain (``DHChain.joint_frames`` with a floor translation):
+    fr[0] = z0, fr[1] = O0, fr[2] = z1, fr[3] = O1 (rows of a 6 x 6 scratch)."""
+    g = F_ROBOT + G_DH
+    r00, r01, r02 = 1.0, 0.0, 0.0
+    r10, r11, r12 = 0.0, 1.0, 0.0
+    r20, r21, r22 = 0.0, 0.0, 1.0
+    ox, oy, oz = x, y, 0.0
+    for i in range(2):
+        fr[2 * i, 0], fr[2 * i, 1], fr[2 * i, 2] = r02, r12, r22
+        fr[2 * i + 1, 0], fr[2 * i + 1, 1], fr[2 * i + 1, 2] = ox, oy, oz
+        if i == 0:  # revolute: the yaw
+            theta, d = fp[g + 2] + th, fp[g + 0]
+        else:  # prismatic: forward translation (joint value 0)
+            theta, d = fp[g + 3], fp[g + 1] + 0.0
+        ct, st = math.cos(theta), math.sin(theta)
+        ca, sa = fp[g + 6 + i], fp[g + 8 + i]
+        a = fp[g + 4 + i]
+        tx, ty = a * ct, a * st
+        ox, oy, oz = (
+            ox + r00 * tx + r01 * ty + r02 * d,
+            oy + r10 * tx + r11 * ty + r12 * d,
+            oz + r20 * tx + r21 * ty + r22 * d,
+        )
+        b0, b1 = -st * ca, ct * ca
+        c0, c1 = st * sa, -ct * sa
+        r00, r01, r02 = (r00 * ct + r01 * st, r00 * b0 + r01 * b1 + r02 * sa,
+                         r00 * c0 + r01 * c1 + r02 * ca)
+        r10, r11, r12 = (r10 * ct + r11 * st, r10 * b0 + r11 * b1 + r12 * sa,
+                         r10 * c0 + r11 * c1 + r12 * ca)
+        r20, r21, r22 = (r20 * ct + r21 * st, r20 * b0 + r21 * b1 + r22 * sa,
+                         r20 * c0 + r21 * c1 + r22 * ca)
+
+
+@njit(**_JIT)
+def _base_columns(fr, px, py, pz, J, rows):
+    """Columns ``v`` (0) and ``w`` (1) of Algorithm 1 at point p into the first ``rows``
+    rows of J."""
+    zx, zy, zz = fr[0, 0], fr[0, 1], fr[0, 2]
+    rx, ry, rz = px - fr[1, 0], py - fr[1, 1], pz - fr[1, 2]
+    w = (zy * rz - zz * ry, zz * rx - zx * rz, zx * ry - zy * rx, zx, zy, zz)
+    vx, vy, vz = fr[2, 0], fr[2, 1], fr[2, 2]
+    v = (vx, vy, vz, 0.0, 0.0, 0.0)
+    for k in range(rows):
+        J[k, 0] = v[k]
+        J[k, 1] = w[k]
+
+
+@njit(**_JIT)
+def _whole_kinematics(q, fp, sc, points):
+    """Cup position, yaw, Jacobian (and the base / arm-base points when ``points`` asks) of
+    the Turtlebot + Swift Pro, as ``TurtlebotSwiftPro``. Returns the cup yaw."""
+    g = F_ROBOT
+    lower, upper = fp[g + G_LOWER], fp[g + G_UPPER]
+    shoulder, wrist = fp[g + G_SHOULDER], fp[g + G_WRIST]
+    base_h, cup = fp[g + G_BASE_H], fp[g + G_CUP]
+    mx, mh, myaw = fp[g + G_MOUNT_X], fp[g + G_MOUNT_H], fp[g + G_MOUNT_YAW]
+    x, y, th, q1, q2, q3, q4 = q[0], q[1], q[2], q[3], q[4], q[5], q[6]
+    vec = sc[S_VEC]
+    # ee_position
+    reach = upper * math.cos(q3) - lower * math.sin(q2) + wrist + shoulder
+    phi = th + myaw + q1
+    vec[V_EE, 0] = x + mx * math.cos(th) + reach * math.cos(phi)
+    vec[V_EE, 1] = y + mx * math.sin(th) + reach * math.sin(phi)
+    vec[V_EE, 2] = -mh + cup - base_h - lower * math.cos(q2) - upper * math.sin(q3)
+    yaw_ee = th + myaw + q1 + q4
+    # jacobian
+    c1, s1 = math.cos(q1), math.sin(q1)
+    dr2 = -lower * math.cos(q2)
+    dr3 = -upper * math.sin(q3)
+    yaw = th + myaw
+    c, s = math.cos(yaw), math.sin(yaw)
+    u_x, u_y = c * c1 - s * s1, s * c1 + c * s1
+    px = x + mx * math.cos(th) + reach * u_x
+    py = y + mx * math.sin(th) + reach * u_y
+    pz = -mh + cup - base_h + dr2 - upper * math.sin(q3)
+    fr = sc[S_TMP]
+    _base_frames(x, y, th, fp, fr)
+    J = sc[S_JEE]
+    _base_columns(fr, px, py, pz, J, 6)
+    sq2, cq3 = lower * math.sin(q2), -upper * math.cos(q3)
+    J[0, 2], J[0, 3], J[0, 4], J[0, 5] = -reach * u_y, dr2 * u_x, dr3 * u_x, 0.0
+    J[1, 2], J[1, 3], J[1, 4], J[1, 5] = reach * u_x, dr2 * u_y, dr3 * u_y, 0.0
+    J[2, 2], J[2, 3], J[2, 4], J[2, 5] = 0.0, sq2, cq3, 0.0
+    for r in range(3, 5):
+        for k in range(2, 6):
+            J[r, k] = 0.0
+    J[5, 2], J[5, 3], J[5, 4], J[5, 5] = 1.0, 0.0, 0.0, 1.0
+    if points & (1 << POINT_BASE):
+        vec[V_BASE, 0], vec[V_BASE, 1], vec[V_BASE, 2] = x, y, 0.0
+        Jb = sc[S_JBASE]
+        for r in range(3):
+            for k in range(6):
+                Jb[r, k] = 0.0
+        Jb[0, 0], Jb[1, 0] = math.cos(th), math.sin(th)
+    if points & (1 << POINT_ARM_BASE):
+        # arm_frame(q)[:3, 3]: base translation @ DH link 0 @ DH link 1, as 4 x 4 products
+        gd = F_ROBOT + G_DH
+        T = sc[S_A]
+        L = sc[S_U]
+        for r in range(4):
+            for k in range(4):
+                T[r, k] = 1.0 if r == k else 0.0
+        T[0, 3], T[1, 3] = x, y
+        tmp = sc[S_PINV]
+        for i in range(2):
+            if i == 0:
+                theta, d = fp[gd + 2] + th, fp[gd + 0]
+            else:
+                theta, d = fp[gd + 3], fp[gd + 1] + 0.0
+            ct, st = math.cos(theta), math.sin(theta)
+            ca, sa = fp[gd + 6 + i], fp[gd + 8 + i]
+            a = fp[gd + 4 + i]
+            L[0, 0], L[0, 1], L[0, 2], L[0, 3] = ct, -st * ca, st * sa, a * ct
+            L[1, 0], L[1, 1], L[1, 2], L[1, 3] = st, ct * ca, -ct * sa, a * st
+            L[2, 0], L[2, 1], L[2, 2], L[2, 3] = 0.0, sa, ca, d
+            L[3, 0], L[3, 1], L[3, 2], L[3, 3] = 0.0, 0.0, 0.0, 1.0
+            for r in range(4):
+                for k in range(4):
+                    acc = 0.0
+                    for m in range(4):
+                        acc += T[r, m] * L[m, k]
+                    tmp[r, k] = acc
+            for r in range(4):
+                for k in range(4):
+                    T[r, k] = tmp[r, k]
+        ax, ay, az = T[0, 3], T[1, 3], T[2, 3]
+        vec[V_ARMB, 0], vec[V_ARMB, 1], vec[V_ARMB, 2] = ax, ay, az
+        Ja = sc[S_JARMB]
+        for r in range(3):
+            for k in range(6):
+                Ja[r, k] = 0.0
+        _base_columns(fr, ax, ay, az, Ja, 3)
+    return yaw_ee
+
+
+@njit(**_JIT)
+def _arm_kinematics(q, fp, sc, points):
+    """Cup position, yaw and Jacobian of the Swift Pro alone (``kinematics.swiftpro``)."""
+    g = F_ROBOT
+    lower, upper = fp[g + G_LOWER], fp[g + G_UPPER]
+    shoulder, wrist = fp[g + G_SHOULDER], fp[g + G_WRIST]
+    base_h, cup = fp[g + G_BASE_H], fp[g + G_CUP]
+    q1, q2, q3 = q[0], q[1], q[2]
+    vec = sc[S_VEC]
+    r = upper * math.cos(q3) - lower * math.sin(q2) + wrist + shoulder
+    z = cup - base_h - lower * math.cos(q2) - upper * math.sin(q3)
+    vec[V_EE, 0], vec[V_EE, 1], vec[V_EE, 2] = r * math.cos(q1), r * math.sin(q1), z
+    c1, s1 = math.cos(q1), math.sin(q1)
+    dr2 = -lower * math.cos(q2)
+    dr3 = -upper * math.sin(q3)
+    J = sc[S_JEE]
+    for i in range(6):
+        for k in range(4):
+            J[i, k] = 0.0
+    J[0, 0], J[0, 1], J[0, 2] = -r * s1, dr2 * c1, dr3 * c1
+    J[1, 0], J[1, 1], J[1, 2] = r * c1, dr2 * s1, dr3 * s1
+    J[2, 1] = lower * math.sin(q2)
+    J[2, 2] = -upper * math.cos(q3)
+    J[5, 0] = 1.0
+    J[5, 3] = 1.0
+    if points & (1 << POINT_BASE):
+        Jb = sc[S_JBASE]
+        for i in range(3):
+            vec[V_BASE, i] = 0.0
+            for k in range(4):
+                Jb[i, k] = 0.0
+    return q[0] + q[3]
+
+
+# ============================================================== tasks
+@njit(**_JIT)
+def _point(sc, point):
+    """(position row, Jacobian matrix) of a named point."""
+    if point == POINT_EE:
+        return sc[S_VEC, V_EE], sc[S_JEE]
+    if point == POINT_BASE:
+        return sc[S_VEC, V_BASE], sc[S_JBASE]
+    return sc[S_VEC, V_ARMB], sc[S_JARMB]
+
+
+@njit(**_JIT)
+def _obstacle_offset(sc, fp, fo, point, shape):
+    p, _ = _point(sc, point)
+    dx = p[0] - fp[fo + FT_EXTRA]
+    dy = p[1] - fp[fo + FT_EXTRA + 1]
+    dz = 0.0 if shape == SHAPE_CYLINDER else p[2] - fp[fo + FT_EXTRA + 2]
+    return dx, dy, dz
+
+
+@njit(**_JIT)
+def _activation(kind, q, ip, io, fp, fo, a, sc):
+    """The task's activation for this step (set-based tasks: with hysteresis from ``a``)."""
+    if kind == T_JOINT_LIMIT:
+        qj = q[ip[io + IT_I0]]
+        lower, upper = fp[fo + FT_EXTRA], fp[fo + FT_EXTRA + 1]
+        alpha, delta = fp[fo + FT_EXTRA + 2], fp[fo + FT_EXTRA + 3]
+        if a == 0.0:
+            if qj >= upper - alpha:
+                a = -1.0
+            elif qj <= lower + alpha:
+                a = 1.0
+        elif (a < 0.0 and qj <= upper - delta) or (a > 0.0 and qj >= lower + delta):
+            a = 0.0
+        return a
+    if kind == T_OBSTACLE:
+        dx, dy, dz = _obstacle_offset(sc, fp, fo, ip[io + IT_I0], ip[io + IT_I1])
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if a == 0.0 and d <= fp[fo + FT_EXTRA + 3]:
+            a = 1.0
+        elif a != 0.0 and d >= fp[fo + FT_EXTRA + 4]:
+            a = 0.0
+        return a
+    return 1.0
+
+
+@njit(**_JIT)
+def _error(kind, q, ip, io, wk, wt, yaw, sc):
+    """The task's error into wk[wt + WT_ERR ...]."""
+    e = wt + WT_ERR
+    t = wt + WT_TARGET
+    if kind == T_POSITION or kind == T_CONFIGURATION:
+        p = sc[S_VEC, V_EE]
+        for i in range(3):
+            wk[e + i] = wk[t + i] - p[i]
+        if kind == T_CONFIGURATION:
+            wk[e + 3] = wrap_angle(wk[t + 3] - yaw)
+    elif kind == T_ORIENTATION:
+        wk[e] = wrap_angle(wk[t] - yaw)
+    elif kind == T_JOINT_POSITION:
+        wk[e] = wk[t] - q[ip[io + IT_I0]]
+    elif kind == T_BASE_ORIENTATION:
+        wk[e] = wrap_angle(wk[t] - q[2])
+    else:  # set-based: the push direction
+        wk[e] = 1.0
+
+
+@njit(**_JIT)
+def _jacobian(kind, nv, ip, io, fp, fo, sc):
+    """The task's Jacobian into the rows of sc[S_J]."""
+    J = sc[S_J]
+    Jee = sc[S_JEE]
+    if kind == T_POSITION or kind == T_CONFIGURATION:
+        for i in range(3):
+            for k in range(nv):
+                J[i, k] = Jee[i, k]
+        if kind == T_CONFIGURATION:
+            for k in range(nv):
+                J[3, k] = Jee[5, k]
+    elif kind == T_ORIENTATION:
+        for k in range(nv):
+            J[0, k] = Jee[5, k]
+    elif kind == T_JOINT_POSITION or kind == T_JOINT_LIMIT:
+        for k in range(nv):
+            J[0, k] = 0.0
+        J[0, ip[io + IT_I1]] = 1.0
+    elif kind == T_BASE_ORIENTATION:
+        for k in range(nv):
+            J[0, k] = 0.0
+        J[0, 1] = 1.0
+    else:  # obstacle: n^T J_p
+        dx, dy, dz = _obstacle_offset(sc, fp, fo, ip[io + IT_I0], ip[io + IT_I1])
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if d > 1e-9:
+            n0, n1, n2 = dx / d, dy / d, dz / d
+        else:
+            n0, n1, n2 = 1.0, 0.0, 0.0
+        _, Jp = _point(sc, ip[io + IT_I0])
+        for k in range(nv):
+            J[0, k] = n0 * Jp[0, k] + n1 * Jp[1, k] + n2 * Jp[2, k]
+
+
+# ============================================================== solve
+@njit(**_JIT)
+def _lambda2(fp, region_none, s_min):
+    lam = fp[F_DAMPING]
+    lam2 = lam * lam
+    if region_none:
+        return lam2
+    region = fp[F_REGION]
+    if s_min >= region:
+        return 0.0
+    return lam2 * (1.0 - (s_min / region) ** 2)
+
+
+@njit(**_JIT)
+def _min_eigenvalue3(A):
+    """``solver._min_eigenvalue3``."""
+    a00, a01, a02 = A[0, 0], A[0, 1], A[0, 2]
+    a11, a12, a22 = A[1, 1], A[1, 2], A[2, 2]
+    p1 = a01 * a01 + a02 * a02 + a12 * a12
+    q = (a00 + a11 + a22) / 3.0
+    b00, b11, b22 = a00 - q, a11 - q, a22 - q
+    p2 = b00 * b00 + b11 * b11 + b22 * b22 + 2.0 * p1
+    if p2 <= 0.0:
+        return q
+    p = math.sqrt(p2 / 6.0)
+    det_b = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
+             + a02 * (a01 * a12 - b11 * a02))
+    r = max(-1.0, min(1.0, det_b / (2.0 * p * p * p)))
+    phi = math.acos(r) / 3.0
+    return q + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
+
+
+@njit(**_JIT)
+def _inverse3(A, shift, out):
+    """``solver._inverse3``: inverse of ``A + shift I`` into ``out``."""
+    a00, a01, a02 = A[0, 0] + shift, A[0, 1], A[0, 2]
+    a11, a12, a22 = A[1, 1] + shift, A[1, 2], A[2, 2] + shift
+    c00, c01, c02 = a11 * a22 - a12 * a12, a02 * a12 - a01 * a22, a01 * a12 - a02 * a11
+    c11, c12, c22 = a00 * a22 - a02 * a02, a01 * a02 - a00 * a12, a00 * a11 - a01 * a01
+    inv_det = 1.0 / (a00 * c00 + a01 * c01 + a02 * c02)
+    out[0, 0], out[0, 1], out[0, 2] = c00 * inv_det, c01 * inv_det, c02 * inv_det
+    out[1, 0], out[1, 1], out[1, 2] = c01 * inv_det, c11 * inv_det, c12 * inv_det
+    out[2, 0], out[2, 1], out[2, 2] = c02 * inv_det, c12 * inv_det, c22 * inv_det
+
+
+@njit(**_JIT)
+def _jacobi_eigh(A, m, U, ev):
+    """Eigen-decomposition of the symmetric m x m ``A`` (destroyed) by cyclic Jacobi
+    rotations: ascending eigenvalues into ``ev``, eigenvectors into the columns of ``U``."""
+    for i in range(m):
+        for k in range(m):
+            U[i, k] = 1.0 if i == k else 0.0
+    for _sweep in range(60):
+        off = 0.0
+        diag = 0.0
+        for i in range(m):
+            diag += A[i, i] * A[i, i]
+            for k in range(i + 1, m):
+                off += A[i, k] * A[i, k]
+        if off <= 1e-36 * diag or off == 0.0:
+            break
+        for p in range(m - 1):
+            for r in range(p + 1, m):
+                apr = A[p, r]
+                if apr == 0.0:
+                    continue
+                theta = (A[r, r] - A[p, p]) / (2.0 * apr)
+                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta
+                                                                               + 1.0))
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(m):
+                    akp, akr = A[k, p], A[k, r]
+                    A[k, p] = c * akp - s * akr
+                    A[k, r] = s * akp + c * akr
+                for k in range(m):
+                    apk, ark = A[p, k], A[r, k]
+                    A[p, k] = c * apk - s * ark
+                    A[r, k] = s * apk + c * ark
+                for k in range(m):
+                    ukp, ukr = U[k, p], U[k, r]
+                    U[k, p] = c * ukp - s * ukr
+                    U[k, r] = s * ukp + c * ukr
+    for i in range(m):
+        ev[i] = A[i, i]
+    # insertion sort, ascending, columns of U along
+    for i in range(1, m):
+        j = i
+        while j > 0 and ev[j - 1] > ev[j]:
+            ev[j - 1], ev[j] = ev[j], ev[j - 1]
+            for k in range(m):
+                U[k, j - 1], U[k, j] = U[k, j], U[k, j - 1]
+            j -= 1
+
+
+@njit(**_JIT)
+def _inverses(m, nv, fp, region_none, sc):
+    """``TaskPriority._inverses`` of sc[S_JT] (m x nv) into sc[S_DLS] and sc[S_PINV]
+    (nv x m). Returns whether the pseudo-inverse exists (rank > 0)."""
+    Jt = sc[S_JT]
+    dls = sc[S_DLS]
+    pinv = sc[S_PINV]
+    tol = fp[F_RANK_TOL]
+    if m == 1:
+        s2 = 0.0
+        for k in range(nv):
+            s2 += Jt[0, k] * Jt[0, k]
+        den = s2 + _lambda2(fp, region_none, math.sqrt(s2))
+        f = (1.0 / den) if den > 0.0 else 0.0
+        for k in range(nv):
+            dls[k, 0] = Jt[0, k] * f
+        if s2 > tol * tol:
+            g = 1.0 / s2
+            for k in range(nv):
+                pinv[k, 0] = Jt[0, k] * g
+            return True
+        return False
+    A = sc[S_A]
+    for i in range(m):
+        for j in range(m):
+            acc = 0.0
+            for k in range(nv):
+                acc += Jt[i, k] * Jt[j, k]
+            A[i, j] = acc
+    if m == 3:
+        ev_min = _min_eigenvalue3(A)
+        if ev_min > 1e-9 * (A[0, 0] + A[1, 1] + A[2, 2]) and ev_min > tol * tol:
+            inv = sc[S_U]
+            _inverse3(A, 0.0, inv)
+            for k in range(nv):
+                for j in range(3):
+                    pinv[k, j] = Jt[0, k] * inv[0, j] + Jt[1, k] * inv[1, j] + Jt[2, k] * inv[2, j]
+            lam2 = _lambda2(fp, region_none, math.sqrt(ev_min))
+            if lam2 == 0.0:
+                for k in range(nv):
+                    for j in range(3):
+                        dls[k, j] = pinv[k, j]
+            else:
+                _inverse3(A, lam2, inv)
+                for k in range(nv):
+                    for j in range(3):
+                        dls[k, j] = (Jt[0, k] * inv[0, j] + Jt[1, k] * inv[1, j]
+                                     + Jt[2, k] * inv[2, j])
+            return True
+    U = sc[S_U]
+    ev = sc[S_VEC, V_EVAL]
+    _jacobi_eigh(A, m, U, ev)
+    for i in range(m):
+        if ev[i] < 0.0:
+            ev[i] = 0.0
+    lam2 = _lambda2(fp, region_none, math.sqrt(ev[0]))
+    d_dls = sc[S_TMP, 0]
+    d_pinv = sc[S_TMP, 1]
+    any_keep = False
+    for i in range(m):
+        den = ev[i] + lam2
+        d_dls[i] = 1.0 / den if den > 0.0 else 0.0
+        if ev[i] > tol * tol:
+            d_pinv[i] = 1.0 / ev[i]
+            any_keep = True
+        else:
+            d_pinv[i] = 0.0
+    JtU = sc[S_TMP]  # rows 2.. hold Jt^T U (nv x m) transposed: JtU[2 + j, k]
+    for j in range(m):
+        for k in range(nv):
+            acc = 0.0
+            for i in range(m):
+                acc += Jt[i, k] * U[i, j]
+            JtU[2 + j, k] = acc
+    for k in range(nv):
+        for i in range(m):
+            a_d = 0.0
+            a_p = 0.0
+            for j in range(m):
+                v = JtU[2 + j, k]
+                a_d += v * d_dls[j] * U[i, j]
+                a_p += v * d_pinv[j] * U[i, j]
+            dls[k, i] = a_d
+            pinv[k, i] = a_p
+    return any_keep
+
+
+@njit(**_JIT)
+def _step(q, zeta, ip, fp, wk, wo, sc):
+    """One controller step (``TaskPriority.step``): zeta into ``zeta``, the record and the
+    new set-based state into the work row ``wk[wo:]``. Returns a status code."""
+    nq, nv, nt = ip[I_NQ], ip[I_NV], ip[I_NTASKS]
+    if q.shape[0] != nq:
+        return BAD_SIZE
+    for i in range(nq):
+        if not math.isfinite(q[i]):
+            return NOT_FINITE_Q
+    weighted = ip[I_WEIGHTED] != 0
+    region_none = ip[I_REGION] != 0
+    if ip[I_ROBOT] == ROBOT_WHOLE:
+        yaw = _whole_kinematics(q, fp, sc, ip[I_POINTS])
+    else:
+        yaw = _arm_kinematics(q, fp, sc, ip[I_POINTS])
+    for k in range(nv):
+        zeta[k] = 0.0
+    P = sc[S_P]
+    J = sc[S_J]
+    Jbar = sc[S_JBAR]
+    Jt = sc[S_JT]
+    dls = sc[S_DLS]
+    pinv = sc[S_PINV]
+    ppinv = sc[S_PEND_PINV]
+    pjbar = sc[S_PEND_JBAR]
+    xdot = sc[S_VEC, V_XDOT]
+    tmp = sc[S_VEC, V_TMP]
+    w_isqrt = fp[F_W_ISQRT:F_W_ISQRT + nv]
+    have_p = False
+    pending = 0  # rows of the pending projector update (0: none)
+    changes = 0
+    for t in range(nt):
+        io = I_HEADER + t * I_STRIDE
+        fo = F_HEADER + t * F_STRIDE
+        wt = wo + t * W_STRIDE
+        kind, m = ip[io + IT_TYPE], ip[io + IT_DIM]
+        a_old = wk[wt + WT_ACT]
+        a = _activation(kind, q, ip, io, fp, fo, a_old, sc)
+        if a != a_old:
+            changes += 1
+        wk[wt + WT_ACT] = a
+        _error(kind, q, ip, io, wk, wt, yaw, sc)
+        for i in range(m):
+            if not math.isfinite(wk[wt + WT_ERR + i]):
+                return NOT_FINITE
+        if a == 0.0:
+            continue
+        if pending:
+            if not have_p:
+                for i in range(nv):
+                    for k in range(nv):
+                        P[i, k] = 1.0 if i == k else 0.0
+            for i in range(nv):
+                for k in range(nv):
+                    acc = 0.0
+                    for j in range(pending):
+                        acc += ppinv[i, j] * pjbar[j, k]
+                    P[i, k] = P[i, k] - acc
+            have_p = True
+            pending = 0
+        _jacobian(kind, nv, ip, io, fp, fo, sc)
+        for i in range(m):
+            v = fp[fo + FT_GAIN + i] * wk[wt + WT_ERR + i]
+            if ip[io + IT_FF]:
+                v = v + fp[fo + FT_FF + i]
+            if a != 1.0:
+                v = a * v
+            xdot[i] = v
+        if have_p:
+            for i in range(m):
+                for k in range(nv):
+                    acc = 0.0
+                    for j in range(nv):
+                        acc += J[i, j] * P[j, k]
+                    Jbar[i, k] = acc
+        else:
+            for i in range(m):
+                for k in range(nv):
+                    Jbar[i, k] = J[i, k]
+        for i in range(m):
+            for k in range(nv):
+                Jt[i, k] = Jbar[i, k] * w_isqrt[k] if weighted else Jbar[i, k]
+        has_pinv = _inverses(m, nv, fp, region_none, sc)
+        if weighted:
+            for k in range(nv):
+                for i in range(m):
+                    dls[k, i] = w_isqrt[k] * dls[k, i]
+                    if has_pinv:
+                        pinv[k, i] = w_isqrt[k] * pinv[k, i]
+        if have_p:
+            for i in range(m):
+                acc = 0.0
+                for k in range(nv):
+                    acc += J[i, k] * zeta[k]
+                tmp[i] = xdot[i] - acc
+            for k in range(nv):
+                acc = 0.0
+                for i in range(m):
+                    acc += dls[k, i] * tmp[i]
+                zeta[k] = zeta[k] + acc
+        else:
+            for k in range(nv):
+                acc = 0.0
+                for i in range(m):
+                    acc += dls[k, i] * xdot[i]
+                zeta[k] = acc
+        if has_pinv:
+            for k in range(nv):
+                for i in range(m):
+                    ppinv[k, i] = pinv[k, i]
+            for i in range(m):
+                for k in range(nv):
+                    pjbar[i, k] = Jbar[i, k]
+            pending = m
+    # Algorithm 3
+    s = 0.0
+    for k in range(nv):
+        r = abs(zeta[k]) * fp[F_INV_MAX + k]
+        if r > s:
+            s = r
+    tail = wo + nt * W_STRIDE
+    if s > 1.0:
+        for k in range(nv):
+            zeta[k] = zeta[k] / s
+    else:
+        s = 1.0
+    wk[tail + W_SCALE] = s
+    wk[tail + W_CHANGES] = changes
+    for k in range(nv):
+        if not math.isfinite(zeta[k]):
+            return NOT_FINITE
+    return OK
+
+
+_VEC = float64[::1]
+_ANY_VEC = Array(float64, 1, "A")
+_IVEC = int64[::1]
+_SCRATCH = float64[:, :, ::1]
+_MAT = float64[:, ::1]
+
+
+@njit(int64(_ANY_VEC, _VEC, _IVEC, _VEC, _SCRATCH), **_JIT)
+def step_one(q, zeta, ip, buf, sc):
+    """One step; ``buf`` is ``fpar`` followed by the work row (at ``ip[I_WORK]``)."""
+    return _step(q, zeta, ip, buf, buf, ip[I_WORK], sc)
+
+
+@njit(int64(_MAT, _MAT, _IVEC, _VEC, _MAT), **_JIT)
+def step_batch_serial(Q, Z, ip, fp, W):
+    """Step robot i with ``Q[i]`` and work row ``W[i]`` into ``Z[i]``, one after the other.
+    Per-robot status in ``W[i, tail + 2]``; returns how many robots failed."""
+    sc = np.zeros((S_COUNT, 6, 6))
+    tail = ip[I_NTASKS] * W_STRIDE + W_STATUS
+    bad = 0
+    for i in range(Q.shape[0]):
+        st = _step(Q[i], Z[i], ip, fp, W[i], 0, sc)
+        W[i, tail] = st
+        if st != OK:
+            bad += 1
+    return bad
+
+
+@njit(int64(_MAT, _MAT, _IVEC, _VEC, _MAT, int64), parallel=True, **_JIT)
+def step_batch_parallel(Q, Z, ip, fp, W, chunks):
+    """:func:`step_batch_serial` over ``chunks`` contiguous blocks of robots in threads."""
+    n = Q.shape[0]
+    tail = ip[I_NTASKS] * W_STRIDE + W_STATUS
+    bad = np.zeros(chunks, dtype=np.int64)
+    for c in prange(chunks):
+        sc = np.zeros((S_COUNT, 6, 6))
+        lo = c * n // chunks
+        hi = (c + 1) * n // chunks
+        for i in range(lo, hi):
+            st = _step(Q[i], Z[i], ip, fp, W[i], 0, sc)
+            W[i, tail] = st
+            if st != OK:
+                bad[c] += 1
+    return bad.sum()
