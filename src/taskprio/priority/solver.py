@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from taskprio.configuration import Configuration
-from taskprio.revision import REVISION, bump
+from taskprio.revision import bump
 from taskprio.robots.model import RobotModel, check_vector
 from taskprio.tasks.task import Task
 
@@ -130,18 +130,11 @@ class TaskPriority:
         self.damping_region = damping_region
         self.max_velocity = robot.max_velocity if max_velocity is None else max_velocity
         self.weights = weights
-        if not (math.isfinite(rank_tolerance) and rank_tolerance > 0):
-            raise ValueError(f"rank_tolerance must be > 0, got {rank_tolerance}")
-        self.rank_tolerance = float(rank_tolerance)
+        self.rank_tolerance = rank_tolerance
         self._last_src: object = None
         self._eye = np.eye(robot.nv)
         self._compiled = None
         self.backend = backend
-
-    def __setattr__(self, name: str, value: object) -> None:
-        object.__setattr__(self, name, value)
-        if name[0] != "_":  # a setting changed: a compiled step repacks its parameters
-            bump()
 
     # ------------------------------------------------------------- backend
     @property
@@ -196,6 +189,32 @@ class TaskPriority:
         return rec
 
     # ------------------------------------------------------------- parameters
+    # Every setter bumps the revision: a compiled step then repacks its parameters.
+    @property
+    def robot(self) -> RobotModel:
+        """The kinematic model."""
+        return self._robot
+
+    @robot.setter
+    def robot(self, robot: RobotModel) -> None:
+        if not isinstance(robot, RobotModel):
+            raise ValueError(f"robot must be a RobotModel, got {robot!r}")
+        self._robot = robot
+        bump()
+
+    @property
+    def rank_tolerance(self) -> float:
+        """Singular values below this count as zero in the projector's pseudo-inverse."""
+        return self._rank_tolerance
+
+    @rank_tolerance.setter
+    def rank_tolerance(self, value: float) -> None:
+        value = float(value)
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"rank_tolerance must be > 0, got {value}")
+        self._rank_tolerance = value
+        bump()
+
     @property
     def tasks(self) -> list[Task]:
         """The task hierarchy, highest priority first."""
@@ -211,6 +230,7 @@ class TaskPriority:
         if len(set(names)) != len(names):
             raise ValueError(f"task names must be unique, got {names}")
         self._tasks = tasks
+        bump()
 
     @property
     def damping(self) -> float:
@@ -223,6 +243,7 @@ class TaskPriority:
         if not math.isfinite(value) or value < 0:
             raise ValueError(f"damping must be finite and >= 0, got {value}")
         self._damping = value
+        bump()
 
     @property
     def damping_region(self) -> float | None:
@@ -236,6 +257,7 @@ class TaskPriority:
             if not math.isfinite(value) or value <= 0:
                 raise ValueError(f"damping_region must be > 0 or None, got {value}")
         self._damping_region = value
+        bump()
 
     @property
     def max_velocity(self) -> np.ndarray:
@@ -252,6 +274,7 @@ class TaskPriority:
             raise ValueError(f"max_velocity must be > 0 for every DOF, got {arr.tolist()}")
         self._max_velocity = arr
         self._inv_max_velocity = (1.0 / arr).tolist()
+        bump()
 
     @property
     def weights(self) -> np.ndarray | None:
@@ -263,12 +286,14 @@ class TaskPriority:
         if value is None:
             self._weights = None
             self._w_isqrt = None
+            bump()
             return
         arr = check_vector("weights", value, self.robot.nv, self.robot.velocity_names)
         if np.any(arr <= 0):
             raise ValueError(f"weights must be > 0 for every DOF, got {arr.tolist()}")
         self._weights = arr
         self._w_isqrt = 1.0 / np.sqrt(arr)
+        bump()
 
     def reset(self) -> None:
         """Reset the activation state of every set-based task."""

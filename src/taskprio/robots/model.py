@@ -8,6 +8,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from taskprio.revision import bump
 from taskprio.validation import check_vector
 
 __all__ = ["JointLimits", "RobotModel", "check_vector"]
@@ -44,6 +45,11 @@ class RobotModel(ABC):
     max_velocity: np.ndarray
     points: tuple[str, ...] = ("ee", "base")
     has_base: bool = False
+
+    def __setattr__(self, name: str, value: object) -> None:
+        object.__setattr__(self, name, value)
+        if name[0] != "_":  # a parameter changed: compiled controllers repack
+            bump()
 
     # -------------------------------------------------------------- validation
     def check_configuration(self, q: object) -> np.ndarray:

@@ -108,7 +108,8 @@ class JointLimitTask(Task):
                 a = 1.0
         elif (a < 0.0 and q <= upper - self.delta) or (a > 0.0 and q >= lower + self.delta):
             a = 0.0
-        self.activation = a
+        if a != self.activation:
+            self.activation = a
         return a
 
     def compute_error(self, configuration: Configuration) -> np.ndarray:

@@ -8,6 +8,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from taskprio.configuration import Configuration
+from taskprio.revision import bump
 
 __all__ = ["TargetTask", "Task"]
 
@@ -45,6 +46,11 @@ class Task(ABC):
         self.feedforward = feedforward  # type: ignore[assignment]
         self.activation = 1.0
 
+    def __setattr__(self, name: str, value: object) -> None:
+        object.__setattr__(self, name, value)
+        if name[0] != "_":  # a parameter or the activation state changed
+            bump()
+
     # ------------------------------------------------------------- parameters
     @property
     def gain(self) -> np.ndarray:
@@ -62,6 +68,8 @@ class Task(ABC):
             )
         if not np.all(np.isfinite(arr)) or np.any(arr < 0):
             raise ValueError(f"{self.name}: gain must be finite and >= 0, got {value!r}")
+        arr = arr.copy() if arr is value else arr
+        arr.flags.writeable = False  # changed by assignment only (compiled steps see it)
         self._gain = arr
 
     @property
@@ -107,6 +115,8 @@ class Task(ABC):
             raise ValueError(f"{self.name}: {what} must have {size} values, got {value!r}")
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"{self.name}: {what} must be finite, got {arr.tolist()}")
+        arr = arr.copy()  # never a view of the caller's array
+        arr.flags.writeable = False  # changed by assignment only (compiled steps see it)
         return arr
 
     def _scalar(self, what: str, value: object) -> float:

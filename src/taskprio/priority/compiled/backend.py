@@ -201,30 +201,32 @@ class CompiledStep:
 
     def step(self, q: object) -> np.ndarray | None:
         """``zeta`` for ``q``, or ``None`` when the Python path must run this step (the
-        hierarchy changed into one that cannot run compiled, or an extreme input made an
-        intermediate result non-finite: the reference then decides what happens)."""
+        hierarchy changed into one that cannot run compiled, or an extreme input took an
+        intermediate result out of the kernel's range: the reference then decides)."""
         if self._revision != REVISION.value:
             self._refresh()
         if not self._ok:
             return None
         zeta = np.empty(self._nv)
         try:
-            status = self._kernel(q, zeta, self._ipar, self._buf, self._sc)
+            r = self._kernel(q, zeta, self._ipar, self._buf, self._sc)
         except TypeError:  # not a float64 vector: convert (ValueError for bad input)
             q = np.array(self._controller.robot.check_configuration(q), dtype=float)
-            status = self._kernel(q, zeta, self._ipar, self._buf, self._sc)
-        if status:
-            if status == L.NOT_FINITE:
+            r = self._kernel(q, zeta, self._ipar, self._buf, self._sc)
+        if r:
+            if r > 0:  # set-based activations changed: the tasks' own state follows
+                work = self._work
+                for task, i in self._set_based:
+                    a = float(work[i])
+                    if task.activation != a:
+                        task.activation = a
+                self._revision = REVISION.value  # (that bumped it; nothing else changed)
+                return zeta
+            if r == -L.OUT_OF_RANGE:
                 self._revision = -1  # the kernel's state is discarded: re-read the tasks'
                 return None
             self._controller.robot.check_configuration(q)  # raises the ValueError
-            raise ValueError(f"configuration q rejected (status {status})")  # not reached
-        if self._buf[self._changes]:
-            work = self._work
-            for task, i in self._set_based:
-                a = float(work[i])
-                if task.activation != a:
-                    task.activation = a  # keeps the task's own state in sync
+            raise ValueError(f"configuration q rejected (status {-r})")  # not reached
         return zeta
 
     def record(self, zeta: np.ndarray) -> StepRecord:

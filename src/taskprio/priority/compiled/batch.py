@@ -185,7 +185,7 @@ class TaskPriorityBatch:
         if status == L.NOT_FINITE_Q:
             self.controller.robot.check_configuration(Q[i])  # raises, naming the entries
         what = "has a non-finite configuration" if status == L.NOT_FINITE_Q else \
-            "has a step that is not finite (extreme configuration or targets)"
+            "has a step out of the kernel's range (extreme configuration, targets or weights)"
         raise ValueError(f"robot {i} of the batch {what}: q = {short_repr(Q[i])}; "
                          f"{len(bad)} robot(s) failed")
 

@@ -74,7 +74,10 @@ W_TAIL = 3
 OK = 0
 BAD_SIZE = 1  #: q has the wrong length
 NOT_FINITE_Q = 2  #: q has a NaN or an infinity
-NOT_FINITE = 3  #: an intermediate result or zeta is not finite (extreme inputs)
+OUT_OF_RANGE = 3  #: an intermediate result is not finite or beyond RANGE: the Python
+#: reference decides what such extreme inputs give
+RANGE = 1e100
+RANGE_J = 1e50  #: (task Jacobians: their squares must stay far from overflow)
 
 #: Scratch matrices (each 6 x 6) used by one step.
 S_JEE, S_JBASE, S_JARMB, S_P, S_J, S_JBAR, S_JT, S_DLS, S_PINV = 0, 1, 2, 3, 4, 5, 6, 7, 8
@@ -84,7 +87,8 @@ S_COUNT = 15
 V_EE, V_BASE, V_ARMB, V_XDOT, V_EVAL, V_TMP = 0, 1, 2, 3, 4, 5
 I_WORK = 7  #: offset of the work row in the single-step buffer
 
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy", "_nrt": False}
+_JIT_ALLOC = {"cache": True, "nogil": True, "error_model": "numpy"}
 _TWO_PI = 2.0 * math.pi
 
 
@@ -597,8 +601,8 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
         wk[wt + WT_ACT] = a
         _error(kind, q, ip, io, wk, wt, yaw, sc)
         for i in range(m):
-            if not math.isfinite(wk[wt + WT_ERR + i]):
-                return NOT_FINITE
+            if not abs(wk[wt + WT_ERR + i]) < RANGE:
+                return OUT_OF_RANGE
         if a == 0.0:
             continue
         if pending:
@@ -636,6 +640,12 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
         for i in range(m):
             for k in range(nv):
                 Jt[i, k] = Jbar[i, k] * w_isqrt[k] if weighted else Jbar[i, k]
+        for i in range(m):
+            if not abs(xdot[i]) < RANGE:
+                return OUT_OF_RANGE
+            for k in range(nv):
+                if not abs(Jt[i, k]) < RANGE_J:
+                    return OUT_OF_RANGE
         has_pinv = _inverses(m, nv, fp, region_none, sc)
         if weighted:
             for k in range(nv):
@@ -684,8 +694,18 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
     wk[tail + W_CHANGES] = changes
     for k in range(nv):
         if not math.isfinite(zeta[k]):
-            return NOT_FINITE
+            return OUT_OF_RANGE
     return OK
+
+
+@njit(**_JIT)
+def _step_changes(q, zeta, ip, fp, wk, wo, sc):
+    """:func:`_step`, returning ``-status`` on failure and otherwise the number of
+    set-based tasks whose activation changed (one number for the caller to test)."""
+    st = _step(q, zeta, ip, fp, wk, wo, sc)
+    if st != OK:
+        return -st
+    return int(wk[wo + ip[I_NTASKS] * W_STRIDE + W_CHANGES])
 
 
 _VEC = float64[::1]
@@ -697,11 +717,12 @@ _MAT = float64[:, ::1]
 
 @njit(int64(_ANY_VEC, _VEC, _IVEC, _VEC, _SCRATCH), **_JIT)
 def step_one(q, zeta, ip, buf, sc):
-    """One step; ``buf`` is ``fpar`` followed by the work row (at ``ip[I_WORK]``)."""
-    return _step(q, zeta, ip, buf, buf, ip[I_WORK], sc)
+    """One step; ``buf`` is ``fpar`` followed by the work row (at ``ip[I_WORK]``).
+    Returns ``-status`` on failure, else how many activations changed."""
+    return _step_changes(q, zeta, ip, buf, buf, ip[I_WORK], sc)
 
 
-@njit(int64(_MAT, _MAT, _IVEC, _VEC, _MAT), **_JIT)
+@njit(int64(_MAT, _MAT, _IVEC, _VEC, _MAT), **_JIT_ALLOC)
 def step_batch_serial(Q, Z, ip, fp, W):
     """Step robot i with ``Q[i]`` and work row ``W[i]`` into ``Z[i]``, one after the other.
     Per-robot status in ``W[i, tail + 2]``; returns how many robots failed."""
@@ -716,7 +737,7 @@ def step_batch_serial(Q, Z, ip, fp, W):
     return bad
 
 
-@njit(int64(_MAT, _MAT, _IVEC, _VEC, _MAT, int64), parallel=True, **_JIT)
+@njit(int64(_MAT, _MAT, _IVEC, _VEC, _MAT, int64), parallel=True, **_JIT_ALLOC)
 def step_batch_parallel(Q, Z, ip, fp, W, chunks):
     """:func:`step_batch_serial` over ``chunks`` contiguous blocks of robots in threads."""
     n = Q.shape[0]

@@ -53,7 +53,10 @@ W_TAIL = 3
 OK = 0
 BAD_SIZE = 1  #: q has the wrong length
 NOT_FINITE_Q = 2  #: q has a NaN or an infinity
-NOT_FINITE = 3  #: an intermediate result or zeta is not finite (extreme inputs)
+OUT_OF_RANGE = 3  #: an intermediate result is not finite or beyond RANGE: the Python
+#: reference decides what such extreme inputs give
+RANGE = 1e100
+RANGE_J = 1e50  #: (task Jacobians: their squares must stay far from overflow)
 
 #: Scratch matrices (each 6 x 6) used by one step.
 S_JEE, S_JBASE, S_JARMB, S_P, S_J, S_JBAR, S_JT, S_DLS, S_PINV = 0, 1, 2, 3, 4, 5, 6, 7, 8
