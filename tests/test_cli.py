@@ -66,12 +66,22 @@ def test_scenario_prints_a_template(capsys):
     assert 'name = "G"' in capsys.readouterr().out
 
 
-def test_benchmark_writes_json(tmp_path):
+def test_benchmark_writes_json(tmp_path, capsys):
     path = tmp_path / "bench.json"
-    assert bench_main(["--repeat", "2", "--json", str(path)]) == 0
+    assert bench_main(["--repeat", "2", "--json", str(path)],
+                      sections=("controller", "mink")) == 0
     figures = json.loads(path.read_text())
-    assert set(figures) == {"step_us", "textbook_us", "speedup"}
+    assert {"step_us", "compiled_step_us", "textbook_us", "mink_step_us"} <= set(figures)
     assert figures["step_us"] > 0 and figures["textbook_us"] > 0
+    assert figures["compiled_step_us"] > 0
+    assert "compiled" in capsys.readouterr().out
+
+
+def test_batch_benchmark_figures():
+    from taskprio.benchmark import batch_figures
+
+    figures = batch_figures(n=500, repeat=2)
+    assert figures["batch_robot_steps_per_s"] > 0 and figures["batch_n"] == 500
 
 
 def test_console_script_runs():

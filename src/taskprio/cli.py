@@ -7,7 +7,8 @@
     taskprio plot RUN_DIR [--out DIR]
     taskprio scenario NAME            # print the default scenario file of a mission
     taskprio mjcf NAME --out DIR      # the MuJoCo model of a mission's world (or --empty)
-    taskprio bench [--json FILE]      # time one controller step (Task H hierarchy)
+    taskprio bench [--json FILE]      # controller step: reference, compiled, textbook,
+                                      # mink (if installed), batch of 10,000 robots
 
 Exit status: 0 on success, 1 when a mission fails, 2 on bad input (a bad scenario file,
 an unknown mission, a missing run folder).
@@ -60,8 +61,10 @@ def _parser() -> argparse.ArgumentParser:
     x.add_argument("--empty", action="store_true", help="the robot alone in an empty world")
     x.add_argument("--out", type=Path, required=True, help="folder to write into")
 
-    b = sub.add_parser("bench", help="time one controller step against textbook Algorithm 2")
+    b = sub.add_parser("bench", help="time the controller step: Python reference, compiled "
+                                     "backend, textbook Algorithm 2, mink, a batch of robots")
     b.add_argument("--json", type=Path, help="write the figures to this JSON file")
+    b.add_argument("--repeat", type=int, default=15, help="number of timed batches")
     return parser
 
 
@@ -146,7 +149,8 @@ def _mjcf(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from taskprio.benchmark import main as bench_main
 
-    return bench_main(["--json", str(args.json)] if args.json else [])
+    argv = ["--repeat", str(args.repeat)]
+    return bench_main(argv + (["--json", str(args.json)] if args.json else []))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -74,13 +74,22 @@ def _configure_cache() -> None:
         config.CACHE_DIR = str(folder)
 
 
-def _cached() -> bool:
-    """Whether compiled kernels are on disk for this Python (they may still be stale)."""
+def _cached(kernel: str = "step_one") -> bool:
+    """Whether ``kernel`` is compiled on disk for this Python (it may still be stale)."""
     tag = f"py{sys.version_info[0]}{sys.version_info[1]}"
     folder = cache_dir()
     if not folder.exists():
         return False
-    return any(folder.rglob(f"kernels.step_one-*.{tag}*.nbi"))
+    return any(folder.rglob(f"kernels.{kernel}-*.{tag}*.nbi"))
+
+
+def compile_note(kernel: str, what: str) -> bool:
+    """Print the one-line note before ``kernel`` compiles (when it is not cached)."""
+    if _cached(kernel):
+        return False
+    print(f"taskprio: compiling {what} once (about 10-30 s; cached in {cache_dir()})",
+          file=sys.stderr, flush=True)
+    return True
 
 
 def load_kernels() -> ModuleType:
@@ -91,10 +100,7 @@ def load_kernels() -> ModuleType:
         if not available():
             raise ImportError("the compiled backend needs numba: pip install numba")
         _configure_cache()
-        note = not _cached()
-        if note:
-            print(f"taskprio: compiling the controller kernels once (about 10-30 s; cached "
-                  f"in {cache_dir()})", file=sys.stderr, flush=True)
+        note = compile_note("step_one", "the controller kernels")
         t0 = time.perf_counter()
         from taskprio.priority.compiled import kernels as module
 

@@ -1,8 +1,10 @@
-"""``python -m taskprio.priority.compiled``: compile the kernels ahead and say where they are
-cached (``make setup`` runs it)."""
+"""``python -m taskprio.priority.compiled``: compile every kernel ahead (single step and
+batch) and say where they are cached; ``make setup`` runs it."""
 
 import sys
 import time
+
+import numpy as np
 
 from taskprio.priority import compiled
 
@@ -12,5 +14,13 @@ if __name__ == "__main__":
         sys.exit(0)
     t0 = time.perf_counter()
     compiled.load_kernels()
+    from taskprio import TaskPriority
+    from taskprio.robots import turtlebot_swiftpro
+    from taskprio.tasks import PositionTask
+
+    controller = TaskPriority(turtlebot_swiftpro(), [PositionTask([1.0, 0.0, -0.2])])
+    Q = np.zeros((2, 7))
+    controller.batch(2).step(Q)
+    compiled.TaskPriorityBatch(controller, 2, parallel_min=1).step(Q)
     print(f"taskprio: controller kernels ready in {time.perf_counter() - t0:.1f} s "
           f"(cache: {compiled.cache_dir()})")

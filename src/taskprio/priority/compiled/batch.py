@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from taskprio.priority import compiled
 from taskprio.priority.compiled import layout as L
 from taskprio.revision import REVISION
 from taskprio.validation import short_repr
@@ -47,8 +48,6 @@ class TaskPriorityBatch:
     """
 
     def __init__(self, controller: TaskPriority, n: int, parallel_min: int = PARALLEL_MIN) -> None:
-        from taskprio.priority import compiled
-
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
             raise ValueError(f"number of robots must be an integer >= 1, got {short_repr(n)}")
         reason = compiled.unsupported_reason(controller.robot, controller.tasks)
@@ -162,9 +161,15 @@ class TaskPriorityBatch:
                              f"({self.n}, {self._nv})")
         ip, fp = self._step._ipar, self._step._fpar
         if self.n < self.parallel_min:
-            bad = self._serial(Q, out, ip, fp, self._W)
+            kernel = self._serial
+            if not kernel.signatures:
+                compiled.compile_note("step_batch_serial", "the batch kernel")
+            bad = kernel(Q, out, ip, fp, self._W)
         else:
-            bad = self._parallel(Q, out, ip, fp, self._W, _threads())
+            kernel = self._parallel
+            if not kernel.signatures:
+                compiled.compile_note("step_batch_parallel", "the parallel batch kernel")
+            bad = kernel(Q, out, ip, fp, self._W, _threads())
         if bad:
             self._raise_bad(Q)
         return out

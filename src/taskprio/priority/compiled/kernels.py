@@ -722,7 +722,7 @@ def step_one(q, zeta, ip, buf, sc):
     return _step_changes(q, zeta, ip, buf, buf, ip[I_WORK], sc)
 
 
-@njit(int64(_MAT, _MAT, _IVEC, _VEC, _MAT), **_JIT_ALLOC)
+@njit(**_JIT_ALLOC)  # compiled (or loaded from the cache) at its first call
 def step_batch_serial(Q, Z, ip, fp, W):
     """Step robot i with ``Q[i]`` and work row ``W[i]`` into ``Z[i]``, one after the other.
     Per-robot status in ``W[i, tail + 2]``; returns how many robots failed."""
@@ -737,7 +737,7 @@ def step_batch_serial(Q, Z, ip, fp, W):
     return bad
 
 
-@njit(int64(_MAT, _MAT, _IVEC, _VEC, _MAT, int64), parallel=True, **_JIT_ALLOC)
+@njit(parallel=True, **_JIT_ALLOC)  # compiled (or loaded from the cache) at its first call
 def step_batch_parallel(Q, Z, ip, fp, W, chunks):
     """:func:`step_batch_serial` over ``chunks`` contiguous blocks of robots in threads."""
     n = Q.shape[0]
