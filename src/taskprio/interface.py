@@ -182,12 +182,14 @@ class RobotInterface(ABC):
             raise CommandError(f"{what} must be {size} numbers, got {values!r}") from exc
         if arr.shape != (size,):
             raise CommandError(f"{what} must have {size} values, got {arr.size}: {values!r}")
-        if not np.all(np.isfinite(arr)):
-            raise CommandError(f"{what} contains a non-finite value: {arr.tolist()}")
+        # A few values: Python floats are cheaper than numpy reductions (every control tick).
+        values_f = arr.tolist()
+        if not all(map(math.isfinite, values_f)):
+            raise CommandError(f"{what} contains a non-finite value: {values_f}")
         if math.isfinite(limit):
-            over = np.abs(arr) > limit
-            if np.any(over):
-                self.clipped_commands += int(np.count_nonzero(over))
+            over = sum(abs(v) > limit for v in values_f)
+            if over:
+                self.clipped_commands += over
                 arr = np.clip(arr, -limit, limit)
         return arr
 

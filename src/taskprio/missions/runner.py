@@ -99,14 +99,19 @@ def run_mission(
 
     recorder = _Recorder(ctx, logger, scenario, video and sim == "mujoco")
     interrupted = False
-    statuses: dict[str, Status] = {}
+    nodes = list(root.iterate())  # the tree's shape is fixed once built
+    statuses: dict[py_trees.behaviour.Behaviour, Status] = {}
     try:
         recorder.start()
         step = 0
         while True:
             ctx.update_state()
-            tree.tick()
-            _log_status_changes(ctx, logger, root, statuses)
+            # BehaviourTree.tick less its visitors and handlers (this tree has none): the
+            # same tick of the root without walking the whole tree once more.
+            for _ in root.tick():
+                pass
+            tree.count += 1
+            _log_status_changes(ctx, logger, nodes, statuses)
             recorder.record(step)
             if root.status in (Status.SUCCESS, Status.FAILURE):
                 break
@@ -157,12 +162,13 @@ def _log_detection(logger: RunLogger, t: float, marker_id: int, pose: np.ndarray
 
 
 def _log_status_changes(ctx: MissionContext, logger: RunLogger,
-                        root: py_trees.behaviour.Behaviour, seen: dict[str, Status]) -> None:
-    for node in root.iterate():
-        key = f"{node.id}"
-        if seen.get(key) != node.status:
-            seen[key] = node.status
-            logger.text(ctx.time, topics.MISSION_STATUS, f"{node.name}: {node.status.value}")
+                        nodes: list[py_trees.behaviour.Behaviour],
+                        seen: dict[py_trees.behaviour.Behaviour, Status]) -> None:
+    for node in nodes:
+        status = node.status
+        if seen.get(node) is not status:
+            seen[node] = status
+            logger.text(ctx.time, topics.MISSION_STATUS, f"{node.name}: {status.value}")
 
 
 class _Recorder:

@@ -195,8 +195,10 @@ class CompiledStep:
         self._names = tuple(t.name for t in self._tasks)
         self._set_based = [(self._tasks[k], k * L.W_STRIDE + L.WT_ACT) for k in set_based]
         self._nq, self._nv = c.robot.nq, c.robot.nv
-        self._changes = fp.shape[0] + nt * L.W_STRIDE + L.W_CHANGES
         self._scale = nt * L.W_STRIDE + L.W_SCALE
+        self._error_slices = [(k * L.W_STRIDE + L.WT_ERR, k * L.W_STRIDE + L.WT_ERR + t.dim)
+                              for k, t in enumerate(self._tasks)]
+        self._act_index = np.arange(nt) * L.W_STRIDE + L.WT_ACT
         self._revision = revision
 
     def step(self, q: object) -> np.ndarray | None:
@@ -233,12 +235,7 @@ class CompiledStep:
         """The :class:`StepRecord` of the last compiled step (built when read)."""
         from taskprio.priority.solver import StepRecord
 
-        work = self._work
-        errors = []
-        activations = []
-        for k, t in enumerate(self._tasks):
-            base = k * L.W_STRIDE
-            errors.append(work[base + L.WT_ERR:base + L.WT_ERR + t.dim].copy())
-            activations.append(float(work[base + L.WT_ACT]))
-        return StepRecord(self._names, tuple(errors), tuple(activations), zeta,
+        work = self._work.copy()  # one copy; the errors are views of it
+        return StepRecord(self._names, tuple(work[a:b] for a, b in self._error_slices),
+                          tuple(work[self._act_index].tolist()), zeta,
                           float(work[self._scale]))
