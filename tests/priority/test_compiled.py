@@ -387,6 +387,11 @@ def test_layout_constants_match_the_kernels():
     assert len(names) > 40
     for name in names:
         assert getattr(k, name) == getattr(layout, name), name
+    from taskprio.priority import solver  # the reference's guard constants, mirrored
+
+    assert (k.SAFE_LO, k.SAFE_HI) == (solver._SAFE_LO, solver._SAFE_HI)
+    assert k.HUGE_VELOCITY == solver.HUGE_VELOCITY
+    assert k.SCALE_MARGIN == solver._SCALE_MARGIN
 
 
 def test_cache_goes_to_the_user_cache_dir_when_the_package_is_read_only(monkeypatch, tmp_path):

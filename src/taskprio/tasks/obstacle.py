@@ -7,7 +7,8 @@ import math
 import numpy as np
 
 from taskprio.configuration import Configuration
-from taskprio.tasks.task import Task
+from taskprio.tasks.task import Task, frozen
+from taskprio.validation import check_scalar, check_vector, short_repr
 
 __all__ = ["ObstacleTask"]
 
@@ -21,7 +22,7 @@ class ObstacleTask(Task):
 
     Task variable: the distance ``d = |p - P|`` (for a cylinder, measured in the x-y plane).
     It switches on when ``d <= activation_radius`` and off when ``d >= release_radius``
-    (``release_radius > activation_radius``; correction 3 of ``shared/REFERENCE.md``). While
+    (``release_radius > activation_radius``; correction 3 of ``docs/reference.md``). While
     active the desired ``d_dot`` is ``gain`` (m/s): the point is pushed straight away from the
     obstacle along ``n = (p - P) / d``. The Jacobian is ``n^T J_p`` (1 x nv), the
     one-dimensional form of Cieslak et al. (2020), which leaves motion tangent to the obstacle
@@ -51,12 +52,14 @@ class ObstacleTask(Task):
     ) -> None:
         super().__init__(gain, None, name or f"Obstacle[{point}]")
         if shape not in ("sphere", "cylinder"):
-            raise ValueError(f"{self.name}: shape must be 'sphere' or 'cylinder', got {shape!r}")
+            raise ValueError(
+                f"{self.name}: shape must be 'sphere' or 'cylinder', got {short_repr(shape)}"
+            )
         self.shape = shape
         self.point = point
         self.centre = centre  # type: ignore[assignment]
-        r_a = self._scalar("activation radius", activation_radius)
-        r_d = self._scalar("release radius", release_radius)
+        r_a = check_scalar(f"{self.name}: activation radius", activation_radius)
+        r_d = check_scalar(f"{self.name}: release radius", release_radius)
         if r_a <= 0:
             raise ValueError(f"{self.name}: activation radius must be > 0, got {r_a}")
         if r_d <= r_a:
@@ -74,7 +77,7 @@ class ObstacleTask(Task):
 
     @centre.setter
     def centre(self, value: np.ndarray) -> None:
-        self._centre = self._vector("centre", value, 3)
+        self._centre = frozen(check_vector(f"{self.name}: centre", value, 3).copy())
         self._centre_xyz = tuple(self._centre.tolist())
 
     def _offset(self, configuration: Configuration) -> tuple[float, float, float]:
@@ -85,8 +88,7 @@ class ObstacleTask(Task):
 
     def distance(self, configuration: Configuration) -> float:
         """Distance of the point from the obstacle centre (x-y only for a cylinder), m."""
-        dx, dy, dz = self._offset(configuration)
-        return math.sqrt(dx * dx + dy * dy + dz * dz)
+        return math.hypot(*self._offset(configuration))
 
     def compute_activation(self, configuration: Configuration) -> float:
         d = self.distance(configuration)
@@ -101,7 +103,7 @@ class ObstacleTask(Task):
 
     def compute_jacobian(self, configuration: Configuration) -> np.ndarray:
         dx, dy, dz = self._offset(configuration)
-        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        d = math.hypot(dx, dy, dz)  # no overflow of the squares
         # At the very centre any direction is "away": take the world x axis.
         n = np.array([dx / d, dy / d, dz / d]) if d > 1e-9 else np.array([1.0, 0.0, 0.0])
         return (n @ configuration.point_jacobian(self.point)).reshape(1, -1)

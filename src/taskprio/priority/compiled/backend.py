@@ -11,6 +11,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+# Layout constants: a copy of those at the top of kernels.py (which imports numba); a test
+# checks both agree.
+from taskprio.priority.compiled import layout as lay
 from taskprio.revision import REVISION
 from taskprio.robots.swiftpro import SwiftPro
 from taskprio.robots.turtlebot_swiftpro import TurtlebotSwiftPro
@@ -29,20 +32,16 @@ if TYPE_CHECKING:
 
 __all__ = ["CompiledStep", "Unsupported", "unsupported_reason"]
 
-# Layout constants: a copy of those at the top of kernels.py (which imports numba);
-# tests check both agree.
-from taskprio.priority.compiled import layout as L  # noqa: E402
-
 _TASK_CODES = {
-    PositionTask: L.T_POSITION,
-    OrientationTask: L.T_ORIENTATION,
-    ConfigurationTask: L.T_CONFIGURATION,
-    JointPositionTask: L.T_JOINT_POSITION,
-    BaseOrientationTask: L.T_BASE_ORIENTATION,
-    JointLimitTask: L.T_JOINT_LIMIT,
-    ObstacleTask: L.T_OBSTACLE,
+    PositionTask: lay.T_POSITION,
+    OrientationTask: lay.T_ORIENTATION,
+    ConfigurationTask: lay.T_CONFIGURATION,
+    JointPositionTask: lay.T_JOINT_POSITION,
+    BaseOrientationTask: lay.T_BASE_ORIENTATION,
+    JointLimitTask: lay.T_JOINT_LIMIT,
+    ObstacleTask: lay.T_OBSTACLE,
 }
-_POINTS = {"ee": L.POINT_EE, "base": L.POINT_BASE, "arm_base": L.POINT_ARM_BASE}
+_POINTS = {"ee": lay.POINT_EE, "base": lay.POINT_BASE, "arm_base": lay.POINT_ARM_BASE}
 
 
 class Unsupported(Exception):  # noqa: N818 - a reason, not an error shown to users
@@ -77,35 +76,35 @@ def _pack(controller: TaskPriority) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     nq, nv, nt = robot.nq, robot.nv, len(tasks)
     if nv > 6 or nt == 0:
         raise Unsupported("hierarchy shape")
-    ip = np.zeros(L.I_HEADER + nt * L.I_STRIDE, dtype=np.int64)
-    fp = np.zeros(L.F_HEADER + nt * L.F_STRIDE)
-    wk = np.zeros(nt * L.W_STRIDE + L.W_TAIL)
+    ip = np.zeros(lay.I_HEADER + nt * lay.I_STRIDE, dtype=np.int64)
+    fp = np.zeros(lay.F_HEADER + nt * lay.F_STRIDE)
+    wk = np.zeros(nt * lay.W_STRIDE + lay.W_TAIL)
     whole = type(robot) is TurtlebotSwiftPro
-    ip[L.I_ROBOT] = L.ROBOT_WHOLE if whole else L.ROBOT_ARM
-    ip[L.I_NQ], ip[L.I_NV], ip[L.I_NTASKS] = nq, nv, nt
+    ip[lay.I_ROBOT] = lay.ROBOT_WHOLE if whole else lay.ROBOT_ARM
+    ip[lay.I_NQ], ip[lay.I_NV], ip[lay.I_NTASKS] = nq, nv, nt
     w_isqrt = controller._w_isqrt
-    ip[L.I_WEIGHTED] = 0 if w_isqrt is None else 1
+    ip[lay.I_WEIGHTED] = 0 if w_isqrt is None else 1
     region = controller.damping_region
-    ip[L.I_REGION] = 1 if region is None else 0
-    fp[L.F_DAMPING] = controller.damping
-    fp[L.F_REGION] = 0.0 if region is None else region
-    fp[L.F_RANK_TOL] = controller.rank_tolerance
-    fp[L.F_INV_MAX:L.F_INV_MAX + nv] = controller._inv_max_velocity
+    ip[lay.I_REGION] = 1 if region is None else 0
+    fp[lay.F_DAMPING] = controller.damping
+    fp[lay.F_REGION] = 0.0 if region is None else region
+    fp[lay.F_RANK_TOL] = controller.rank_tolerance
+    fp[lay.F_INV_MAX:lay.F_INV_MAX + nv] = controller._inv_max_velocity
     if w_isqrt is not None:
-        fp[L.F_W_ISQRT:L.F_W_ISQRT + nv] = w_isqrt
+        fp[lay.F_W_ISQRT:lay.F_W_ISQRT + nv] = w_isqrt
     arm = robot.params.arm if whole else robot.params
-    g = L.F_ROBOT
-    fp[g + L.G_LOWER], fp[g + L.G_UPPER] = arm.lower_arm, arm.upper_arm
-    fp[g + L.G_SHOULDER], fp[g + L.G_WRIST] = arm.shoulder_offset, arm.wrist_offset
-    fp[g + L.G_BASE_H], fp[g + L.G_CUP] = arm.base_height, arm.cup_drop
+    g = lay.F_ROBOT
+    fp[g + lay.G_LOWER], fp[g + lay.G_UPPER] = arm.lower_arm, arm.upper_arm
+    fp[g + lay.G_SHOULDER], fp[g + lay.G_WRIST] = arm.shoulder_offset, arm.wrist_offset
+    fp[g + lay.G_BASE_H], fp[g + lay.G_CUP] = arm.base_height, arm.cup_drop
     if whole:
         p = robot.params
-        fp[g + L.G_MOUNT_X], fp[g + L.G_MOUNT_H] = p.arm_mount_x, p.arm_mount_height
-        fp[g + L.G_MOUNT_YAW] = p.arm_mount_yaw
+        fp[g + lay.G_MOUNT_X], fp[g + lay.G_MOUNT_H] = p.arm_mount_x, p.arm_mount_height
+        fp[g + lay.G_MOUNT_YAW] = p.arm_mount_yaw
         chain = robot.base_chain
         if tuple(chain.revolute) != (True, False):
             raise Unsupported("base chain is not (revolute, prismatic)")
-        d = g + L.G_DH
+        d = g + lay.G_DH
         fp[d:d + 2], fp[d + 2:d + 4], fp[d + 4:d + 6] = chain.d, chain.theta, chain.a
         fp[d + 6:d + 8] = [math.cos(a) for a in chain.alpha]
         fp[d + 8:d + 10] = [math.sin(a) for a in chain.alpha]
@@ -113,40 +112,42 @@ def _pack(controller: TaskPriority) -> tuple[np.ndarray, np.ndarray, np.ndarray,
     set_based: list[int] = []
     stub = _RobotOnly(robot)
     for k, t in enumerate(tasks):
-        io, fo, wt = L.I_HEADER + k * L.I_STRIDE, L.F_HEADER + k * L.F_STRIDE, k * L.W_STRIDE
+        io = lay.I_HEADER + k * lay.I_STRIDE
+        fo = lay.F_HEADER + k * lay.F_STRIDE
+        wt = k * lay.W_STRIDE
         kind = _TASK_CODES[type(t)]
-        ip[io + L.IT_TYPE], ip[io + L.IT_DIM] = kind, t.dim
-        fp[fo + L.FT_GAIN:fo + L.FT_GAIN + t.dim] = t.gain
+        ip[io + lay.IT_TYPE], ip[io + lay.IT_DIM] = kind, t.dim
+        fp[fo + lay.FT_GAIN:fo + lay.FT_GAIN + t.dim] = t.gain
         if t.feedforward is not None:
-            ip[io + L.IT_FF] = 1
-            fp[fo + L.FT_FF:fo + L.FT_FF + t.dim] = t.feedforward
-        wk[wt + L.WT_ACT] = 1.0
-        if kind in (L.T_POSITION, L.T_CONFIGURATION):
+            ip[io + lay.IT_FF] = 1
+            fp[fo + lay.FT_FF:fo + lay.FT_FF + t.dim] = t.feedforward
+        wk[wt + lay.WT_ACT] = 1.0
+        if kind in (lay.T_POSITION, lay.T_CONFIGURATION):
             wk[wt:wt + t.dim] = t.target
-        elif kind in (L.T_ORIENTATION, L.T_BASE_ORIENTATION, L.T_JOINT_POSITION):
+        elif kind in (lay.T_ORIENTATION, lay.T_BASE_ORIENTATION, lay.T_JOINT_POSITION):
             wk[wt] = t.target
-        if kind == L.T_BASE_ORIENTATION and not robot.has_base:
+        if kind == lay.T_BASE_ORIENTATION and not robot.has_base:
             raise Unsupported("base orientation without a base")  # Python raises the error
-        if kind == L.T_JOINT_POSITION:
+        if kind == lay.T_JOINT_POSITION:
             j = robot.joint_index(t.joint)
-            ip[io + L.IT_I0], ip[io + L.IT_I1] = robot.arm_q_index[j], robot.arm_v_index[j]
-        elif kind == L.T_JOINT_LIMIT:
+            ip[io + lay.IT_I0], ip[io + lay.IT_I1] = robot.arm_q_index[j], robot.arm_v_index[j]
+        elif kind == lay.T_JOINT_LIMIT:
             iq, iv, lower, upper = t._resolve(stub)
-            ip[io + L.IT_I0], ip[io + L.IT_I1] = iq, iv
-            fp[fo + L.FT_EXTRA:fo + L.FT_EXTRA + 4] = lower, upper, t.alpha, t.delta
-        elif kind == L.T_OBSTACLE:
+            ip[io + lay.IT_I0], ip[io + lay.IT_I1] = iq, iv
+            fp[fo + lay.FT_EXTRA:fo + lay.FT_EXTRA + 4] = lower, upper, t.alpha, t.delta
+        elif kind == lay.T_OBSTACLE:
             if t.point not in robot.points or t.point not in _POINTS:
                 raise Unsupported(f"point {t.point!r}")  # Python raises the error
-            ip[io + L.IT_I0] = _POINTS[t.point]
-            ip[io + L.IT_I1] = L.SHAPE_CYLINDER if t.shape == "cylinder" else L.SHAPE_SPHERE
+            ip[io + lay.IT_I0] = _POINTS[t.point]
+            ip[io + lay.IT_I1] = lay.SHAPE_CYLINDER if t.shape == "cylinder" else lay.SHAPE_SPHERE
             points |= 1 << _POINTS[t.point]
-            fp[fo + L.FT_EXTRA:fo + L.FT_EXTRA + 3] = t.centre
-            fp[fo + L.FT_EXTRA + 3] = t.activation_radius
-            fp[fo + L.FT_EXTRA + 4] = t.release_radius
+            fp[fo + lay.FT_EXTRA:fo + lay.FT_EXTRA + 3] = t.centre
+            fp[fo + lay.FT_EXTRA + 3] = t.activation_radius
+            fp[fo + lay.FT_EXTRA + 4] = t.release_radius
         if t.set_based:
-            wk[wt + L.WT_ACT] = float(t.activation)
+            wk[wt + lay.WT_ACT] = float(t.activation)
             set_based.append(k)
-    ip[L.I_POINTS] = points
+    ip[lay.I_POINTS] = points
     return ip, fp, wk, set_based
 
 
@@ -161,7 +162,7 @@ class CompiledStep:
         self._strict = strict
         self._revision = -1
         self._ok = False
-        self._sc = np.zeros((L.S_COUNT, 6, 6))
+        self._sc = np.zeros((lay.S_COUNT, 6, 6))
 
     def supported(self) -> bool:
         """Whether the controller's hierarchy, as it is now, runs compiled."""
@@ -186,19 +187,19 @@ class CompiledStep:
         revision = REVISION.value
         ip, fp, wk, set_based = _pack(c)
         nt = len(c.tasks)
-        ip[L.I_WORK] = fp.shape[0]
+        ip[lay.I_WORK] = fp.shape[0]
         self._ipar = ip
         self._fpar = fp
         self._buf = np.concatenate([fp, wk])
         self._work = self._buf[fp.shape[0]:]
         self._tasks = list(c.tasks)
         self._names = tuple(t.name for t in self._tasks)
-        self._set_based = [(self._tasks[k], k * L.W_STRIDE + L.WT_ACT) for k in set_based]
+        self._set_based = [(self._tasks[k], k * lay.W_STRIDE + lay.WT_ACT) for k in set_based]
         self._nq, self._nv = c.robot.nq, c.robot.nv
-        self._scale = nt * L.W_STRIDE + L.W_SCALE
-        self._error_slices = [(k * L.W_STRIDE + L.WT_ERR, k * L.W_STRIDE + L.WT_ERR + t.dim)
+        self._scale = nt * lay.W_STRIDE + lay.W_SCALE
+        self._error_slices = [(k * lay.W_STRIDE + lay.WT_ERR, k * lay.W_STRIDE + lay.WT_ERR + t.dim)
                               for k, t in enumerate(self._tasks)]
-        self._act_index = np.arange(nt) * L.W_STRIDE + L.WT_ACT
+        self._act_index = np.arange(nt) * lay.W_STRIDE + lay.WT_ACT
         self._revision = revision
 
     def step(self, q: object) -> np.ndarray | None:
@@ -224,7 +225,7 @@ class CompiledStep:
                         task.activation = a
                 self._revision = REVISION.value  # (that bumped it; nothing else changed)
                 return zeta
-            if r == -L.OUT_OF_RANGE:
+            if r == -lay.OUT_OF_RANGE:
                 self._revision = -1  # the kernel's state is discarded: re-read the tasks'
                 return None
             self._controller.robot.check_configuration(q)  # raises the ValueError

@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from taskprio.priority import compiled
-from taskprio.priority.compiled import layout as L
+from taskprio.priority.compiled import layout as lay
 from taskprio.revision import REVISION
 from taskprio.validation import short_repr
 
@@ -83,9 +83,9 @@ class TaskPriorityBatch:
         k = self._index(name)
         task = self._step._tasks[k]
         kind = _TASK_CODES[type(task)]
-        if kind in (L.T_POSITION, L.T_CONFIGURATION):
+        if kind in (lay.T_POSITION, lay.T_CONFIGURATION):
             size = task.dim
-        elif kind in (L.T_ORIENTATION, L.T_BASE_ORIENTATION, L.T_JOINT_POSITION):
+        elif kind in (lay.T_ORIENTATION, lay.T_BASE_ORIENTATION, lay.T_JOINT_POSITION):
             size = 1
         else:
             raise ValueError(f"task {name!r} ({type(task).__name__}) has no target")
@@ -103,36 +103,36 @@ class TaskPriorityBatch:
                              f"{np.shape(targets)}")
         if not np.all(np.isfinite(arr)):
             raise ValueError(f"targets of {name!r} must be finite, got {short_repr(arr)}")
-        base = k * L.W_STRIDE + L.WT_TARGET
+        base = k * lay.W_STRIDE + lay.WT_TARGET
         self._W[:, base:base + size] = arr
 
     def targets(self, name: str) -> np.ndarray:
         """A copy of the targets of task ``name``, shape ``(n, dim)``."""
         k = self._index(name)
-        base = k * L.W_STRIDE + L.WT_TARGET
+        base = k * lay.W_STRIDE + lay.WT_TARGET
         return self._W[:, base:base + self._dims[k]].copy()
 
     @property
     def activations(self) -> np.ndarray:
         """Activation of every task for every robot after the last step, ``(n, tasks)``."""
-        return self._W[:, L.WT_ACT:len(self._names) * L.W_STRIDE:L.W_STRIDE].copy()
+        return self._W[:, lay.WT_ACT:len(self._names) * lay.W_STRIDE:lay.W_STRIDE].copy()
 
     def errors(self, name: str) -> np.ndarray:
         """Errors of task ``name`` at the last step, ``(n, dim)``."""
         k = self._index(name)
-        base = k * L.W_STRIDE + L.WT_ERR
+        base = k * lay.W_STRIDE + lay.WT_ERR
         return self._W[:, base:base + self._dims[k]].copy()
 
     @property
     def scales(self) -> np.ndarray:
         """Velocity-scaling factor ``s`` of every robot at the last step, ``(n,)``."""
-        return self._W[:, len(self._names) * L.W_STRIDE + L.W_SCALE].copy()
+        return self._W[:, len(self._names) * lay.W_STRIDE + lay.W_SCALE].copy()
 
     def reset(self) -> None:
         """Every set-based task of every robot inactive again."""
         for k, t in enumerate(self._step._tasks):
             if t.set_based:
-                self._W[:, k * L.W_STRIDE + L.WT_ACT] = 0.0
+                self._W[:, k * lay.W_STRIDE + lay.WT_ACT] = 0.0
 
     # ------------------------------------------------------------- stepping
     def step(self, Q: object, out: np.ndarray | None = None) -> np.ndarray:
@@ -183,13 +183,13 @@ class TaskPriorityBatch:
         self._revision = REVISION.value
 
     def _raise_bad(self, Q: np.ndarray) -> None:
-        status_col = len(self._names) * L.W_STRIDE + L.W_STATUS
-        bad = np.flatnonzero(self._W[:, status_col] != L.OK)
+        status_col = len(self._names) * lay.W_STRIDE + lay.W_STATUS
+        bad = np.flatnonzero(self._W[:, status_col] != lay.OK)
         i = int(bad[0])
         status = int(self._W[i, status_col])
-        if status == L.NOT_FINITE_Q:
+        if status == lay.NOT_FINITE_Q:
             self.controller.robot.check_configuration(Q[i])  # raises, naming the entries
-        what = "has a non-finite configuration" if status == L.NOT_FINITE_Q else \
+        what = "has a non-finite configuration" if status == lay.NOT_FINITE_Q else \
             "has a step out of the kernel's range (extreme configuration, targets or weights)"
         raise ValueError(f"robot {i} of the batch {what}: q = {short_repr(Q[i])}; "
                          f"{len(bad)} robot(s) failed")

@@ -78,6 +78,11 @@ OUT_OF_RANGE = 3  #: an intermediate result is not finite or beyond RANGE: the P
 #: reference decides what such extreme inputs give
 RANGE = 1e100
 RANGE_J = 1e50  #: (task Jacobians: their squares must stay far from overflow)
+#: The reference's constants (priority/solver.py): the trace range of unscaled inverses,
+#: the task velocity beyond which it composes normalised, the scaling's margin.
+SAFE_LO, SAFE_HI = 2.0**-300, 2.0**300
+HUGE_VELOCITY = 1e100
+SCALE_MARGIN = 1.0 + 2.0**-50
 
 #: Scratch matrices (each 6 x 6) used by one step.
 S_JEE, S_JBASE, S_JARMB, S_P, S_J, S_JBAR, S_JT, S_DLS, S_PINV = 0, 1, 2, 3, 4, 5, 6, 7, 8
@@ -324,7 +329,7 @@ def _error(kind, q, ip, io, wk, wt, yaw, sc):
     """The task's error into wk[wt + WT_ERR ...]."""
     e = wt + WT_ERR
     t = wt + WT_TARGET
-    if kind == T_POSITION or kind == T_CONFIGURATION:
+    if kind == T_POSITION or kind == T_CONFIGURATION:  # noqa: SIM109 - (numba)
         p = sc[S_VEC, V_EE]
         for i in range(3):
             wk[e + i] = wk[t + i] - p[i]
@@ -345,7 +350,7 @@ def _jacobian(kind, nv, ip, io, fp, fo, sc):
     """The task's Jacobian into the rows of sc[S_J]."""
     J = sc[S_J]
     Jee = sc[S_JEE]
-    if kind == T_POSITION or kind == T_CONFIGURATION:
+    if kind == T_POSITION or kind == T_CONFIGURATION:  # noqa: SIM109 - (numba)
         for i in range(3):
             for k in range(nv):
                 J[i, k] = Jee[i, k]
@@ -355,7 +360,7 @@ def _jacobian(kind, nv, ip, io, fp, fo, sc):
     elif kind == T_ORIENTATION:
         for k in range(nv):
             J[0, k] = Jee[5, k]
-    elif kind == T_JOINT_POSITION or kind == T_JOINT_LIMIT:
+    elif kind == T_JOINT_POSITION or kind == T_JOINT_LIMIT:  # noqa: SIM109 - (numba)
         for k in range(nv):
             J[0, k] = 0.0
         J[0, ip[io + IT_I1]] = 1.0
@@ -377,15 +382,16 @@ def _jacobian(kind, nv, ip, io, fp, fo, sc):
 
 # ============================================================== solve
 @njit(**_JIT)
-def _lambda2(fp, region_none, s_min):
-    lam = fp[F_DAMPING]
-    lam2 = lam * lam
-    if region_none:
+def _damping2(s_min, damping, region_none, region):
+    """``solver._damping2``: the squared damping of a task whose smallest singular value is
+    ``s_min``."""
+    lam2 = damping * damping
+    if region_none or lam2 == 0.0 or s_min == 0.0:
         return lam2
-    region = fp[F_REGION]
     if s_min >= region:
         return 0.0
-    return lam2 * (1.0 - (s_min / region) ** 2)
+    t = s_min / region
+    return lam2 * (1.0 - t * t)
 
 
 @njit(**_JIT)
@@ -400,24 +406,46 @@ def _min_eigenvalue3(A):
     if p2 <= 0.0:
         return q
     p = math.sqrt(p2 / 6.0)
-    det_b = (b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02)
-             + a02 * (a01 * a12 - b11 * a02))
-    r = max(-1.0, min(1.0, det_b / (2.0 * p * p * p)))
+    inv_p = 1.0 / p
+    b00, b11, b22 = b00 * inv_p, b11 * inv_p, b22 * inv_p
+    c01, c02, c12 = a01 * inv_p, a02 * inv_p, a12 * inv_p
+    det_b = (b00 * (b11 * b22 - c12 * c12) - c01 * (c01 * b22 - c12 * c02)
+             + c02 * (c01 * c12 - b11 * c02))
+    r = max(-1.0, min(1.0, 0.5 * det_b))
     phi = math.acos(r) / 3.0
     return q + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
 
 
 @njit(**_JIT)
 def _inverse3(A, shift, out):
-    """``solver._inverse3``: inverse of ``A + shift I`` into ``out``."""
+    """``solver._inverse3``: inverse of ``A + shift I`` into ``out``; False where the
+    reference returns None (not positive definite to working precision)."""
+    if shift == math.inf:
+        for i in range(3):
+            for k in range(3):
+                out[i, k] = 0.0
+        return True
     a00, a01, a02 = A[0, 0] + shift, A[0, 1], A[0, 2]
     a11, a12, a22 = A[1, 1] + shift, A[1, 2], A[2, 2] + shift
+    trace = a00 + a11 + a22
+    k = 1.0
+    if not (SAFE_LO <= trace <= SAFE_HI):
+        if not math.isfinite(trace) or trace <= 0.0:
+            return False
+        e = math.frexp(trace)[1]
+        k = math.ldexp(1.0, -e)
+        a00, a01, a02, a11, a12, a22 = a00 * k, a01 * k, a02 * k, a11 * k, a12 * k, a22 * k
     c00, c01, c02 = a11 * a22 - a12 * a12, a02 * a12 - a01 * a22, a01 * a12 - a02 * a11
     c11, c12, c22 = a00 * a22 - a02 * a02, a01 * a02 - a00 * a12, a00 * a11 - a01 * a01
-    inv_det = 1.0 / (a00 * c00 + a01 * c01 + a02 * c02)
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    t = trace * k
+    if not det > 1e-30 * t * t * t:
+        return False
+    inv_det = k / det
     out[0, 0], out[0, 1], out[0, 2] = c00 * inv_det, c01 * inv_det, c02 * inv_det
     out[1, 0], out[1, 1], out[1, 2] = c01 * inv_det, c11 * inv_det, c12 * inv_det
     out[2, 0], out[2, 1], out[2, 2] = c02 * inv_det, c12 * inv_det, c22 * inv_det
+    return True
 
 
 @njit(**_JIT)
@@ -471,27 +499,44 @@ def _jacobi_eigh(A, m, U, ev):
 
 
 @njit(**_JIT)
+def _jt_times(Jt, M, nv, out):
+    """``out = Jt^T @ M`` for a 3 x nv ``Jt`` and a 3 x 3 ``M``."""
+    for k in range(nv):
+        for j in range(3):
+            out[k, j] = Jt[0, k] * M[0, j] + Jt[1, k] * M[1, j] + Jt[2, k] * M[2, j]
+
+
+@njit(**_JIT)
 def _inverses(m, nv, fp, region_none, sc):
     """``TaskPriority._inverses`` of sc[S_JT] (m x nv) into sc[S_DLS] and sc[S_PINV]
-    (nv x m). Returns whether the pseudo-inverse exists (rank > 0)."""
+    (nv x m). Returns 1 when the pseudo-inverse exists (rank > 0), 0 when not, and -1 when
+    the reference rescales (a trace outside [2**-300, 2**300] that is not 0)."""
     Jt = sc[S_JT]
     dls = sc[S_DLS]
     pinv = sc[S_PINV]
     tol = fp[F_RANK_TOL]
+    tol2 = tol * tol
+    damping, region = fp[F_DAMPING], fp[F_REGION]
     if m == 1:
         s2 = 0.0
         for k in range(nv):
             s2 += Jt[0, k] * Jt[0, k]
-        den = s2 + _lambda2(fp, region_none, math.sqrt(s2))
-        f = (1.0 / den) if den > 0.0 else 0.0
+        if not (SAFE_LO <= s2 <= SAFE_HI):
+            if s2 != 0.0:
+                return -1
+            for k in range(nv):  # a zero Jacobian: zero inverses (as the reference)
+                dls[k, 0] = 0.0
+            return 0
+        den = s2 + _damping2(math.sqrt(s2), damping, region_none, region)
+        f = (1.0 / den) if den > tol2 else 0.0
         for k in range(nv):
             dls[k, 0] = Jt[0, k] * f
-        if s2 > tol * tol:
+        if s2 > tol2:
             g = 1.0 / s2
             for k in range(nv):
                 pinv[k, 0] = Jt[0, k] * g
-            return True
-        return False
+            return 1
+        return 0
     A = sc[S_A]
     for i in range(m):
         for j in range(m):
@@ -500,39 +545,50 @@ def _inverses(m, nv, fp, region_none, sc):
                 acc += Jt[i, k] * Jt[j, k]
             A[i, j] = acc
     if m == 3:
+        trace = A[0, 0] + A[1, 1] + A[2, 2]
+    else:
+        rest = 0.0
+        for i in range(2, m):
+            rest += A[i, i]
+        trace = A[0, 0] + A[1, 1] + rest
+    if not (SAFE_LO <= trace <= SAFE_HI):
+        if trace != 0.0:
+            return -1
+        for k in range(nv):
+            for i in range(m):
+                dls[k, i] = 0.0
+        return 0
+    if m == 3:
         ev_min = _min_eigenvalue3(A)
-        if ev_min > 1e-9 * (A[0, 0] + A[1, 1] + A[2, 2]) and ev_min > tol * tol:
+        if ev_min > 1e-9 * trace and ev_min > tol2:
             inv = sc[S_U]
-            _inverse3(A, 0.0, inv)
-            for k in range(nv):
-                for j in range(3):
-                    pinv[k, j] = Jt[0, k] * inv[0, j] + Jt[1, k] * inv[1, j] + Jt[2, k] * inv[2, j]
-            lam2 = _lambda2(fp, region_none, math.sqrt(ev_min))
-            if lam2 == 0.0:
-                for k in range(nv):
-                    for j in range(3):
-                        dls[k, j] = pinv[k, j]
-            else:
-                _inverse3(A, lam2, inv)
-                for k in range(nv):
-                    for j in range(3):
-                        dls[k, j] = (Jt[0, k] * inv[0, j] + Jt[1, k] * inv[1, j]
-                                     + Jt[2, k] * inv[2, j])
-            return True
+            inv_dls = sc[S_TMP]
+            ok = _inverse3(A, 0.0, inv)
+            lam2 = _damping2(math.sqrt(ev_min), damping, region_none, region)
+            ok_dls = ok if lam2 == 0.0 else _inverse3(A, lam2, inv_dls)
+            if ok and ok_dls:
+                _jt_times(Jt, inv, nv, pinv)
+                if lam2 == 0.0:
+                    for k in range(nv):
+                        for j in range(3):
+                            dls[k, j] = pinv[k, j]
+                else:
+                    _jt_times(Jt, inv_dls, nv, dls)
+                return 1
     U = sc[S_U]
     ev = sc[S_VEC, V_EVAL]
     _jacobi_eigh(A, m, U, ev)
     for i in range(m):
         if ev[i] < 0.0:
             ev[i] = 0.0
-    lam2 = _lambda2(fp, region_none, math.sqrt(ev[0]))
+    lam2 = _damping2(math.sqrt(ev[0]), damping, region_none, region)
     d_dls = sc[S_TMP, 0]
     d_pinv = sc[S_TMP, 1]
     any_keep = False
     for i in range(m):
         den = ev[i] + lam2
-        d_dls[i] = 1.0 / den if den > 0.0 else 0.0
-        if ev[i] > tol * tol:
+        d_dls[i] = 1.0 / den if math.sqrt(den) > tol else 0.0
+        if math.sqrt(ev[i]) > tol:
             d_pinv[i] = 1.0 / ev[i]
             any_keep = True
         else:
@@ -554,7 +610,7 @@ def _inverses(m, nv, fp, region_none, sc):
                 a_p += v * d_pinv[j] * U[i, j]
             dls[k, i] = a_d
             pinv[k, i] = a_p
-    return any_keep
+    return 1 if any_keep else 0
 
 
 @njit(**_JIT)
@@ -587,6 +643,7 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
     tmp = sc[S_VEC, V_TMP]
     w_isqrt = fp[F_W_ISQRT:F_W_ISQRT + nv]
     have_p = False
+    solved = False  # a task has been solved (its zeta composed) in this step
     pending = 0  # rows of the pending projector update (0: none)
     changes = 0
     for t in range(nt):
@@ -640,20 +697,25 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
         for i in range(m):
             for k in range(nv):
                 Jt[i, k] = Jbar[i, k] * w_isqrt[k] if weighted else Jbar[i, k]
+        sum_abs = 0.0
         for i in range(m):
-            if not abs(xdot[i]) < RANGE:
-                return OUT_OF_RANGE
+            sum_abs += abs(xdot[i])
             for k in range(nv):
                 if not abs(Jt[i, k]) < RANGE_J:
                     return OUT_OF_RANGE
-        has_pinv = _inverses(m, nv, fp, region_none, sc)
+        if not sum_abs <= HUGE_VELOCITY:  # the reference composes normalised (or raises)
+            return OUT_OF_RANGE
+        rank = _inverses(m, nv, fp, region_none, sc)
+        if rank < 0:  # the reference rescales this Jacobian
+            return OUT_OF_RANGE
+        has_pinv = rank > 0
         if weighted:
             for k in range(nv):
                 for i in range(m):
                     dls[k, i] = w_isqrt[k] * dls[k, i]
                     if has_pinv:
                         pinv[k, i] = w_isqrt[k] * pinv[k, i]
-        if have_p:
+        if solved:
             for i in range(m):
                 acc = 0.0
                 for k in range(nv):
@@ -670,6 +732,7 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
                 for i in range(m):
                     acc += dls[k, i] * xdot[i]
                 zeta[k] = acc
+        solved = True
         if has_pinv:
             for k in range(nv):
                 for i in range(m):
@@ -678,6 +741,11 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
                 for k in range(nv):
                     pjbar[i, k] = Jbar[i, k]
             pending = m
+    total = 0.0
+    for k in range(nv):
+        total += zeta[k]
+    if not math.isfinite(total):  # the reference composes normalised
+        return OUT_OF_RANGE
     # Algorithm 3
     s = 0.0
     for k in range(nv):
@@ -686,8 +754,11 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
             s = r
     tail = wo + nt * W_STRIDE
     if s > 1.0:
+        if s == math.inf:
+            return OUT_OF_RANGE
+        div = s * SCALE_MARGIN
         for k in range(nv):
-            zeta[k] = zeta[k] / s
+            zeta[k] = zeta[k] / div
     else:
         s = 1.0
     wk[tail + W_SCALE] = s

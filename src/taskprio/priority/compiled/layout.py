@@ -57,6 +57,11 @@ OUT_OF_RANGE = 3  #: an intermediate result is not finite or beyond RANGE: the P
 #: reference decides what such extreme inputs give
 RANGE = 1e100
 RANGE_J = 1e50  #: (task Jacobians: their squares must stay far from overflow)
+#: The reference's constants (priority/solver.py): the trace range of unscaled inverses,
+#: the task velocity beyond which it composes normalised, the scaling's margin.
+SAFE_LO, SAFE_HI = 2.0**-300, 2.0**300
+HUGE_VELOCITY = 1e100
+SCALE_MARGIN = 1.0 + 2.0**-50
 
 #: Scratch matrices (each 6 x 6) used by one step.
 S_JEE, S_JBASE, S_JARMB, S_P, S_J, S_JBAR, S_JT, S_DLS, S_PINV = 0, 1, 2, 3, 4, 5, 6, 7, 8
