@@ -26,6 +26,7 @@ import py_trees
 from py_trees.common import Status
 
 from taskprio.logging import RunLogger, topics
+from taskprio.priority import compiled
 from taskprio.sim import make_sim
 
 from .context import MissionContext
@@ -115,6 +116,8 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
         tree.setup()
         (run_dir / "tree.txt").write_text(py_trees.display.unicode_tree(root) + "\n")
         (run_dir / "tree.dot").write_text(py_trees.display.dot_tree(root).to_string())
+        if compiled.available():  # load (or compile) the controller kernels before the loop
+            compiled.load_kernels()
         guard.check()
         ctx.say(f"mission {scenario.name} in the {sim} simulator, seed {scenario.world.seed}, "
                 f"log in {run_dir}")

@@ -8,7 +8,8 @@ The kernels compile once (about 10-30 s) and are cached on disk: in ``__pycache_
 the sources when the package folder is writable, otherwise under the user's cache folder
 (``$XDG_CACHE_HOME/taskprio/numba``, by default ``~/.cache/taskprio/numba``); set
 ``NUMBA_CACHE_DIR`` to choose another place. ``python -m taskprio.priority.compiled``
-compiles ahead (``make setup`` does).
+compiles ahead (``make setup`` does). Batches above ``PARALLEL_MIN`` robots run on numba's
+threads, with ``OMP_WAIT_POLICY=PASSIVE`` unless the environment sets it.
 """
 
 from __future__ import annotations
@@ -61,6 +62,13 @@ def _writable(folder: Path) -> bool:
     return os.access(target, os.W_OK)
 
 
+def _configure_threads() -> None:
+    """OpenMP threads that sleep when idle: the default spin-wait made each parallel batch
+    step cost milliseconds on a busy machine (numba's OpenMP layer reads this when it
+    starts; a value set by the user is kept)."""
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+
 def _configure_cache() -> None:
     """Point numba's cache at a writable folder when the package folder is not."""
     if os.environ.get("NUMBA_CACHE_DIR") or _writable(_HERE):
@@ -100,6 +108,7 @@ def load_kernels() -> ModuleType:
         if not available():
             raise ImportError("the compiled backend needs numba: pip install numba")
         _configure_cache()
+        _configure_threads()
         note = compile_note("step_one", "the controller kernels")
         t0 = time.perf_counter()
         from taskprio.priority.compiled import kernels as module
