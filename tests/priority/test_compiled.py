@@ -362,6 +362,25 @@ def test_a_batch_equals_separate_controllers(parallel_min, robot, rng):
     np.testing.assert_array_equal(batch.targets("ee"), targets)
 
 
+def test_an_arm_batch_equals_separate_controllers(arm, rng):
+    n = 20
+    tasks = hierarchy("arm-config", rng, arm)
+    batch = TaskPriority(arm, tasks).batch(n)
+    targets = np.column_stack([rng.uniform([0.1, -0.2, -0.05], [0.3, 0.2, 0.1], (n, 3)),
+                               rng.uniform(-3, 3, n)])
+    batch.set_target("ee", targets)
+    Q = random_arm(rng, n, margin=-0.1)
+    Z = batch.step(Q)
+    for i in range(n):
+        t = copy.deepcopy(tasks)
+        t[-1].target = targets[i]
+        single = WatchedPriority(arm, t, backend="python")
+        z = single.step(Q[i])
+        atol = 1e-5 if single.smallest < ILL_CONDITIONED else TOL  # as assert_same_step
+        np.testing.assert_allclose(Z[i], z, rtol=TOL, atol=atol)
+        assert tuple(batch.activations[i]) == single.last.activations
+
+
 def test_batch_errors_name_the_robot(robot, rng):
     batch = TaskPriority(robot, hierarchy("H", rng, robot)).batch(5)
     Q = random_q(rng, 5)

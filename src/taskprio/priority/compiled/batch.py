@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -196,6 +195,7 @@ class TaskPriorityBatch:
 
 
 def _threads() -> int:
+    """How many blocks a parallel step splits the robots into: one per numba thread."""
     from numba import get_num_threads
 
-    return max(1, get_num_threads()) if os.cpu_count() else 1
+    return max(1, get_num_threads())
