@@ -10,6 +10,7 @@
     taskprio bench [--json FILE]      # controller step: reference, compiled, textbook,
                                       # mink (if installed), batch of 10,000 robots
     taskprio repair RUN_DIR|FILE      # rewrite a damaged log as a complete MCAP
+    taskprio ros sim|mission|check    # on ROS 1: see taskprio.ros.cli
 
 Exit status: 0 on success, 1 when a mission fails, 2 on bad input (a bad scenario file,
 an unknown mission, a missing run folder, an ``--out`` that cannot be written; one line on
@@ -122,6 +123,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("path", type=Path, help="run folder (or its .mcap file)")
     r.add_argument("--force", action="store_true",
                    help="rewrite even a log that is already complete")
+
+    from taskprio.ros.cli import add_parser as add_ros_parser
+
+    add_ros_parser(sub)
     parser.subcommands = sub.choices  # type: ignore[attr-defined]
     return parser
 
@@ -252,6 +257,12 @@ def _repair(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _ros(args: argparse.Namespace) -> int:
+    from taskprio.ros.cli import main as ros_main
+
+    return ros_main(args)
+
+
 def main(argv: list[str] | None = None, *, exiting: bool | None = None) -> int:
     """Entry point of the ``taskprio`` command; returns the exit status.
 
@@ -274,7 +285,7 @@ def main(argv: list[str] | None = None, *, exiting: bool | None = None) -> int:
             return int(exc.code or 0)
         args.exiting = argv is None if exiting is None else exiting
         handler = {"mission": _mission, "plot": _plot, "scenario": _scenario, "mjcf": _mjcf,
-                   "bench": _bench, "repair": _repair}[args.command]
+                   "bench": _bench, "repair": _repair, "ros": _ros}[args.command]
         return handler(args)
     except KeyboardInterrupt:  # outside a mission run: nothing to finish
         print("taskprio: interrupted", file=sys.stderr)

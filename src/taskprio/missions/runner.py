@@ -16,6 +16,7 @@ import math
 import signal
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from datetime import datetime
 from pathlib import Path
@@ -25,6 +26,7 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
+from taskprio.interface import RobotInterface
 from taskprio.logging import RunLogger, topics
 from taskprio.priority import compiled
 from taskprio.sim import make_sim
@@ -64,6 +66,8 @@ def run_mission(
     quiet: bool = False,
     out: TextIO | None = None,
     make_plots: bool = True,
+    robot: RobotInterface | None = None,
+    on_tick: Callable[[MissionContext], None] | None = None,
 ) -> MissionResult:
     """Run ``scenario`` in simulator ``sim`` (``"kinematic"`` or ``"mujoco"``).
 
@@ -76,6 +80,9 @@ def run_mission(
         quiet: no progress display.
         out: where the progress display goes (default stdout).
         make_plots: draw the three PNG plots at the end.
+        robot: run on this robot (e.g. a :class:`~taskprio.ros.RosRobot`) instead of a new
+            simulator; ``sim`` is then only its label in the log and summary.
+        on_tick: called with the mission context after every tick of the tree.
 
     Returns:
         The :class:`MissionResult`.
@@ -89,11 +96,14 @@ def run_mission(
         scenario = scenario.with_seed(seed)
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(scenario.name)
     with interrupt_guard() as guard:
-        return _run(scenario, sim, run_dir, video, quiet, out, make_plots, guard)
+        return _run(scenario, sim, run_dir, video, quiet, out, make_plots, guard, robot,
+                    on_tick)
 
 
 def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
-         out: TextIO | None, make_plots: bool, guard: InterruptGuard) -> MissionResult:
+         out: TextIO | None, make_plots: bool, guard: InterruptGuard,
+         given_robot: RobotInterface | None = None,
+         on_tick: Callable[[MissionContext], None] | None = None) -> MissionResult:
     run_dir.mkdir(parents=True, exist_ok=True)
     wall0 = time.monotonic()
     stream = None if quiet else (out or sys.stdout)
@@ -104,7 +114,7 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
     try:
         guard.check()
         py_trees.blackboard.Blackboard.clear()
-        robot = make_sim(sim, scenario.world)
+        robot = make_sim(sim, scenario.world) if given_robot is None else given_robot
         guard.check()
         ctx = MissionContext(robot, scenario, out=stream)
         logger = RunLogger(run_dir / "run.mcap")
@@ -119,7 +129,8 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
         if compiled.available():  # load (or compile) the controller kernels before the loop
             compiled.load_kernels()
         guard.check()
-        ctx.say(f"mission {scenario.name} in the {sim} simulator, seed {scenario.world.seed}, "
+        where = f"in the {sim} simulator" if given_robot is None else f"on {sim}"
+        ctx.say(f"mission {scenario.name} {where}, seed {scenario.world.seed}, "
                 f"log in {run_dir}")
         recorder = _Recorder(ctx, logger, scenario, video and sim == "mujoco")
         nodes = list(root.iterate())  # the tree's shape is fixed once built
@@ -135,6 +146,8 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
                 pass
             tree.count += 1
             _log_status_changes(ctx, logger, nodes, statuses)
+            if on_tick is not None:
+                on_tick(ctx)
             recorder.record(step)
             _log_sim_warnings(ctx, logger)
             if root.status in (Status.SUCCESS, Status.FAILURE):
