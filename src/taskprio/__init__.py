@@ -16,9 +16,29 @@ Quick tour::
         q = robot.integrate(q, controller.step(q), 0.01)
 """
 
-from taskprio.configuration import Configuration
-from taskprio.priority import StepRecord, TaskPriority
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
 
 __version__ = "0.1.0"
 
 __all__ = ["Configuration", "StepRecord", "TaskPriority", "__version__"]
+
+if TYPE_CHECKING:
+    from taskprio.configuration import Configuration
+    from taskprio.priority import StepRecord, TaskPriority
+
+
+def __getattr__(name: str) -> object:
+    # Lazy exports: ``import taskprio.cli`` (the console script) stays light, so the command
+    # line installs its signal handling before numpy is imported and a Ctrl-C during
+    # start-up gives one line, not a traceback from inside an import.
+    if name == "Configuration":
+        from taskprio.configuration import Configuration
+
+        return Configuration
+    if name in ("StepRecord", "TaskPriority"):
+        from taskprio import priority
+
+        return getattr(priority, name)
+    raise AttributeError(f"module 'taskprio' has no attribute {name!r}")

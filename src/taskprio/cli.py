@@ -284,7 +284,8 @@ def main(argv: list[str] | None = None, *, exiting: bool | None = None) -> int:
                    "bench": _bench, "repair": _repair, "ros": _ros}[args.command]
         return handler(args)
     except KeyboardInterrupt:  # outside a mission run: nothing to finish
-        print("taskprio: interrupted", file=sys.stderr)
+        print("taskprio: interrupted before anything was run (no run folder was made)",
+              file=sys.stderr)
         return EXIT_SIGINT
 
 
