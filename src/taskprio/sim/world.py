@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from taskprio.validation import check_vector
+from taskprio.validation import check_vector, short_repr
 
 __all__ = ["Box", "CylinderObstacle", "Wall", "World"]
 
@@ -51,19 +51,20 @@ class Box:
     rgba: tuple[float, float, float, float] = (0.85, 0.85, 0.85, 1.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "size", _finite_vector(f"box {self.name!r} size", self.size, 3))
+        box = f"box {short_repr(self.name)}"
+        object.__setattr__(self, "size", _finite_vector(f"{box} size", self.size, 3))
         object.__setattr__(
-            self, "position", _finite_vector(f"box {self.name!r} position", self.position, 3)
+            self, "position", _finite_vector(f"{box} position", self.position, 3)
         )
         if min(self.size) <= 0:
-            raise ValueError(f"box {self.name!r} size must be positive, got {self.size}")
+            raise ValueError(f"{box} size must be positive, got {self.size}")
         if not math.isfinite(self.yaw):
-            raise ValueError(f"box {self.name!r} yaw must be finite, got {self.yaw}")
+            raise ValueError(f"{box} yaw must be finite, got {self.yaw}")
         if self.mass <= 0 or not math.isfinite(self.mass):
-            raise ValueError(f"box {self.name!r} mass must be positive, got {self.mass}")
+            raise ValueError(f"{box} mass must be positive, got {self.mass}")
         if self.marker_id is not None and self.marker_size >= min(self.size[:2]) + 1e-9:
             raise ValueError(
-                f"box {self.name!r} marker_size {self.marker_size} does not fit on its faces "
+                f"{box} marker_size {self.marker_size} does not fit on its faces "
                 f"(size {self.size})"
             )
 
@@ -171,4 +172,5 @@ class World:
         for b in self.boxes:
             if b.name == name:
                 return b
-        raise KeyError(f"no box {name!r} in the world; boxes: {[b.name for b in self.boxes]}")
+        names = [b.name for b in self.boxes]
+        raise KeyError(f"no box {short_repr(name)} in the world; boxes: {short_repr(names)}")
