@@ -81,6 +81,7 @@ bench: setup
 	$(PY) -m pip install --quiet -e '.[dev,bench]'
 	$(PY) benchmarks/controller_step.py --json runs/bench_controller.json
 	$(PY) benchmarks/sim_speed.py --json runs/bench_sim.json
+	$(PY) benchmarks/navigation.py --json runs/bench_navigation.json
 	$(PY) benchmarks/log_step.py --json runs/bench_log.json
 	@if $(PY) -c 'import rospy' 2>/dev/null && command -v roscore >/dev/null; then \
 		$(PY) benchmarks/ros_loop.py --json runs/bench_ros.json; \

@@ -19,6 +19,7 @@ See ``docs/scenarios.md`` and the shipped files for every key.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -50,7 +51,11 @@ MISSIONS: dict[str, str] = {
     "F": "task_f.toml",
     "G": "task_g.toml",
     "H": "task_h.toml",
+    "I": "task_i.toml",
 }
+
+#: Other names of missions (``taskprio mission integration``).
+ALIASES: dict[str, str] = {"integration": "I"}
 
 
 class ScenarioError(ValueError):
@@ -123,17 +128,15 @@ class Scenario:
 
     def with_seed(self, seed: int) -> Scenario:
         """The same scenario with another random seed."""
-        w = self.world
-        world = World(start_pose=w.start_pose, start_arm=w.start_arm, boxes=w.boxes,
-                      walls=w.walls, obstacles=w.obstacles, seed=seed,
-                      lidar_noise=w.lidar_noise, wheel_slip=w.wheel_slip, extras=w.extras)
+        world = dataclasses.replace(self.world, seed=seed)
         return Scenario(self.name, world, self.controller, self.description, self.home_arm,
                         self.timeout_s, self.log_rate_hz, self.camera_rate_hz, self.targets,
                         self.source)
 
 
 def default_scenario_path(mission: str) -> Path:
-    """Path of the shipped scenario file of ``mission``."""
+    """Path of the shipped scenario file of ``mission`` (or one of its :data:`ALIASES`)."""
+    mission = ALIASES.get(mission, mission)
     if mission not in MISSIONS:
         raise ScenarioError(f"unknown mission {short_repr(mission)}; missions: "
                             f"{', '.join(MISSIONS)}")
@@ -147,6 +150,8 @@ def load_scenario(path: str | Path | None = None, mission: str | None = None) ->
         ScenarioError: the file is missing, is not TOML, or has a bad key or value (the
             message names the file, the key and the value).
     """
+    if mission is not None:
+        mission = ALIASES.get(mission, mission)
     if path is None:
         if mission is None:
             raise ScenarioError("give a scenario file or a mission name")
@@ -294,7 +299,12 @@ class _Parser:
 
         controller = self.controller(self.table(data, "controller"))
         world_t = self.table(data, "world")
-        self.unknown(world_t, "world", {"seed", "lidar_noise", "wheel_slip"})
+        self.unknown(world_t, "world", {"seed", "lidar_noise", "wheel_slip", "wheel_radius_error",
+                                        "wheel_track_error", "encoder_noise",
+                                        "kinematic_camera"})
+        kinematic_camera = world_t.get("kinematic_camera", False)
+        if not isinstance(kinematic_camera, bool):
+            raise self.fail("world.kinematic_camera", kinematic_camera, "must be true or false")
         seed = world_t.get("seed", 0)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise self.fail("world.seed", seed, "must be a non-negative integer")
@@ -308,6 +318,12 @@ class _Parser:
                 seed=seed,
                 lidar_noise=self.number(world_t, "world", "lidar_noise", 0.0, minimum=0.0),
                 wheel_slip=self.number(world_t, "world", "wheel_slip", 0.0, minimum=0.0),
+                wheel_radius_error=self.vector(world_t, "world", "wheel_radius_error", 2,
+                                               (0.0, 0.0)),
+                wheel_track_error=self.number(world_t, "world", "wheel_track_error", 0.0,
+                                              minimum=-0.49),
+                encoder_noise=self.number(world_t, "world", "encoder_noise", 0.0, minimum=0.0),
+                kinematic_camera=kinematic_camera,
             )
         except ScenarioError:
             raise
@@ -450,6 +466,10 @@ class _Parser:
     def targets(self, mission: str, t: dict, world: World) -> dict[str, Any]:
         s = "targets"
         out: dict[str, Any] = {}
+        if mission == "I":
+            from .integration import parse_targets
+
+            return parse_targets(self, t, world)
         if mission in ("D*", "D"):
             self.unknown(t, s, {"locations"})
             locs = t.get("locations")

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from taskprio.validation import check_vector
+from taskprio.validation import check_vector, short_repr
 
 __all__ = ["Box", "CylinderObstacle", "Wall", "World"]
 
@@ -51,19 +51,20 @@ class Box:
     rgba: tuple[float, float, float, float] = (0.85, 0.85, 0.85, 1.0)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "size", _finite_vector(f"box {self.name!r} size", self.size, 3))
+        box = f"box {short_repr(self.name)}"
+        object.__setattr__(self, "size", _finite_vector(f"{box} size", self.size, 3))
         object.__setattr__(
-            self, "position", _finite_vector(f"box {self.name!r} position", self.position, 3)
+            self, "position", _finite_vector(f"{box} position", self.position, 3)
         )
         if min(self.size) <= 0:
-            raise ValueError(f"box {self.name!r} size must be positive, got {self.size}")
+            raise ValueError(f"{box} size must be positive, got {self.size}")
         if not math.isfinite(self.yaw):
-            raise ValueError(f"box {self.name!r} yaw must be finite, got {self.yaw}")
+            raise ValueError(f"{box} yaw must be finite, got {self.yaw}")
         if self.mass <= 0 or not math.isfinite(self.mass):
-            raise ValueError(f"box {self.name!r} mass must be positive, got {self.mass}")
+            raise ValueError(f"{box} mass must be positive, got {self.mass}")
         if self.marker_id is not None and self.marker_size >= min(self.size[:2]) + 1e-9:
             raise ValueError(
-                f"box {self.name!r} marker_size {self.marker_size} does not fit on its faces "
+                f"{box} marker_size {self.marker_size} does not fit on its faces "
                 f"(size {self.size})"
             )
 
@@ -122,6 +123,14 @@ class World:
         lidar_noise: standard deviation of the lidar range noise, m.
         wheel_slip: kinematic simulator only: relative standard deviation of the wheel
             speed actually achieved (0 = perfect odometry).
+        wheel_radius_error: odometry error, both simulators: relative error ``(left,
+            right)`` of the wheel radii that the reported encoder angles imply (see
+            :mod:`taskprio.sim.odometry`; 0.01 = distances read 1 % long).
+        wheel_track_error: relative error of the track the encoders imply (0.01 = turns
+            read 1 % short).
+        encoder_noise: random walk on each reported wheel angle, rad per sqrt(rad) turned.
+        kinematic_camera: kinematic simulator only: give the robot the synthetic camera
+            that draws the boxes' markers (:mod:`taskprio.sim.synthetic_camera`).
     """
 
     start_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -132,6 +141,10 @@ class World:
     seed: int = 0
     lidar_noise: float = 0.0
     wheel_slip: float = 0.0
+    wheel_radius_error: tuple[float, float] = (0.0, 0.0)
+    wheel_track_error: float = 0.0
+    encoder_noise: float = 0.0
+    kinematic_camera: bool = False
     extras: dict[str, object] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -140,6 +153,16 @@ class World:
         object.__setattr__(self, "boxes", tuple(self.boxes))
         object.__setattr__(self, "walls", tuple(self.walls))
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        object.__setattr__(
+            self, "wheel_radius_error",
+            _finite_vector("wheel_radius_error", self.wheel_radius_error, 2),
+        )
+        if min(self.wheel_radius_error) <= -0.5:
+            raise ValueError(f"wheel_radius_error must be > -0.5, got {self.wheel_radius_error}")
+        if not (math.isfinite(self.wheel_track_error) and self.wheel_track_error > -0.5):
+            raise ValueError(f"wheel_track_error must be > -0.5, got {self.wheel_track_error!r}")
+        if not (math.isfinite(self.encoder_noise) and self.encoder_noise >= 0):
+            raise ValueError(f"encoder_noise must be finite and >= 0, got {self.encoder_noise!r}")
         names = [b.name for b in self.boxes]
         if len(set(names)) != len(names):
             raise ValueError(f"box names must be unique, got {names}")
@@ -149,4 +172,5 @@ class World:
         for b in self.boxes:
             if b.name == name:
                 return b
-        raise KeyError(f"no box {name!r} in the world; boxes: {[b.name for b in self.boxes]}")
+        names = [b.name for b in self.boxes]
+        raise KeyError(f"no box {short_repr(name)} in the world; boxes: {short_repr(names)}")
