@@ -96,6 +96,8 @@ def _integrate_unicycle(
         half = 0.5 * dth
         chord = ds if abs(half) < 1e-9 else ds * (math.sin(half) / half)
         mid = th + half
+        if not math.isfinite(mid):
+            raise _overflow(pose, v, w, dt)
         x += chord * math.cos(mid)
         y += chord * math.sin(mid)
     else:
