@@ -229,3 +229,10 @@ def test_dh_chain_rejects_a_single_bad_value():
     chain = DHChain(d=(0.0,), theta=(0.0,), a=(1.0,), alpha=(0.0,), revolute=(True,))
     with pytest.raises(ValueError, match="joint values"):
         chain.forward("a")
+
+
+def test_exact_arc_with_an_overflowing_mid_heading_is_a_named_error() -> None:
+    from taskprio.kinematics.unicycle import integrate_unicycle
+
+    with pytest.raises(ValueError, match="overflows"):
+        integrate_unicycle([0.0, 0.0, 1.7e308], 1.0, 1e308, 1.5, "exact")
