@@ -6,11 +6,9 @@ import math
 
 import numpy as np
 
-from taskprio.kinematics.swiftpro import (
-    _arm_ee_jacobian,
-    _arm_ee_position,
-    _arm_link_positions,
-)
+# The module, not its names: kinematics.swiftpro imports robots.params, so this module can
+# be loaded while kinematics.swiftpro is still half initialised (no import cycle then).
+import taskprio.kinematics.swiftpro as arm_kinematics
 from taskprio.robots.model import JointLimits, RobotModel
 from taskprio.robots.params import SWIFTPRO, SwiftProParams
 from taskprio.validation import short_repr
@@ -43,17 +41,17 @@ class SwiftPro(RobotModel):
         self.max_velocity = np.array(params.max_joint_velocity)
 
     def _ee_position(self, q: np.ndarray) -> np.ndarray:
-        return _arm_ee_position(q.tolist(), self.params)
+        return arm_kinematics._arm_ee_position(q.tolist(), self.params)
 
     def _ee_yaw(self, q: np.ndarray) -> float:
         q1, _, _, q4 = q.tolist()
         return q1 + q4
 
     def _jacobian(self, q: np.ndarray) -> np.ndarray:
-        return _arm_ee_jacobian(q.tolist(), self.params)
+        return arm_kinematics._arm_ee_jacobian(q.tolist(), self.params)
 
     def _link_positions(self, q: np.ndarray) -> np.ndarray:
-        return _arm_link_positions(q.tolist(), self.params)
+        return arm_kinematics._arm_link_positions(q.tolist(), self.params)
 
     def _point_position(self, q: np.ndarray, point: str) -> np.ndarray:
         return self._ee_position(q) if point == "ee" else np.zeros(3)

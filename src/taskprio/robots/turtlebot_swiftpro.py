@@ -16,8 +16,8 @@ import math
 
 import numpy as np
 
+import taskprio.kinematics.swiftpro as arm_kinematics  # the module: see robots/swiftpro.py
 from taskprio.kinematics.dh import DHChain, JointFrames
-from taskprio.kinematics.swiftpro import _arm_link_positions
 from taskprio.kinematics.unicycle import _integrate_unicycle
 from taskprio.robots.model import JointLimits, RobotModel
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
@@ -113,7 +113,7 @@ class TurtlebotSwiftPro(RobotModel):
         (appendix A, eq. 30-46)."""
         values = q.tolist()
         x, y, th = values[:3]
-        arm_points = _arm_link_positions(values[3:7], self.params.arm)
+        arm_points = arm_kinematics._arm_link_positions(values[3:7], self.params.arm)
         pts = [np.array([x, y, 0.0])]
         pts += [self._arm_to_world(x, y, th, p) for p in arm_points]
         return np.array(pts)
