@@ -26,6 +26,7 @@ from taskprio.logging import RunLogger, topics
 from taskprio.sim import make_sim
 
 from .context import MissionContext
+from .outcome import ObjectMonitor, placed_targets
 from .scenario import Scenario
 from .trees import build_tree
 
@@ -98,6 +99,7 @@ def run_mission(
             f"log in {run_dir}")
 
     recorder = _Recorder(ctx, logger, scenario, video and sim == "mujoco")
+    monitor = ObjectMonitor(robot, [b.name for b in scenario.world.boxes], robot.params)
     interrupted = False
     statuses: dict[str, Status] = {}
     try:
@@ -108,6 +110,7 @@ def run_mission(
             tree.tick()
             _log_status_changes(ctx, logger, root, statuses)
             recorder.record(step)
+            monitor.sample(ctx.time)
             if root.status in (Status.SUCCESS, Status.FAILURE):
                 break
             if ctx.time >= scenario.timeout_s:
@@ -127,7 +130,7 @@ def run_mission(
         ctx.event_sink = ctx.detection_sink = None
         logger.close()
     summary = _summary(ctx, scenario, sim, final_status, recorder, time.monotonic() - wall0,
-                       interrupted)
+                       interrupted, monitor)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     if make_plots:
         from taskprio.plots import plot_run
@@ -266,8 +269,19 @@ class _Recorder:
 
 
 def _summary(ctx: MissionContext, scenario: Scenario, sim: str, final_status: Status,
-             recorder: _Recorder, wall: float, interrupted: bool) -> dict[str, Any]:
+             recorder: _Recorder, wall: float, interrupted: bool,
+             monitor: ObjectMonitor | None = None) -> dict[str, Any]:
     success = final_status == Status.SUCCESS and not interrupted and not ctx.failure_reason
+    outcome: dict[str, Any] = {}
+    if monitor is not None:  # honest outcome: where the objects really are (ground truth)
+        t = scenario.targets
+        bad, outcome = monitor.judge(placed_targets(scenario, ctx.robot.params),
+                                     float(t.get("push_tolerance", 0.01)))
+        if bad and success:
+            success = False
+            ctx.failure_reason = f"outcome: {bad}"
+        elif bad:
+            outcome["outcome_problems"] = bad
     errors = [r.final_error for r in ctx.subtasks if r.final_error is not None]
     summary: dict[str, Any] = {
         "mission": scenario.name,
@@ -295,5 +309,6 @@ def _summary(ctx: MissionContext, scenario: Scenario, sim: str, final_status: St
             for b in scenario.world.boxes
         }
     summary["picked_objects"] = list(ctx.picked)
+    summary.update(outcome)
     summary.update(ctx.extra_summary)
     return summary

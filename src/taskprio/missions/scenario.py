@@ -50,6 +50,13 @@ MISSIONS: dict[str, str] = {
 }
 
 
+#: Targets keys of the honest outcome and of the approach (pick and place missions).
+_OUTCOME_KEYS = ("place_tolerance", "push_tolerance", "approach_distance", "approach_side")
+#: ``targets.approach_side``: from the robot's side of the target, the free side nearest
+#: the robot, or a fixed world direction.
+APPROACH_SIDES = ("robot", "free", "+x", "-x", "+y", "-y")
+
+
 class ScenarioError(ValueError):
     """A scenario file (or value) is invalid; the message names the file, key and value."""
 
@@ -424,8 +431,17 @@ class _Parser:
             return out
         known = {"object", "clearance", "approach_offset", "place", "place_clearance",
                  "known_object_position", "vicinity_offset", "marker_ids", "search_turn_rate",
-                 "search_timeout_s", "detection_range"}
+                 "search_timeout_s", "detection_range", *_OUTCOME_KEYS}
         self.unknown(t, s, known)
+        # Honest outcomes and approach (issue 11): see taskprio.missions.outcome.
+        out["place_tolerance"] = self.number(t, s, "place_tolerance", 0.02, positive=True)
+        out["push_tolerance"] = self.number(t, s, "push_tolerance", 0.01, positive=True)
+        out["approach_distance"] = self.number(t, s, "approach_distance", 0.35, positive=True)
+        side = t.get("approach_side", "robot")
+        if side not in APPROACH_SIDES:
+            raise self.fail("targets.approach_side", side,
+                            f"must be one of {', '.join(APPROACH_SIDES)}")
+        out["approach_side"] = side
         obj = t.get("object")
         names = [b.name for b in world.boxes]
         if obj not in names:

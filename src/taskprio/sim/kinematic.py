@@ -14,7 +14,10 @@ Modelling choices, kept simple on purpose:
   (so the encoders, :meth:`KinematicSim.wheel_joint_positions`, integrate the command) but
   the ground sees ``cmd * (1 + s * N(0, 1))``, one draw per wheel and per
   :meth:`KinematicSim.advance` call. Odometry computed from the wheels therefore drifts.
-* Boxes do not collide with the robot or with each other; they only rest on supports. A
+* Boxes on the floor are pushed by the base: the Kobuki body (a disc of
+  ``params.body_radius``) and the platform (a rectangle) shove a box that they overlap out
+  of the way by the smallest translation (no friction, no rotation; boxes do not push each
+  other). The arm passes through boxes. Otherwise boxes only rest on supports. A
   released box falls straight down onto the highest support below it whose top surface
   contains the box centre: the robot's platform (then it rides with the base), another box,
   or the floor. Boxes keep the pose the :class:`~taskprio.sim.world.World` gives them until
@@ -189,6 +192,7 @@ class KinematicSim(RobotInterface):
         self._q_arm = np.clip(self._q_arm + self._arm_cmd * dt, self._lower, self._upper)
         self._time += dt
         self._update_carried()
+        self._push_boxes()
         if self._suction and self._held is None:
             self._try_pick()
 
@@ -317,6 +321,25 @@ class KinematicSim(RobotInterface):
             st.position = tip + np.array([0.0, 0.0, st.half[2]])
             st.yaw = wrap_angle(self.model.ee_yaw(q) + st.rel_yaw)
 
+    def _push_boxes(self) -> None:
+        """Shove floor boxes out of the base's body disc and its platform rectangle."""
+        p = self.params
+        x, y, th = self._pose
+        centre = np.array([x, y])
+        plat_local = np.array([p.platform_x, p.platform_y])
+        plat_centre = centre + _rotate(plat_local, th)
+        plat_half = 0.5 * np.asarray(p.platform_size, dtype=float)
+        floor_top = -p.platform_height  # boxes lower than the platform's top are hit
+        for st in self._boxes.values():
+            if st.parent != "world" or st.bottom_z < floor_top:
+                continue
+            move = _disc_rectangle_push(centre, p.body_radius, st.position[:2], st.half[:2],
+                                        st.yaw)
+            st.position[:2] += move
+            move = _rectangle_push(plat_centre, plat_half, th, st.position[:2], st.half[:2],
+                                   st.yaw)
+            st.position[:2] += move
+
     # ------------------------------------------------------------------ sensors
     def lidar_scan(self) -> LaserScan:
         """A 360-ray planar scan from the lidar (``params.lidar_*``), angles about the base
@@ -436,3 +459,42 @@ def _ray_circle(
         t = -b - np.sqrt(disc)
     hit = (disc >= 0.0) & (t >= 0.0) & (c > 0.0)
     return np.where(hit, t, np.inf)
+
+
+def _disc_rectangle_push(c: np.ndarray, r: float, centre: np.ndarray, half: np.ndarray,
+                         yaw: float) -> np.ndarray:
+    """Smallest x-y translation of an oriented rectangle that takes it out of a disc."""
+    local = _rotate(c - centre, -yaw)
+    closest = np.clip(local, -half, half)
+    d = local - closest
+    dist = float(np.hypot(*d))
+    if dist >= r:
+        return np.zeros(2)
+    if dist > 1e-12:  # disc centre outside the rectangle: push along the contact normal
+        return _rotate(-d / dist * (r - dist), yaw)
+    # Disc centre inside: out through the nearest side.
+    depth = half - np.abs(local)
+    k = int(np.argmin(depth))
+    push = np.zeros(2)
+    push[k] = -np.sign(local[k] or 1.0) * (depth[k] + r)
+    return _rotate(push, yaw)
+
+
+def _rectangle_push(c1: np.ndarray, h1: np.ndarray, yaw1: float, c2: np.ndarray,
+                    h2: np.ndarray, yaw2: float) -> np.ndarray:
+    """Smallest translation of rectangle 2 out of rectangle 1 (separating axes)."""
+    axes = [np.array([math.cos(a), math.sin(a)]) for a in (yaw1, yaw1 + math.pi / 2,
+                                                            yaw2, yaw2 + math.pi / 2)]
+    u1, v1 = axes[0], axes[1]
+    u2, v2 = axes[2], axes[3]
+    best, best_axis = math.inf, None
+    for ax in axes:
+        r1 = h1[0] * abs(u1 @ ax) + h1[1] * abs(v1 @ ax)
+        r2 = h2[0] * abs(u2 @ ax) + h2[1] * abs(v2 @ ax)
+        sep = float((c2 - c1) @ ax)
+        overlap = r1 + r2 - abs(sep)
+        if overlap <= 0:
+            return np.zeros(2)
+        if overlap < best:
+            best, best_axis = overlap, ax * (1.0 if sep >= 0 else -1.0)
+    return best_axis * best  # type: ignore[operator]

@@ -1,0 +1,178 @@
+"""Honest mission outcomes: judge a pick-and-place run by where the objects really are.
+
+A mission's own behaviours only know what the robot estimates (dead reckoning, detections).
+:class:`ObjectMonitor` reads the simulator's ground truth (``RobotInterface.object_position``
+and ``object_yaw``, simulators only) to *judge* the run, never to control it:
+
+* every object the mission placed must end within ``place_tolerance`` (m, x-y) of its target;
+* no object may have been moved by more than ``push_tolerance`` (m, x-y) while the robot was
+  not carrying it (in the cup or on its platform): the base or the arm pushed it.
+
+The monitor samples the objects once per control tick. A period "not carried" starts when
+the object is first seen free (at the start, or after the cup released it and it settled);
+its displacement is the largest x-y distance from where the period started.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from taskprio.interface import RobotInterface
+from taskprio.robots.params import TurtlebotParams
+
+__all__ = ["ObjectMonitor", "ObjectTrack", "PlacedTarget"]
+
+
+@dataclass(frozen=True)
+class PlacedTarget:
+    """Where a mission puts an object: a world x-y point (``frame="world"``) or a point of
+    the base frame ``R`` (``frame="base"``, the robot's platform), and the tolerance, m."""
+
+    name: str
+    xy: tuple[float, float]
+    tolerance: float
+    frame: str = "world"
+
+
+@dataclass
+class ObjectTrack:
+    """What one object did during the run (ground truth, x-y in the world, m)."""
+
+    name: str
+    start: np.ndarray
+    anchor: np.ndarray | None = None  #: where the current free period began
+    max_pushed: float = 0.0  #: largest displacement within any free period
+    pushed_path: float = 0.0  #: x-y path length while free
+    last: np.ndarray | None = None
+    settle_until: float = -math.inf
+    periods: list[float] = field(default_factory=list)
+
+
+class ObjectMonitor:
+    """Ground-truth bookkeeping of every object, for the summary and the success test.
+
+    Args:
+        robot: a simulated robot (``is_simulated``); with a real robot the monitor records
+            nothing and :meth:`judge` passes (the mission's own success stands).
+        names: the objects to watch.
+        params: robot parameters (the platform, to tell an object riding on it).
+        settle_s: after a release, the object may still move this long (falling, sliding
+            onto its place) before a free period starts, s.
+    """
+
+    def __init__(self, robot: RobotInterface, names: list[str], params: TurtlebotParams,
+                 settle_s: float = 0.5) -> None:
+        self.robot = robot
+        self.params = params
+        self.settle_s = settle_s
+        self.enabled = bool(robot.is_simulated)
+        self.tracks: dict[str, ObjectTrack] = {}
+        self._was_held: str | None = None
+        if self.enabled:
+            for n in names:
+                p = np.asarray(robot.object_position(n), dtype=float)[:2]
+                self.tracks[n] = ObjectTrack(n, p.copy(), anchor=p.copy(), last=p.copy(),
+                                             periods=[0.0])
+
+    def carried(self, name: str) -> bool:
+        """Whether the robot carries ``name`` now: in the cup, or on the platform."""
+        if self.robot.held_object == name:
+            return True
+        p = self.params
+        pos = np.asarray(self.robot.object_position(name), dtype=float)
+        x, y, th = (float(v) for v in self.robot.ground_truth_pose())
+        c, s = math.cos(th), math.sin(th)
+        dx, dy = pos[0] - x, pos[1] - y
+        lx, ly = c * dx + s * dy, -s * dx + c * dy
+        margin = 0.03
+        return (abs(lx - p.platform_x) <= 0.5 * p.platform_size[0] + margin
+                and abs(ly - p.platform_y) <= 0.5 * p.platform_size[1] + margin
+                and pos[2] < -p.platform_height + 0.01)
+
+    def sample(self, time: float) -> None:
+        """Record the objects' state (once per control tick)."""
+        if not self.enabled:
+            return
+        held = self.robot.held_object
+        if self._was_held is not None and held != self._was_held \
+                and self._was_held in self.tracks:
+            self.tracks[self._was_held].settle_until = time + self.settle_s
+        self._was_held = held
+        for name, tr in self.tracks.items():
+            if self.carried(name) or time < tr.settle_until:
+                tr.anchor = None
+                tr.last = None
+                continue
+            p = np.asarray(self.robot.object_position(name), dtype=float)[:2]
+            if tr.anchor is None:
+                tr.anchor = p.copy()
+                tr.periods.append(0.0)
+            if tr.last is not None:
+                tr.pushed_path += float(np.hypot(*(p - tr.last)))
+            tr.last = p
+            d = float(np.hypot(*(p - tr.anchor)))
+            tr.max_pushed = max(tr.max_pushed, d)
+            if tr.periods:
+                tr.periods[-1] = max(tr.periods[-1], d)
+
+    def target_xy(self, target: PlacedTarget) -> np.ndarray:
+        """The target in the world (a platform target follows the true base pose)."""
+        if target.frame == "world":
+            return np.asarray(target.xy, dtype=float)
+        x, y, th = (float(v) for v in self.robot.ground_truth_pose())
+        c, s = math.cos(th), math.sin(th)
+        bx, by = target.xy
+        return np.array([x + c * bx - s * by, y + s * bx + c * by])
+
+    def judge(self, placed: list[PlacedTarget], push_tolerance: float
+              ) -> tuple[str, dict[str, object]]:
+        """``(failure reason or "", summary entries)`` at the end of the run.
+
+        Summary entries: ``objects`` (per object: final position and yaw, ``pushed_m`` the
+        largest displacement while not carried, ``pushed_path_m``, ``placed_error_m`` and
+        ``place_tolerance_m`` when the mission placed it) and ``push_tolerance_m``.
+        """
+        if not self.enabled:
+            return "", {}
+        placed_by_name = {t.name: t for t in placed}
+        objects: dict[str, object] = {}
+        reasons: list[str] = []
+        for name, tr in self.tracks.items():
+            pos = np.asarray(self.robot.object_position(name), dtype=float)
+            entry: dict[str, object] = {
+                "final_position": [round(float(v), 4) for v in pos],
+                "final_yaw": round(float(self.robot.object_yaw(name)), 4),
+                "pushed_m": round(tr.max_pushed, 4),
+                "pushed_path_m": round(tr.pushed_path, 4),
+            }
+            t = placed_by_name.get(name)
+            if t is not None:
+                err = float(np.hypot(*(pos[:2] - self.target_xy(t))))
+                entry["placed_error_m"] = round(err, 4)
+                entry["place_tolerance_m"] = t.tolerance
+                if err > t.tolerance:
+                    reasons.append(f"object {name!r} ended {err * 100:.1f} cm from its place "
+                                   f"target (tolerance {t.tolerance * 100:.1f} cm)")
+            # The placed object's own settling counts in its placing error; any other free
+            # motion is a push.
+            pushed = max(tr.periods) if tr.periods else 0.0
+            if pushed > push_tolerance:
+                reasons.append(f"object {name!r} was pushed {pushed * 100:.1f} cm while not "
+                               f"held (tolerance {push_tolerance * 100:.1f} cm)")
+            objects[name] = entry
+        return "; ".join(reasons), {"objects": objects, "push_tolerance_m": push_tolerance}
+
+
+def placed_targets(scenario, params: TurtlebotParams) -> list[PlacedTarget]:  # type: ignore[no-untyped-def]
+    """Where ``scenario``'s mission puts objects: G and H on the floor at ``targets.place``,
+    F on the robot's platform; tolerance ``targets.place_tolerance`` (default 0.02 m)."""
+    t = scenario.targets
+    tol = float(t.get("place_tolerance", 0.02))
+    if "place" in t:
+        return [PlacedTarget(t["object"], tuple(t["place"]), tol)]
+    if scenario.name == "F":
+        return [PlacedTarget(t["object"], (params.platform_x, params.platform_y), tol, "base")]
+    return []
