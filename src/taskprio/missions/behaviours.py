@@ -338,7 +338,7 @@ class PickObject(MissionBehaviour):
         if ctx.robot.object_held:
             ctx.halt()
             ctx.say(f"{self.name}: holding {ctx.robot.held_object!r}")
-            ctx.picked.append(str(ctx.robot.held_object))
+            ctx.object_picked(str(ctx.robot.held_object))
             return Status.SUCCESS
         if self.depth >= self.max_depth or ctx.time - self.start_time > self.timeout:
             ctx.halt()
@@ -377,6 +377,7 @@ class PlaceObject(MissionBehaviour):
         if self.ctx.time - self.start_time < self.settle:
             return Status.RUNNING
         self.ctx.say(f"{self.name}: released {self.had_object!r}")
+        self.ctx.object_placed(str(self.had_object))
         return Status.SUCCESS
 
 

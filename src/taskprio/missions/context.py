@@ -17,6 +17,7 @@ import numpy as np
 from taskprio import TaskPriority
 from taskprio.interface import RobotInterface
 from taskprio.navigation.dead_reckoning import DeadReckoning
+from taskprio.navigation.footprint import Disc
 from taskprio.robots import SwiftPro, TurtlebotSwiftPro
 from taskprio.tasks import (
     BaseOrientationTask,
@@ -29,7 +30,11 @@ from taskprio.tasks import (
 
 from .scenario import ControllerSettings, Scenario
 
-__all__ = ["Goal", "MissionContext", "SubtaskRecord"]
+__all__ = ["YAW_BLEND", "Goal", "MissionContext", "SubtaskRecord"]
+
+#: ``ConfigurationTask.yaw_blend`` of whole-robot configuration goals: the yaw row gives
+#: way beyond 0.25 m from the target and is the full yaw row within 0.03 m.
+YAW_BLEND = (0.25, 0.03)
 
 
 @dataclass(frozen=True)
@@ -132,6 +137,11 @@ class MissionContext:
     detection_sink: Callable[[float, int, np.ndarray, float], None] | None = None
     #: Names of the objects the cup picked, in order.
     picked: list[str] = field(default_factory=list)
+    #: Objects the mission knows of (name -> disc around its corners, world x-y), which
+    #: the base keeps clear of: the scenario's boxes where the mission believes they are
+    #: (``targets.known_object_position`` for the target, ``targets.known_objects`` for
+    #: others), without the one in the cup, with the ones it placed.
+    known_objects: dict[str, Disc] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         params = self.robot.params
@@ -142,6 +152,31 @@ class MissionContext:
         self._wheels = self.robot.wheel_joint_positions()
         self.dead_reckoning.update(self._wheels, self.robot.time)
         self._arm_q = self.robot.arm_joint_positions()
+        t = self.scenario.targets
+        priors = dict(t.get("known_objects", {}))
+        if "object" in t and "known_object_position" in t:
+            priors[t["object"]] = t["known_object_position"]
+        for b in self.scenario.world.boxes:
+            xy = priors.get(b.name, b.position[:2])
+            self.known_objects[b.name] = Disc.around_box(xy[0], xy[1], b.size, b.name)
+
+    def object_picked(self, name: str) -> None:
+        """The cup holds ``name``: it is no longer an obstacle on the floor."""
+        self.known_objects.pop(name, None)
+        self.picked.append(name)
+
+    def object_placed(self, name: str) -> None:
+        """``name`` was released where the cup is now (estimate): an obstacle there, unless
+        it went onto the robot's own platform."""
+        cup = self.ee_position()
+        x, y, th = self.base_pose
+        c, s = math.cos(th), math.sin(th)
+        lx = c * (cup[0] - x) + s * (cup[1] - y)
+        if lx < 0.0:  # behind the base centre: on the platform, it rides along
+            return
+        size = next((b.size for b in self.scenario.world.boxes if b.name == name),
+                    (0.1, 0.1, 0.1))
+        self.known_objects[name] = Disc.around_box(cup[0], cup[1], size, name)
 
     # ------------------------------------------------------------- time and state
     @property
@@ -256,7 +291,10 @@ class MissionContext:
             ee_task: Task = PositionTask(target, gain=s.position_gain, name="ee_position")
         else:
             gains = [s.position_gain] * 3 + [s.yaw_gain]
-            ee_task = ConfigurationTask([*target, yaw], gain=gains, name="ee_configuration")
+            # The yaw row gives way while the cup is far and is corrected close in.
+            blend = YAW_BLEND if goal.controller == "whole" else None
+            ee_task = ConfigurationTask([*target, yaw], gain=gains, name="ee_configuration",
+                                        yaw_blend=blend)
         tasks.append(ee_task)
         if goal.heading is not None and goal.controller == "whole":
             tasks.append(BaseOrientationTask(goal.heading, gain=s.yaw_gain, name="heading"))

@@ -51,7 +51,8 @@ MISSIONS: dict[str, str] = {
 
 
 #: Targets keys of the honest outcome and of the approach (pick and place missions).
-_OUTCOME_KEYS = ("place_tolerance", "push_tolerance", "approach_distance", "approach_side")
+_OUTCOME_KEYS = ("place_tolerance", "push_tolerance", "approach_distance", "approach_side",
+                 "known_objects")
 #: ``targets.approach_side``: from the robot's side of the target, the free side nearest
 #: the robot, or a fixed world direction.
 APPROACH_SIDES = ("robot", "free", "+x", "-x", "+y", "-y")
@@ -417,7 +418,8 @@ class _Parser:
         s = "targets"
         out: dict[str, Any] = {}
         if mission in ("D*", "D"):
-            self.unknown(t, s, {"locations"})
+            self.unknown(t, s, {"locations", "approach_distance"})
+            out["approach_distance"] = self.number(t, s, "approach_distance", 0.1, minimum=0.0)
             locs = t.get("locations")
             size = 3 if mission == "D*" else 4
             sizes = (3, 4) if mission == "D*" else (4,)
@@ -430,7 +432,7 @@ class _Parser:
             ]
             return out
         known = {"object", "clearance", "approach_offset", "place", "place_clearance",
-                 "known_object_position", "vicinity_offset", "marker_ids", "search_turn_rate",
+                 "known_object_position", "marker_ids", "search_turn_rate",
                  "search_timeout_s", "detection_range", *_OUTCOME_KEYS}
         self.unknown(t, s, known)
         # Honest outcomes and approach (issue 11): see taskprio.missions.outcome.
@@ -442,6 +444,16 @@ class _Parser:
             raise self.fail("targets.approach_side", side,
                             f"must be one of {', '.join(APPROACH_SIDES)}")
         out["approach_side"] = side
+        known_objects = t.get("known_objects", {})
+        if not isinstance(known_objects, dict):
+            raise self.fail("targets.known_objects", known_objects,
+                            "must be a table of box name = [x, y]")
+        out["known_objects"] = {}
+        for name, xy in known_objects.items():
+            if name not in [b.name for b in world.boxes]:
+                raise self.fail(f"targets.known_objects.{name}", xy,
+                                f"must name one of the boxes {[b.name for b in world.boxes]}")
+            out["known_objects"][name] = self.as_vector(f"targets.known_objects.{name}", xy, 2)
         obj = t.get("object")
         names = [b.name for b in world.boxes]
         if obj not in names:
@@ -455,7 +467,6 @@ class _Parser:
             default_known = (box.position[0], box.position[1])
             out["known_object_position"] = self.vector(t, s, "known_object_position", 2,
                                                        default_known)
-            out["vicinity_offset"] = self.vector(t, s, "vicinity_offset", 2, (-0.35, 0.0))
         if mission == "H":
             ids = t.get("marker_ids", [box.marker_id] if box.marker_id is not None else [])
             if (not isinstance(ids, list) or not ids

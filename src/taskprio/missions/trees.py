@@ -11,6 +11,7 @@ from py_trees.behaviours import SetBlackboardVariable
 
 from .behaviours import (
     AdjustEE,
+    AtLocation,
     FaceLocation,
     GetLocation,
     GoToLocation,
@@ -23,6 +24,7 @@ from .behaviours import (
     find_location,
 )
 from .context import Goal, MissionContext
+from .navigate import DriveBase, approach_pose, configuration_base_pose, home_ee_offset
 
 __all__ = ["TREES", "build_tree"]
 
@@ -48,13 +50,38 @@ def locations_tree(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         AdjustEE("Adjust_EE", ctx),
         SetBlackboardVariable("Set locations", "locations", locations, overwrite=True),
     ]
+    bb = py_trees.blackboard.Client(name="locations tree")
+    bb.register_key("goal", access=py_trees.common.Access.READ)
+    distance = ctx.scenario.targets.get("approach_distance", 0.1)
+
+    def base_goal() -> tuple[np.ndarray, float | None]:
+        goal: Goal = bb.goal
+        if goal.yaw is None:  # D*: position only; no heading needed
+            return np.asarray(goal.position[:2]) - _home_reach(ctx, goal), None
+        return configuration_base_pose(ctx, [*goal.position, goal.yaw], distance)
+
     for i in range(len(locations)):
         name = f"{label} location {i + 1}"
         children.append(Seq(name, memory=True, children=[
             GetLocation(f"GetLocation {i + 1}", ctx),
-            find_location(f"GoToLocation {i + 1}", ctx),
+            py_trees.composites.Selector(f"FindLocation: GoToLocation {i + 1}", memory=True,
+                                         children=[
+                AtLocation(f"AtLocation: GoToLocation {i + 1}", ctx),
+                Seq(f"Place base and go {i + 1}", memory=True, children=[
+                    DriveBase(f"Place base {i + 1}", ctx, base_goal),
+                    GoToLocation(f"GoToLocation {i + 1}", ctx),
+                ]),
+            ]),
         ]))
     return Seq(f"Task {label}", memory=True, children=children)
+
+
+def _home_reach(ctx: MissionContext, goal: Goal) -> np.ndarray:
+    """x-y from the base centre to a position goal with the arm at home, facing it."""
+    d = np.asarray(goal.position[:2]) - ctx.base_pose[:2]
+    n = float(np.hypot(*d))
+    u = d / n if n > 1e-6 else np.array([1.0, 0.0])
+    return u * float(np.hypot(*home_ee_offset(ctx)))
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -147,10 +174,42 @@ def task_f(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
 
 
 # ----------------------------------------------------------------------------- G
-def vicinity(ctx: MissionContext, xy: np.ndarray, height: float) -> np.ndarray:
-    """EE point ``vicinity_offset`` from ``xy`` (world), at cup height ``height`` (z)."""
-    off = np.array(ctx.scenario.targets["vicinity_offset"])
-    return np.array([xy[0] + off[0], xy[1] + off[1], height])
+def drive_to_approach(ctx: MissionContext, name: str, target: Callable[[], np.ndarray],
+                      exclude: tuple[str, ...] = ()) -> DriveBase:
+    """Drive the base (turn, drive, turn, around known objects) to where it faces
+    ``target()`` with the cup ``approach_distance`` short of it, from ``approach_side``."""
+    t = ctx.scenario.targets
+
+    def goal() -> tuple[np.ndarray, float]:
+        base, heading, _ = approach_pose(ctx, target(), t["approach_distance"],
+                                         t["approach_side"], exclude)
+        return base, heading
+
+    return DriveBase(name, ctx, goal, exclude=exclude)
+
+
+def drive_home(ctx: MissionContext) -> DriveBase:
+    """Drive the base back to its start pose around the known objects (placed ones too)."""
+    start = ctx.scenario.world.start_pose
+    return DriveBase("Drive back to start", ctx,
+                     lambda: (np.array(start[:2]), float(start[2])))
+
+
+def approach_point(ctx: MissionContext, target: np.ndarray, height: float) -> np.ndarray:
+    """Cup point ``approach_distance`` short of ``target`` (x-y) on the line from the base,
+    at ``height`` (world z)."""
+    d = np.asarray(target[:2], dtype=float) - ctx.base_pose[:2]
+    n = float(np.hypot(*d))
+    u = d / n if n > 1e-6 else np.array([math.cos(ctx.base_pose[2]),
+                                         math.sin(ctx.base_pose[2])])
+    p = np.asarray(target[:2]) - u * ctx.scenario.targets["approach_distance"]
+    return np.array([p[0], p[1], height])
+
+
+def guard(ctx: MissionContext, name: str, centre: Callable[[], np.ndarray] | None
+          ) -> ObstacleAvoidance:
+    """The set-based obstacle task on the base around ``centre()`` (``None``: off)."""
+    return ObstacleAvoidance(name, ctx, centre)
 
 
 def transport_and_return(ctx: MissionContext) -> list[py_trees.behaviour.Behaviour]:
@@ -162,19 +221,28 @@ def transport_and_return(ctx: MissionContext) -> list[py_trees.behaviour.Behavio
     w = ctx.scenario.world
     start_ee = ctx.whole.ee_position(np.array([*w.start_pose, *ctx.scenario.home_arm]))
     return [
-        FaceLocation("Face place location", ctx, lambda: place),
-        *move(ctx, "Go to place vicinity", lambda: vicinity(ctx, place, up), "whole"),
+        drive_to_approach(ctx, "Drive to place vicinity", lambda: place),
+        *move(ctx, "Go to place vicinity", lambda: approach_point(ctx, place, up), "whole"),
+        guard(ctx, "Obstacle avoidance on (place)", lambda: place),
         *move(ctx, "Move to place offset", lambda: np.array([*place, up]), "whole"),
         *move(ctx, "Move down to place", lambda: np.array([*place, down]), "whole"),
         PlaceObject("Place_Object", ctx),
         *move(ctx, "Move up from place", lambda: np.array([*place, up]), "whole"),
-        FaceLocation("Face start", ctx, lambda: start_ee),
+        guard(ctx, "Obstacle avoidance off (place)", None),
+        AdjustEE("Arm home for driving", ctx),
+        drive_home(ctx),
         *move(ctx, "Return to start", lambda: start_ee, "whole"),
     ]
 
 
 def task_g(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
-    """Fig. 9b: pick, transport and place with dead reckoning and solution weighting."""
+    """Fig. 9b: pick, transport and place with dead reckoning and solution weighting.
+
+    The base drives (around known objects) to face the object from the robot's side (or a
+    free side), the whole robot picks with the obstacle task on the base around the object,
+    lifts with solution weighting, drives to face the place, places, and drives back to the
+    start around everything it knows of, the placed object included.
+    """
     t = ctx.scenario.targets
     box = _box(ctx)
     known = np.array(t["known_object_position"])
@@ -182,8 +250,9 @@ def task_g(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     up = top[2] - t["clearance"]
     return Seq("Task G", memory=True, children=[
         AdjustEE("Adjust_EE", ctx),
-        FaceLocation("Face pick location", ctx, lambda: known),
-        *move(ctx, "Go to pick vicinity", lambda: vicinity(ctx, known, up), "whole"),
+        drive_to_approach(ctx, "Drive to pick vicinity", lambda: known),
+        *move(ctx, "Go to pick vicinity", lambda: approach_point(ctx, known, up), "whole"),
+        guard(ctx, "Obstacle avoidance on (object)", lambda: known),
         SetGoal("Set precise pick location", ctx,
                 lambda: Goal(tuple(top - [0, 0, t["clearance"]]), label="above object")),
         find_location("Go To Offset", ctx),
@@ -193,6 +262,7 @@ def task_g(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         SendFlag("SendFlag: weighting on", ctx, True),
         GoToLocation("Lift object", ctx),
         SendFlag("SendFlag: weighting off", ctx, False),
+        guard(ctx, "Obstacle avoidance off (object)", None),
         *transport_and_return(ctx),
     ])
 
