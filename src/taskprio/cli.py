@@ -16,6 +16,7 @@ an unknown mission, a missing run folder).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 from pathlib import Path
@@ -59,6 +60,19 @@ def _parser() -> argparse.ArgumentParser:
     x.add_argument("--scenario", type=Path, help="scenario TOML file (default: the report's)")
     x.add_argument("--empty", action="store_true", help="the robot alone in an empty world")
     x.add_argument("--out", type=Path, required=True, help="folder to write into")
+
+    w = sub.add_parser("sweep", help="run a mission on many random layouts and tabulate the "
+                                     "outcomes")
+    w.add_argument("name", help=f"mission: {', '.join(MISSIONS)}")
+    w.add_argument("--n", type=int, default=20, help="number of layouts (default 20)")
+    w.add_argument("--seed", type=int, default=0, help="generator seed (default 0)")
+    w.add_argument("--sim", choices=("mujoco", "kinematic"), default="kinematic",
+                   help="simulator (default kinematic)")
+    w.add_argument("--workers", type=int, help="processes (default: the CPU count)")
+    w.add_argument("--ray", metavar="ADDRESS",
+                   help="run on a Ray cluster ('local': a local Ray runtime); needs ray")
+    w.add_argument("--out", type=Path, help="sweep folder (default runs/sweep-<mission>-<time>)")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
 
     b = sub.add_parser("bench", help="time one controller step against textbook Algorithm 2")
     b.add_argument("--json", type=Path, help="write the figures to this JSON file")
@@ -143,6 +157,32 @@ def _mjcf(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from taskprio.missions import default_run_dir
+    from taskprio.missions.sweep import format_table, run_sweep
+
+    if args.seed < 0:
+        print(f"taskprio: error: --seed must be >= 0, got {args.seed}", file=sys.stderr)
+        return 2
+    out = args.out or default_run_dir(f"sweep-{args.name}")
+    try:
+        result = run_sweep(args.name, args.n, seed=args.seed, sim=args.sim,
+                           workers=args.workers, out_dir=out, ray_address=args.ray,
+                           progress=None if args.quiet else sys.stderr)
+    except (ValueError, RuntimeError) as exc:
+        print(f"taskprio: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("taskprio: sweep interrupted", file=sys.stderr)
+        return 130
+    print(format_table(json.loads((out / "sweep.json").read_text())["table"]))
+    failed = [r for r in result.records if not r["success"]]
+    print(f"{len(result.records) - len(failed)}/{len(result.records)} succeeded; results in "
+          f"{out} (sweep.csv, sweep.json, failures.png"
+          + (", failed/*.toml)" if failed else ")"))
+    return 0 if not failed else 1
+
+
 def _bench(args: argparse.Namespace) -> int:
     from taskprio.benchmark import main as bench_main
 
@@ -158,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # argparse: --help is 0, a usage error is 2
         return int(exc.code or 0)
     handler = {"mission": _mission, "plot": _plot, "scenario": _scenario, "mjcf": _mjcf,
-               "bench": _bench}[args.command]
+               "bench": _bench, "sweep": _sweep}[args.command]
     return handler(args)
 
 

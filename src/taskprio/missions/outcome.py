@@ -144,7 +144,7 @@ class ObjectMonitor:
             pos = np.asarray(self.robot.object_position(name), dtype=float)
             entry: dict[str, object] = {
                 "final_position": [round(float(v), 4) for v in pos],
-                "final_yaw": round(float(self.robot.object_yaw(name)), 4),
+                "final_yaw": _object_yaw(self.robot, name),
                 "pushed_m": round(tr.max_pushed, 4),
                 "pushed_path_m": round(tr.pushed_path, 4),
             }
@@ -164,6 +164,16 @@ class ObjectMonitor:
                                f"held (tolerance {push_tolerance * 100:.1f} cm)")
             objects[name] = entry
         return "; ".join(reasons), {"objects": objects, "push_tolerance_m": push_tolerance}
+
+
+def _object_yaw(robot: RobotInterface, name: str) -> float | None:
+    """The object's true yaw about the world z axis (rad), where the simulator tells it."""
+    if hasattr(robot, "object_yaw"):
+        return round(float(robot.object_yaw(name)), 4)
+    if hasattr(robot, "object_pose"):
+        R = np.asarray(robot.object_pose(name))[:3, :3]
+        return round(math.atan2(float(R[1, 0]), float(R[0, 0])), 4)
+    return None
 
 
 def placed_targets(scenario, params: TurtlebotParams) -> list[PlacedTarget]:  # type: ignore[no-untyped-def]

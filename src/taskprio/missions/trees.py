@@ -9,10 +9,11 @@ import numpy as np
 import py_trees
 from py_trees.behaviours import SetBlackboardVariable
 
+from taskprio.navigation.footprint import Disc
+
 from .behaviours import (
     AdjustEE,
     AtLocation,
-    FaceLocation,
     GetLocation,
     GoToLocation,
     ObstacleAvoidance,
@@ -317,7 +318,10 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         ])
 
     def object_xy() -> np.ndarray:
-        return np.asarray(bb.object_top)[:2]
+        xy = np.asarray(bb.object_top)[:2]
+        if box.name in ctx.known_objects:  # the detection replaces the prior
+            ctx.known_objects[box.name] = Disc.around_box(xy[0], xy[1], box.size, box.name)
+        return xy
 
     def obstacle_on(centre: Callable[[], np.ndarray], name: str) -> ObstacleAvoidance:
         return ObstacleAvoidance(name, ctx, centre)
@@ -341,7 +345,8 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     front_q1 = float(ctx.scenario.home_arm[0])
     return Seq("Task H", memory=True, children=[
         AdjustEE("Adjust_EE", ctx),
-        FaceLocation("Face approximate location", ctx, lambda: known),
+        DriveBase("Drive near approximate location", ctx,
+                  lambda: approach_pose(ctx, known, 1.0, t["approach_side"])[:2]),
         SetGoal("Set approximate location", ctx, facing(known, 1.0, view_height)),
         GoToLocation("Go near approximate location", ctx),
         AdjustEE("Arm out of camera view", ctx),
@@ -365,8 +370,8 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         obstacle_off("Obstacle avoidance off"),
         *platform_steps(ctx),
         AdjustEE("Arm home for driving", ctx),
-        FaceLocation("Face place location", ctx, lambda: place),
-        SetGoal("Set place vicinity", ctx, facing(place, 0.45, view_height)),
+        drive_to_approach(ctx, "Drive to place vicinity", lambda: place),
+        SetGoal("Set place vicinity", ctx, facing(place, t["approach_distance"], view_height)),
         GoToLocation("Go to place vicinity", ctx),
         TurnArm("Turn to platform (retrieve)", ctx, platform_q1(ctx)),
         *move(ctx, "Above object on platform", on_platform(plat_up + 0.0), "arm"),
@@ -379,10 +384,11 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         *move(ctx, "Move down to place", lambda: np.array([*place, down]), "whole"),
         PlaceObject("Place_Object", ctx),
         *move(ctx, "Move up from place", lambda: np.array([*place, up]), "whole"),
-        # Still guarded: the base must not sweep into the object it just placed.
-        FaceLocation("Face start", ctx, lambda: home_ee),
-        *move(ctx, "Return to start", lambda: home_ee, "whole"),
         obstacle_off("Obstacle avoidance off (place)"),
+        # Around everything it knows of, the object it just placed included.
+        AdjustEE("Arm home for the drive back", ctx),
+        drive_home(ctx),
+        *move(ctx, "Return to start", lambda: home_ee, "whole"),
     ])
 
 
