@@ -166,18 +166,22 @@ class DriveBase(MissionBehaviour):
             last_heading = pose[2]
             for wp in waypoints:
                 d = np.asarray(wp) - prev
-                last_heading = math.atan2(d[1], d[0])
-                legs.append(("turn", last_heading))
+                heading_k = math.atan2(d[1], d[0])
+                way = fp.turn_direction((prev[0], prev[1], last_heading), heading_k, objects,
+                                        self.margin)
+                legs.append(("turn", (heading_k, way or 0)))
                 legs.append(("drive", (np.asarray(wp), False)))
                 prev = np.asarray(wp)
+                last_heading = heading_k
             plan_pose = np.array([goal[0], goal[1], last_heading])
         if heading is not None:
-            if not fp.turn_sweep_clear(plan_pose, heading, objects, self.margin):
+            way = fp.turn_direction(plan_pose, heading, objects, self.margin)
+            if way == 0:
                 self.plan_error = (f"cannot turn in place at {np.round(goal, 3).tolist()} "
                                    f"to heading {heading:.2f} rad: a known object is in the "
                                    "platform's way")
                 return
-            legs.append(("turn", heading))
+            legs.append(("turn", (heading, way)))
         self.legs = legs
         if plan is not None and not plan.direct:
             self.ctx.say(f"{self.name}: detour via "
@@ -197,10 +201,13 @@ class DriveBase(MissionBehaviour):
             kind, arg = self.legs[0]
             x, y, th = (float(v) for v in ctx.base_pose)
             if kind == "turn":
-                err = math.remainder(float(arg) - th, 2 * math.pi)  # type: ignore[arg-type]
+                heading, way = arg  # type: ignore[misc]
+                err = math.remainder(float(heading) - th, 2 * math.pi)
                 if abs(err) < 0.01:
                     self.legs.pop(0)
                     continue
+                if way and err * way < 0 and abs(err) > 0.3:  # the long way round, as planned
+                    err += way * 2 * math.pi
                 w = max(-wmax, min(wmax, 2.0 * err))
                 if abs(w) < 0.05:
                     w = math.copysign(0.05, err)

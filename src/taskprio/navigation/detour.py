@@ -72,8 +72,8 @@ def plan_detour(pose: Sequence[float], goal: Sequence[float], objects: Sequence[
             d = b - a
             if float(np.hypot(*d)) < 1e-6:
                 return True
-            return footprint.turn_sweep_clear((a[0], a[1], theta0), math.atan2(d[1], d[0]),
-                                              objects, margin)
+            return footprint.turn_direction((a[0], a[1], theta0), math.atan2(d[1], d[0]),
+                                            objects, margin) != 0
         return True
 
     # Dijkstra, edges checked lazily.

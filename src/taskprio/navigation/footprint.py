@@ -96,15 +96,32 @@ class Footprint:
 
     def turn_sweep_clear(self, pose: Sequence[float], heading: float,
                          objects: Iterable[Disc], margin: float = 0.0,
-                         step: float = 0.05) -> bool:
-        """Whether turning in place from ``pose`` to ``heading`` (the shorter way) keeps the
-        footprint ``margin`` from every object (poses checked every ``step`` rad)."""
+                         step: float = 0.05, direction: int = 0) -> bool:
+        """Whether turning in place from ``pose`` to ``heading`` keeps the footprint
+        ``margin`` from every object (poses checked every ``step`` rad): the shorter way
+        (``direction=0``), or with ``direction=+1`` (theta increasing) or ``-1``."""
         objects = list(objects)
         x, y, th = (float(v) for v in pose)
         delta = math.remainder(heading - th, 2 * math.pi)
+        if direction > 0 and delta < 0:
+            delta += 2 * math.pi
+        elif direction < 0 and delta > 0:
+            delta -= 2 * math.pi
         n = max(1, math.ceil(abs(delta) / step))
         return all(self.clearance((x, y, th + delta * k / n), objects) >= margin
                    for k in range(n + 1))
+
+    def turn_direction(self, pose: Sequence[float], heading: float,
+                       objects: Iterable[Disc], margin: float = 0.0) -> int:
+        """A clear way to turn in place from ``pose`` to ``heading``: ``+1`` (theta
+        increasing) or ``-1``, the shorter first; ``0`` when both sweep into an object."""
+        objects = list(objects)
+        delta = math.remainder(heading - float(pose[2]), 2 * math.pi)
+        first = 1 if delta >= 0 else -1
+        for d in (first, -first):
+            if self.turn_sweep_clear(pose, heading, objects, margin, direction=d):
+                return d
+        return 0
 
     def drive_clear(self, start: Sequence[float], end: Sequence[float],
                     objects: Iterable[Disc], margin: float = 0.0, reverse: bool = False) -> bool:
