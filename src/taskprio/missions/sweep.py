@@ -21,7 +21,8 @@ radians; every layout keeps objects, places and the start at least ``MIN_GAP`` a
   included), at cup heights 0.13-0.28 m, yaw uniform in [-pi, pi] (D); consecutive
   locations at least 0.3 m apart;
 * E, F: the object within the arm's reach in front or to the left of the base (0.18-0.27 m
-  from the arm's axis, -75..0 degrees from straight ahead), clear of the body;
+  from the arm's axis, 10-80 degrees left of straight ahead: straight ahead is q1's limit),
+  clear of the body;
 * G, H: the object 0.8-2.0 m from the start in any direction, the place 0.8-2.2 m from the
   start and 0.8 m or more from the object; box yaw uniform;
 * rough priors: G knows the object within N(0, 4 mm) per axis (it places the object off
@@ -105,7 +106,9 @@ def generate_layout(mission: str, seed: int, index: int) -> dict[str, Any]:
     c, s = math.cos(theta), math.sin(theta)
     if mission in ("E", "F"):
         while True:
-            r, a = rng.uniform(0.18, 0.27), rng.uniform(-75.0, 0.0) * math.pi / 180
+            # Straight ahead is q1's upper limit (pi/2), which the joint-limit task keeps
+            # 0.05-0.10 rad away from: stay 10 degrees inside it.
+            r, a = rng.uniform(0.18, 0.27), rng.uniform(-80.0, -10.0) * math.pi / 180
             local = np.array([0.0507 + r * math.cos(a), r * math.sin(a)])
             if float(np.hypot(*local)) >= 0.177 + 0.5 * math.hypot(*BOX[:2]) + 0.02:
                 break
