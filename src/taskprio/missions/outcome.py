@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from taskprio.interface import RobotInterface
+from taskprio.interface import NotAvailableError, RobotInterface
 from taskprio.robots.params import TurtlebotParams
 
 __all__ = ["ObjectMonitor", "ObjectTrack", "PlacedTarget"]
@@ -72,10 +72,14 @@ class ObjectMonitor:
         self.tracks: dict[str, ObjectTrack] = {}
         self._was_held: str | None = None
         if self.enabled:
-            for n in names:
-                p = np.asarray(robot.object_position(n), dtype=float)[:2]
-                self.tracks[n] = ObjectTrack(n, p.copy(), anchor=p.copy(), last=p.copy(),
-                                             periods=[0.0])
+            try:
+                for n in names:
+                    p = np.asarray(robot.object_position(n), dtype=float)[:2]
+                    self.tracks[n] = ObjectTrack(n, p.copy(), anchor=p.copy(), last=p.copy(),
+                                                 periods=[0.0])
+            except (NotAvailableError, KeyError):  # a robot without object ground truth
+                self.enabled = False
+                self.tracks.clear()
 
     def carried(self, name: str) -> bool:
         """Whether the robot carries ``name`` now: in the cup, or on the platform."""
@@ -96,6 +100,12 @@ class ObjectMonitor:
         """Record the objects' state (once per control tick)."""
         if not self.enabled:
             return
+        try:
+            self._sample(time)
+        except (NotAvailableError, KeyError):  # ground truth went away: judge nothing
+            self.enabled = False
+
+    def _sample(self, time: float) -> None:
         held = self.robot.held_object
         if self._was_held is not None and held != self._was_held \
                 and self._was_held in self.tracks:

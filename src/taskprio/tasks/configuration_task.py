@@ -7,8 +7,9 @@ import math
 import numpy as np
 
 from taskprio.configuration import Configuration
-from taskprio.kinematics.unicycle import wrap_angle
+from taskprio.kinematics.unicycle import angle_difference
 from taskprio.tasks.task import TargetTask
+from taskprio.validation import check_scalar, short_repr
 
 __all__ = ["ConfigurationTask"]
 
@@ -42,10 +43,14 @@ class ConfigurationTask(TargetTask):
                  yaw_blend: tuple[float, float] | None = None) -> None:
         super().__init__(target, gain, feedforward, name)
         if yaw_blend is not None:
-            far, near = (self._scalar("yaw_blend", v) for v in yaw_blend)
+            try:
+                far, near = (check_scalar(f"{self.name}: yaw_blend", v) for v in yaw_blend)
+            except (TypeError, ValueError) as exc:
+                raise ValueError(f"{self.name}: yaw_blend must be two finite numbers "
+                                 f"(far, near), got {short_repr(yaw_blend)}") from exc
             if not 0.0 <= near < far:
                 raise ValueError(f"{self.name}: yaw_blend must be (far, near) with "
-                                 f"0 <= near < far, got {yaw_blend!r}")
+                                 f"0 <= near < far, got {short_repr(yaw_blend)}")
             yaw_blend = (far, near)
         self.yaw_blend = yaw_blend
         self.alpha = 1.0
@@ -63,7 +68,7 @@ class ConfigurationTask(TargetTask):
     def compute_error(self, configuration: Configuration) -> np.ndarray:
         e = np.empty(4)
         e[:3] = self._target[:3] - configuration.ee_position
-        yaw_err = wrap_angle(self._target[3] - configuration.ee_yaw)
+        yaw_err = angle_difference(float(self._target[3]), configuration.ee_yaw)
         a = self.alpha = self.blend(configuration)
         e[3] = yaw_err if a == 1.0 else a * yaw_err - (1.0 - a) * float(configuration.q[-1])
         return e
