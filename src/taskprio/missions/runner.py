@@ -33,6 +33,7 @@ from taskprio.sim import make_sim
 
 from .context import MissionContext
 from .interrupts import Interrupted, InterruptGuard, interrupt_guard
+from .outcome import ObjectMonitor, placed_targets
 from .scenario import Scenario
 from .trees import build_tree
 
@@ -107,7 +108,7 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
     run_dir.mkdir(parents=True, exist_ok=True)
     wall0 = time.monotonic()
     stream = None if quiet else (out or sys.stdout)
-    robot = ctx = logger = root = recorder = None
+    robot = ctx = logger = root = recorder = monitor = None
     interrupted: Interrupted | None = None
     crashed: Exception | None = None
     final_status = Status.INVALID
@@ -135,6 +136,7 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
         recorder = _Recorder(ctx, logger, scenario, video and sim == "mujoco")
         nodes = list(root.iterate())  # the tree's shape is fixed once built
         statuses: dict[py_trees.behaviour.Behaviour, Status] = {}
+        monitor = ObjectMonitor(robot, [b.name for b in scenario.world.boxes], robot.params)
         recorder.start()
         step = 0
         while True:
@@ -149,6 +151,7 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
             if on_tick is not None:
                 on_tick(ctx)
             recorder.record(step)
+            monitor.sample(ctx.time)
             _log_sim_warnings(ctx, logger)
             if root.status in (Status.SUCCESS, Status.FAILURE):
                 break
@@ -191,7 +194,7 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
         summary = _startup_summary(scenario, sim, interrupted, crashed, wall)
     else:
         summary = _summary(ctx, scenario, sim, final_status, recorder, wall, interrupted,
-                           crashed)
+                           crashed, monitor)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     # The log and summary are complete; what follows only adds to the folder.
     if ctx is not None and recorder is not None and crashed is None:
@@ -386,9 +389,20 @@ class _Recorder:
 
 def _summary(ctx: MissionContext, scenario: Scenario, sim: str, final_status: Status,
              recorder: _Recorder, wall: float, interrupted: Interrupted | None,
-             crashed: Exception | None = None) -> dict[str, Any]:
+             crashed: Exception | None = None,
+             monitor: ObjectMonitor | None = None) -> dict[str, Any]:
     success = (final_status == Status.SUCCESS and interrupted is None and crashed is None
                and not ctx.failure_reason)
+    outcome: dict[str, Any] = {}
+    if monitor is not None:  # honest outcome: where the objects really are (ground truth)
+        t = scenario.targets
+        bad, outcome = monitor.judge(placed_targets(scenario, ctx.robot.params),
+                                     float(t.get("push_tolerance", 0.01)))
+        if bad and success:
+            success = False
+            ctx.failure_reason = f"outcome: {bad}"
+        elif bad:
+            outcome["outcome_problems"] = bad
     errors = [r.final_error for r in ctx.subtasks if r.final_error is not None]
     summary: dict[str, Any] = {
         "mission": scenario.name,
@@ -416,6 +430,7 @@ def _summary(ctx: MissionContext, scenario: Scenario, sim: str, final_status: St
             for b in scenario.world.boxes
         }
     summary["picked_objects"] = list(ctx.picked)
+    summary.update(outcome)
     if interrupted is not None:
         summary["interrupted_by"] = interrupted.signal_name
     summary.update(ctx.extra_summary)

@@ -9,9 +9,11 @@ import numpy as np
 import py_trees
 from py_trees.behaviours import SetBlackboardVariable
 
+from taskprio.navigation.footprint import Disc
+
 from .behaviours import (
     AdjustEE,
-    FaceLocation,
+    AtLocation,
     GetLocation,
     GoToLocation,
     ObstacleAvoidance,
@@ -23,6 +25,7 @@ from .behaviours import (
     find_location,
 )
 from .context import Goal, MissionContext
+from .navigate import DriveBase, approach_pose, configuration_base_pose, home_ee_offset
 
 __all__ = ["TREES", "build_tree"]
 
@@ -48,13 +51,38 @@ def locations_tree(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         AdjustEE("Adjust_EE", ctx),
         SetBlackboardVariable("Set locations", "locations", locations, overwrite=True),
     ]
+    bb = py_trees.blackboard.Client(name="locations tree")
+    bb.register_key("goal", access=py_trees.common.Access.READ)
+    distance = ctx.scenario.targets.get("approach_distance", 0.1)
+
+    def base_goal() -> tuple[np.ndarray, float | None]:
+        goal: Goal = bb.goal
+        if goal.yaw is None:  # D*: position only; no heading needed
+            return np.asarray(goal.position[:2]) - _home_reach(ctx, goal), None
+        return configuration_base_pose(ctx, [*goal.position, goal.yaw], distance)
+
     for i in range(len(locations)):
         name = f"{label} location {i + 1}"
         children.append(Seq(name, memory=True, children=[
             GetLocation(f"GetLocation {i + 1}", ctx),
-            find_location(f"GoToLocation {i + 1}", ctx),
+            py_trees.composites.Selector(f"FindLocation: GoToLocation {i + 1}", memory=True,
+                                         children=[
+                AtLocation(f"AtLocation: GoToLocation {i + 1}", ctx),
+                Seq(f"Place base and go {i + 1}", memory=True, children=[
+                    DriveBase(f"Place base {i + 1}", ctx, base_goal),
+                    GoToLocation(f"GoToLocation {i + 1}", ctx),
+                ]),
+            ]),
         ]))
     return Seq(f"Task {label}", memory=True, children=children)
+
+
+def _home_reach(ctx: MissionContext, goal: Goal) -> np.ndarray:
+    """x-y from the base centre to a position goal with the arm at home, facing it."""
+    d = np.asarray(goal.position[:2]) - ctx.base_pose[:2]
+    n = float(np.hypot(*d))
+    u = d / n if n > 1e-6 else np.array([1.0, 0.0])
+    return u * float(np.hypot(*home_ee_offset(ctx)))
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -147,10 +175,42 @@ def task_f(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
 
 
 # ----------------------------------------------------------------------------- G
-def vicinity(ctx: MissionContext, xy: np.ndarray, height: float) -> np.ndarray:
-    """EE point ``vicinity_offset`` from ``xy`` (world), at cup height ``height`` (z)."""
-    off = np.array(ctx.scenario.targets["vicinity_offset"])
-    return np.array([xy[0] + off[0], xy[1] + off[1], height])
+def drive_to_approach(ctx: MissionContext, name: str, target: Callable[[], np.ndarray],
+                      exclude: tuple[str, ...] = ()) -> DriveBase:
+    """Drive the base (turn, drive, turn, around known objects) to where it faces
+    ``target()`` with the cup ``approach_distance`` short of it, from ``approach_side``."""
+    t = ctx.scenario.targets
+
+    def goal() -> tuple[np.ndarray, float]:
+        base, heading, _ = approach_pose(ctx, target(), t["approach_distance"],
+                                         t["approach_side"], exclude)
+        return base, heading
+
+    return DriveBase(name, ctx, goal, exclude=exclude)
+
+
+def drive_home(ctx: MissionContext) -> DriveBase:
+    """Drive the base back to its start pose around the known objects (placed ones too)."""
+    start = ctx.scenario.world.start_pose
+    return DriveBase("Drive back to start", ctx,
+                     lambda: (np.array(start[:2]), float(start[2])))
+
+
+def approach_point(ctx: MissionContext, target: np.ndarray, height: float) -> np.ndarray:
+    """Cup point ``approach_distance`` short of ``target`` (x-y) on the line from the base,
+    at ``height`` (world z)."""
+    d = np.asarray(target[:2], dtype=float) - ctx.base_pose[:2]
+    n = float(np.hypot(*d))
+    u = d / n if n > 1e-6 else np.array([math.cos(ctx.base_pose[2]),
+                                         math.sin(ctx.base_pose[2])])
+    p = np.asarray(target[:2]) - u * ctx.scenario.targets["approach_distance"]
+    return np.array([p[0], p[1], height])
+
+
+def guard(ctx: MissionContext, name: str, centre: Callable[[], np.ndarray] | None
+          ) -> ObstacleAvoidance:
+    """The set-based obstacle task on the base around ``centre()`` (``None``: off)."""
+    return ObstacleAvoidance(name, ctx, centre)
 
 
 def transport_and_return(ctx: MissionContext) -> list[py_trees.behaviour.Behaviour]:
@@ -162,19 +222,28 @@ def transport_and_return(ctx: MissionContext) -> list[py_trees.behaviour.Behavio
     w = ctx.scenario.world
     start_ee = ctx.whole.ee_position(np.array([*w.start_pose, *ctx.scenario.home_arm]))
     return [
-        FaceLocation("Face place location", ctx, lambda: place),
-        *move(ctx, "Go to place vicinity", lambda: vicinity(ctx, place, up), "whole"),
+        drive_to_approach(ctx, "Drive to place vicinity", lambda: place),
+        *move(ctx, "Go to place vicinity", lambda: approach_point(ctx, place, up), "whole"),
+        guard(ctx, "Obstacle avoidance on (place)", lambda: place),
         *move(ctx, "Move to place offset", lambda: np.array([*place, up]), "whole"),
         *move(ctx, "Move down to place", lambda: np.array([*place, down]), "whole"),
         PlaceObject("Place_Object", ctx),
         *move(ctx, "Move up from place", lambda: np.array([*place, up]), "whole"),
-        FaceLocation("Face start", ctx, lambda: start_ee),
+        guard(ctx, "Obstacle avoidance off (place)", None),
+        AdjustEE("Arm home for driving", ctx),
+        drive_home(ctx),
         *move(ctx, "Return to start", lambda: start_ee, "whole"),
     ]
 
 
 def task_g(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
-    """Fig. 9b: pick, transport and place with dead reckoning and solution weighting."""
+    """Fig. 9b: pick, transport and place with dead reckoning and solution weighting.
+
+    The base drives (around known objects) to face the object from the robot's side (or a
+    free side), the whole robot picks with the obstacle task on the base around the object,
+    lifts with solution weighting, drives to face the place, places, and drives back to the
+    start around everything it knows of, the placed object included.
+    """
     t = ctx.scenario.targets
     box = _box(ctx)
     known = np.array(t["known_object_position"])
@@ -182,8 +251,9 @@ def task_g(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     up = top[2] - t["clearance"]
     return Seq("Task G", memory=True, children=[
         AdjustEE("Adjust_EE", ctx),
-        FaceLocation("Face pick location", ctx, lambda: known),
-        *move(ctx, "Go to pick vicinity", lambda: vicinity(ctx, known, up), "whole"),
+        drive_to_approach(ctx, "Drive to pick vicinity", lambda: known),
+        *move(ctx, "Go to pick vicinity", lambda: approach_point(ctx, known, up), "whole"),
+        guard(ctx, "Obstacle avoidance on (object)", lambda: known),
         SetGoal("Set precise pick location", ctx,
                 lambda: Goal(tuple(top - [0, 0, t["clearance"]]), label="above object")),
         find_location("Go To Offset", ctx),
@@ -193,6 +263,7 @@ def task_g(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         SendFlag("SendFlag: weighting on", ctx, True),
         GoToLocation("Lift object", ctx),
         SendFlag("SendFlag: weighting off", ctx, False),
+        guard(ctx, "Obstacle avoidance off (object)", None),
         *transport_and_return(ctx),
     ])
 
@@ -247,7 +318,10 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         ])
 
     def object_xy() -> np.ndarray:
-        return np.asarray(bb.object_top)[:2]
+        xy = np.asarray(bb.object_top)[:2]
+        if box.name in ctx.known_objects:  # the detection replaces the prior
+            ctx.known_objects[box.name] = Disc.around_box(xy[0], xy[1], box.size, box.name)
+        return xy
 
     def obstacle_on(centre: Callable[[], np.ndarray], name: str) -> ObstacleAvoidance:
         return ObstacleAvoidance(name, ctx, centre)
@@ -271,7 +345,8 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     front_q1 = float(ctx.scenario.home_arm[0])
     return Seq("Task H", memory=True, children=[
         AdjustEE("Adjust_EE", ctx),
-        FaceLocation("Face approximate location", ctx, lambda: known),
+        DriveBase("Drive near approximate location", ctx,
+                  lambda: approach_pose(ctx, known, 1.0, t["approach_side"])[:2]),
         SetGoal("Set approximate location", ctx, facing(known, 1.0, view_height)),
         GoToLocation("Go near approximate location", ctx),
         AdjustEE("Arm out of camera view", ctx),
@@ -295,8 +370,8 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         obstacle_off("Obstacle avoidance off"),
         *platform_steps(ctx),
         AdjustEE("Arm home for driving", ctx),
-        FaceLocation("Face place location", ctx, lambda: place),
-        SetGoal("Set place vicinity", ctx, facing(place, 0.45, view_height)),
+        drive_to_approach(ctx, "Drive to place vicinity", lambda: place),
+        SetGoal("Set place vicinity", ctx, facing(place, t["approach_distance"], view_height)),
         GoToLocation("Go to place vicinity", ctx),
         TurnArm("Turn to platform (retrieve)", ctx, platform_q1(ctx)),
         *move(ctx, "Above object on platform", on_platform(plat_up + 0.0), "arm"),
@@ -309,10 +384,11 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         *move(ctx, "Move down to place", lambda: np.array([*place, down]), "whole"),
         PlaceObject("Place_Object", ctx),
         *move(ctx, "Move up from place", lambda: np.array([*place, up]), "whole"),
-        # Still guarded: the base must not sweep into the object it just placed.
-        FaceLocation("Face start", ctx, lambda: home_ee),
-        *move(ctx, "Return to start", lambda: home_ee, "whole"),
         obstacle_off("Obstacle avoidance off (place)"),
+        # Around everything it knows of, the object it just placed included.
+        AdjustEE("Arm home for the drive back", ctx),
+        drive_home(ctx),
+        *move(ctx, "Return to start", lambda: home_ee, "whole"),
     ])
 
 
