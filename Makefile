@@ -52,6 +52,7 @@ $(STAMP): pyproject.toml Makefile
 	$(PYTHON) -m venv --system-site-packages $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[dev]'
+	$(PY) -m taskprio.priority.compiled
 	@touch $(STAMP)
 
 setup: system-deps ros-deps $(STAMP)
@@ -77,6 +78,7 @@ test-quick: lint
 	TASKPRIO_REQUIRE_ROS=$(ROS_REQUIRED) $(PY) -m pytest -q -m "not slow"
 
 bench: setup
+	$(PY) -m pip install --quiet -e '.[dev,bench]'
 	$(PY) benchmarks/controller_step.py --json runs/bench_controller.json
 	$(PY) benchmarks/sim_speed.py --json runs/bench_sim.json
 	$(PY) benchmarks/navigation.py --json runs/bench_navigation.json

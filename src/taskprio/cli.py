@@ -7,7 +7,8 @@
     taskprio plot RUN_DIR [--out DIR]
     taskprio scenario NAME            # print the default scenario file of a mission
     taskprio mjcf NAME --out DIR      # the MuJoCo model of a mission's world (or --empty)
-    taskprio bench [--json FILE]      # time one controller step (Task H hierarchy)
+    taskprio bench [--json FILE]      # controller step: reference, compiled, textbook,
+                                      # mink (if installed), batch of 10,000 robots
     taskprio repair RUN_DIR|FILE      # rewrite a damaged log as a complete MCAP
     taskprio ros sim|mission|check    # on ROS 1: see taskprio.ros.cli
 
@@ -21,6 +22,7 @@ are complete (see :mod:`taskprio.missions.interrupts`).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 from pathlib import Path
@@ -112,8 +114,23 @@ def _parser() -> argparse.ArgumentParser:
     x.add_argument("--empty", action="store_true", help="the robot alone in an empty world")
     x.add_argument("--out", type=Path, required=True, help="folder to write into")
 
-    b = sub.add_parser("bench", help="time one controller step against textbook Algorithm 2")
+    w = sub.add_parser("sweep", help="run a mission on many random layouts and tabulate the "
+                                     "outcomes")
+    w.add_argument("name", help=f"mission: {', '.join(MISSIONS)}")
+    w.add_argument("--n", type=int, default=20, help="number of layouts (default 20)")
+    w.add_argument("--seed", type=int, default=0, help="generator seed (default 0)")
+    w.add_argument("--sim", choices=("mujoco", "kinematic"), default="kinematic",
+                   help="simulator (default kinematic)")
+    w.add_argument("--workers", type=int, help="processes (default: the CPU count)")
+    w.add_argument("--ray", metavar="ADDRESS",
+                   help="run on a Ray cluster ('local': a local Ray runtime); needs ray")
+    w.add_argument("--out", type=Path, help="sweep folder (default runs/sweep-<mission>-<time>)")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    b = sub.add_parser("bench", help="time the controller step: Python reference, compiled "
+                                     "backend, textbook Algorithm 2, mink, a batch of robots")
     b.add_argument("--json", type=Path, help="write the figures to this JSON file")
+    b.add_argument("--repeat", type=int, default=15, help="number of timed batches")
 
     r = sub.add_parser("repair", help="rewrite a damaged run log (killed run, partial copy) "
                                       "as a complete MCAP")
@@ -219,6 +236,32 @@ def _mjcf(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from taskprio.missions import default_run_dir
+    from taskprio.missions.sweep import format_table, run_sweep
+
+    if args.seed < 0:
+        print(f"taskprio: error: --seed must be >= 0, got {args.seed}", file=sys.stderr)
+        return 2
+    out = args.out or default_run_dir(f"sweep-{args.name}")
+    try:
+        result = run_sweep(args.name, args.n, seed=args.seed, sim=args.sim,
+                           workers=args.workers, out_dir=out, ray_address=args.ray,
+                           progress=None if args.quiet else sys.stderr)
+    except (ValueError, RuntimeError) as exc:
+        print(f"taskprio: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("taskprio: sweep interrupted", file=sys.stderr)
+        return 130
+    print(format_table(json.loads((out / "sweep.json").read_text())["table"]))
+    failed = [r for r in result.records if not r["success"]]
+    print(f"{len(result.records) - len(failed)}/{len(result.records)} succeeded; results in "
+          f"{out} (sweep.csv, sweep.json, failures.png"
+          + (", failed/*.toml)" if failed else ")"))
+    return 0 if not failed else 1
+
+
 def _bench(args: argparse.Namespace) -> int:
     from taskprio.benchmark import main as bench_main
 
@@ -227,7 +270,8 @@ def _bench(args: argparse.Namespace) -> int:
         if problem:
             return _error(f"--json: {problem}")
     try:
-        return bench_main(["--json", str(args.json)] if args.json else [])
+        argv = ["--repeat", str(max(1, args.repeat))]
+        return bench_main(argv + (["--json", str(args.json)] if args.json else []))
     except OSError as exc:
         return _error(f"--json: cannot write {args.json}: {exc.strerror or exc}")
 
@@ -281,10 +325,12 @@ def main(argv: list[str] | None = None, *, exiting: bool | None = None) -> int:
             return int(exc.code or 0)
         args.exiting = argv is None if exiting is None else exiting
         handler = {"mission": _mission, "plot": _plot, "scenario": _scenario, "mjcf": _mjcf,
-                   "bench": _bench, "repair": _repair, "ros": _ros}[args.command]
+                   "bench": _bench, "repair": _repair, "ros": _ros,
+                   "sweep": _sweep}[args.command]
         return handler(args)
     except KeyboardInterrupt:  # outside a mission run: nothing to finish
-        print("taskprio: interrupted", file=sys.stderr)
+        print("taskprio: interrupted before anything was run (no run folder was made)",
+              file=sys.stderr)
         return EXIT_SIGINT
 
 

@@ -192,9 +192,10 @@ class RobotInterface(ABC):
         if arr is values:
             arr = arr.copy()
         if math.isfinite(limit):
-            over = np.abs(arr) > limit
-            if np.any(over):
-                self.clipped_commands += int(np.count_nonzero(over))
+            # A few values: Python floats are cheaper than numpy reductions (every tick).
+            over = sum(abs(v) > limit for v in arr.tolist())
+            if over:
+                self.clipped_commands += over
                 arr = np.clip(arr, -limit, limit)
         return arr
 

@@ -28,10 +28,12 @@ from py_trees.common import Status
 
 from taskprio.interface import RobotInterface
 from taskprio.logging import RunLogger, topics
+from taskprio.priority import compiled
 from taskprio.sim import make_sim
 
 from .context import MissionContext
 from .interrupts import Interrupted, InterruptGuard, interrupt_guard
+from .outcome import ObjectMonitor, placed_targets
 from .scenario import Scenario
 from .trees import build_tree
 
@@ -106,7 +108,7 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
     run_dir.mkdir(parents=True, exist_ok=True)
     wall0 = time.monotonic()
     stream = None if quiet else (out or sys.stdout)
-    robot = ctx = logger = root = recorder = None
+    robot = ctx = logger = root = recorder = monitor = None
     interrupted: Interrupted | None = None
     crashed: Exception | None = None
     final_status = Status.INVALID
@@ -125,22 +127,31 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
         tree.setup()
         (run_dir / "tree.txt").write_text(py_trees.display.unicode_tree(root) + "\n")
         (run_dir / "tree.dot").write_text(py_trees.display.dot_tree(root).to_string())
+        if compiled.available():  # load (or compile) the controller kernels before the loop
+            compiled.load_kernels()
         guard.check()
         where = f"in the {sim} simulator" if given_robot is None else f"on {sim}"
         ctx.say(f"mission {scenario.name} {where}, seed {scenario.world.seed}, "
                 f"log in {run_dir}")
         recorder = _Recorder(ctx, logger, scenario, video and sim == "mujoco")
-        statuses: dict[str, Status] = {}
+        nodes = list(root.iterate())  # the tree's shape is fixed once built
+        statuses: dict[py_trees.behaviour.Behaviour, Status] = {}
+        monitor = ObjectMonitor(robot, [b.name for b in scenario.world.boxes], robot.params)
         recorder.start()
         step = 0
         while True:
             guard.check()
             ctx.update_state()
-            tree.tick()
-            _log_status_changes(ctx, logger, root, statuses)
+            # BehaviourTree.tick less its visitors and handlers (this tree has none): the
+            # same tick of the root without walking the whole tree once more.
+            for _ in root.tick():
+                pass
+            tree.count += 1
+            _log_status_changes(ctx, logger, nodes, statuses)
             if on_tick is not None:
                 on_tick(ctx)
             recorder.record(step)
+            monitor.sample(ctx.time)
             _log_sim_warnings(ctx, logger)
             if root.status in (Status.SUCCESS, Status.FAILURE):
                 break
@@ -183,7 +194,7 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
         summary = _startup_summary(scenario, sim, interrupted, crashed, wall)
     else:
         summary = _summary(ctx, scenario, sim, final_status, recorder, wall, interrupted,
-                           crashed)
+                           crashed, monitor)
     (run_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     # The log and summary are complete; what follows only adds to the folder.
     if ctx is not None and recorder is not None and crashed is None:
@@ -272,12 +283,13 @@ def _log_detection(logger: RunLogger, t: float, marker_id: int, pose: np.ndarray
 
 
 def _log_status_changes(ctx: MissionContext, logger: RunLogger,
-                        root: py_trees.behaviour.Behaviour, seen: dict[str, Status]) -> None:
-    for node in root.iterate():
-        key = f"{node.id}"
-        if seen.get(key) != node.status:
-            seen[key] = node.status
-            logger.text(ctx.time, topics.MISSION_STATUS, f"{node.name}: {node.status.value}")
+                        nodes: list[py_trees.behaviour.Behaviour],
+                        seen: dict[py_trees.behaviour.Behaviour, Status]) -> None:
+    for node in nodes:
+        status = node.status
+        if seen.get(node) is not status:
+            seen[node] = status
+            logger.text(ctx.time, topics.MISSION_STATUS, f"{node.name}: {status.value}")
 
 
 class _Recorder:
@@ -382,9 +394,20 @@ class _Recorder:
 
 def _summary(ctx: MissionContext, scenario: Scenario, sim: str, final_status: Status,
              recorder: _Recorder, wall: float, interrupted: Interrupted | None,
-             crashed: Exception | None = None) -> dict[str, Any]:
+             crashed: Exception | None = None,
+             monitor: ObjectMonitor | None = None) -> dict[str, Any]:
     success = (final_status == Status.SUCCESS and interrupted is None and crashed is None
                and not ctx.failure_reason)
+    outcome: dict[str, Any] = {}
+    if monitor is not None:  # honest outcome: where the objects really are (ground truth)
+        t = scenario.targets
+        bad, outcome = monitor.judge(placed_targets(scenario, ctx.robot.params),
+                                     float(t.get("push_tolerance", 0.01)))
+        if bad and success:
+            success = False
+            ctx.failure_reason = f"outcome: {bad}"
+        elif bad:
+            outcome["outcome_problems"] = bad
     errors = [r.final_error for r in ctx.subtasks if r.final_error is not None]
     summary: dict[str, Any] = {
         "mission": scenario.name,
@@ -412,6 +435,7 @@ def _summary(ctx: MissionContext, scenario: Scenario, sim: str, final_status: St
             for b in scenario.world.boxes
         }
     summary["picked_objects"] = list(ctx.picked)
+    summary.update(outcome)
     if interrupted is not None:
         summary["interrupted_by"] = interrupted.signal_name
     summary.update(ctx.extra_summary)

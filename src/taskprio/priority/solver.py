@@ -38,13 +38,18 @@ import math
 import sys
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from taskprio.configuration import Configuration
+from taskprio.revision import bump
 from taskprio.robots.model import RobotModel
 from taskprio.tasks.task import Task
 from taskprio.validation import check_scalar, check_vector, short_repr
+
+if TYPE_CHECKING:
+    from taskprio.priority.compiled import TaskPriorityBatch
 
 __all__ = ["StepRecord", "TaskPriority", "scale_velocity"]
 
@@ -182,6 +187,12 @@ class TaskPriority:
             pseudo-inverse, and directions whose damped singular value
             ``sqrt(s**2 + lambda**2)`` is below it are not inverted by DLS either (finite,
             >= ``MIN_RANK_TOLERANCE`` = 1e-150).
+        backend: ``"auto"`` (default) runs the compiled kernels of
+            :mod:`taskprio.priority.compiled` when every task is a built-in one and the robot
+            a built-in model, this Python code otherwise; ``"compiled"`` insists (a
+            ``ValueError`` says why it cannot); ``"python"`` always runs this code. Both give
+            the same results (extreme inputs are handed to this code by the compiled step);
+            the tasks' own state (set-based activations) stays in sync.
 
     Every parameter is checked when assigned (``ValueError`` naming it); see the module
     docstring for the numerical guards of :meth:`step`.
@@ -208,6 +219,7 @@ class TaskPriority:
         max_velocity: float | np.ndarray | None = None,
         weights: np.ndarray | None = None,
         rank_tolerance: float = 1e-6,
+        backend: str = "auto",
     ) -> None:
         self.robot = robot
         self.tasks = tasks  # type: ignore[assignment]
@@ -216,10 +228,77 @@ class TaskPriority:
         self.max_velocity = robot.max_velocity if max_velocity is None else max_velocity
         self.weights = weights
         self.rank_tolerance = rank_tolerance
-        self.last: StepRecord | None = None
+        self._last_src: object = None
         self._eye = np.eye(robot.nv)
+        self._compiled = None
+        self.backend = backend
+
+    # ------------------------------------------------------------- backend
+    @property
+    def backend(self) -> str:
+        """The backend asked for: ``"auto"``, ``"compiled"`` or ``"python"``."""
+        return self._backend
+
+    @backend.setter
+    def backend(self, value: str) -> None:
+        if value not in ("auto", "compiled", "python"):
+            raise ValueError(f"backend must be 'auto', 'compiled' or 'python', got {value!r}")
+        from taskprio.priority import compiled
+
+        self._compiled = None
+        if value == "compiled" and not compiled.available():
+            raise ValueError("backend='compiled' needs numba (pip install numba)")
+        if value == "compiled":
+            reason = compiled.unsupported_reason(self.robot, self._tasks)
+            if reason is not None:
+                raise ValueError(f"backend='compiled' cannot run this hierarchy: {reason}")
+        if value != "python" and compiled.available():
+            self._compiled = compiled.CompiledStep(self, strict=value == "compiled")
+        self._backend = value
+
+    @property
+    def active_backend(self) -> str:
+        """The backend that runs the next step: ``"compiled"`` or ``"python"``."""
+        c = self._compiled
+        return "compiled" if c is not None and c.supported() else "python"
+
+    def batch(self, n: int) -> TaskPriorityBatch:
+        """``n`` independent copies of this controller, stepped together: see
+        :class:`~taskprio.priority.compiled.TaskPriorityBatch`."""
+        from taskprio.priority.compiled import TaskPriorityBatch
+
+        return TaskPriorityBatch(self, n)
+
+    @property
+    def last(self) -> StepRecord | None:
+        """What the last step did (:class:`StepRecord`), built when read; ``None`` before
+        the first step."""
+        src = self._last_src
+        if src is None or type(src) is StepRecord:
+            return src
+        if len(src) == 5:  # the Python step
+            tasks, errors, activations, zeta, s = src
+            rec = StepRecord(tuple(t.name for t in tasks), tuple(errors), tuple(activations),
+                             zeta, s)
+        else:  # the compiled step: (zeta, its CompiledStep)
+            rec = src[1].record(src[0])
+        self._last_src = rec
+        return rec
 
     # ------------------------------------------------------------- parameters
+    # Every setter bumps the revision: a compiled step then repacks its parameters.
+    @property
+    def robot(self) -> RobotModel:
+        """The kinematic model."""
+        return self._robot
+
+    @robot.setter
+    def robot(self, robot: RobotModel) -> None:
+        if not isinstance(robot, RobotModel):
+            raise ValueError(f"robot must be a RobotModel, got {short_repr(robot)}")
+        self._robot = robot
+        bump()
+
     @property
     def tasks(self) -> list[Task]:
         """The task hierarchy, highest priority first."""
@@ -235,6 +314,7 @@ class TaskPriority:
         if len(set(names)) != len(names):
             raise ValueError(f"task names must be unique, got {short_repr(names)}")
         self._tasks = tasks
+        bump()
 
     @property
     def damping(self) -> float:
@@ -247,6 +327,7 @@ class TaskPriority:
         if value < 0:
             raise ValueError(f"damping must be >= 0, got {value!r}")
         self._damping = value
+        bump()
 
     @property
     def rank_tolerance(self) -> float:
@@ -259,6 +340,7 @@ class TaskPriority:
         if not tol >= MIN_RANK_TOLERANCE:
             raise ValueError(f"rank_tolerance must be >= {MIN_RANK_TOLERANCE}, got {tol!r}")
         self._rank_tolerance = tol
+        bump()
 
     @property
     def damping_region(self) -> float | None:
@@ -272,6 +354,7 @@ class TaskPriority:
             if value <= 0:
                 raise ValueError(f"damping_region must be > 0 or None, got {value!r}")
         self._damping_region = value
+        bump()
 
     @property
     def max_velocity(self) -> np.ndarray:
@@ -284,6 +367,7 @@ class TaskPriority:
         self._max_velocity = arr
         self._max_velocity_list = arr.tolist()
         self._inv_max_velocity = (1.0 / arr).tolist()
+        bump()
 
     @property
     def weights(self) -> np.ndarray | None:
@@ -296,6 +380,7 @@ class TaskPriority:
             self._weights = None
             self._w_isqrt = None
             self._extreme_weights = False
+            bump()
             return
         arr = check_vector("weights", value, self.robot.nv, self.robot.velocity_names).copy()
         lo, hi = WEIGHT_RANGE
@@ -305,6 +390,7 @@ class TaskPriority:
         self._weights = arr
         self._w_isqrt = 1.0 / np.sqrt(arr)
         self._extreme_weights = bool(np.any((arr < 1e-50) | (arr > 1e50)))
+        bump()
 
     def reset(self) -> None:
         """Reset the activation state of every set-based task."""
@@ -324,6 +410,12 @@ class TaskPriority:
                 task, gain and error), a weighted Jacobian or a solution that overflows
                 (named parameters).
         """
+        compiled = self._compiled
+        if compiled is not None:
+            zeta = compiled.step(q)
+            if zeta is not None:
+                self._last_src = (zeta, compiled)
+                return zeta
         conf = Configuration(self.robot, q)
         if self._extreme_weights:  # overflow is expected on the way and handled: no warnings
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
@@ -381,9 +473,7 @@ class TaskPriority:
         else:  # huge task velocities or an overflow on the way: compose normalised
             with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
                 zeta, s = self._recompose(solved)
-        self.last = StepRecord(
-            tuple(t.name for t in self._tasks), tuple(errors), tuple(activations), zeta, s
-        )
+        self._last_src = (self._tasks, errors, activations, zeta, s)
         return zeta
 
     def _recompose(

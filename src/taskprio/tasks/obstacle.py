@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from taskprio.configuration import Configuration
-from taskprio.tasks.task import Task
+from taskprio.tasks.task import Task, frozen
 from taskprio.validation import check_scalar, check_vector, short_repr
 
 __all__ = ["ObstacleTask"]
@@ -77,7 +77,7 @@ class ObstacleTask(Task):
 
     @centre.setter
     def centre(self, value: np.ndarray) -> None:
-        self._centre = check_vector(f"{self.name}: centre", value, 3).copy()
+        self._centre = frozen(check_vector(f"{self.name}: centre", value, 3).copy())
         self._centre_xyz = tuple(self._centre.tolist())
 
     def _offset(self, configuration: Configuration) -> tuple[float, float, float]:

@@ -7,9 +7,17 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from taskprio.configuration import Configuration
+from taskprio.revision import bump
 from taskprio.validation import check_scalar, check_vector, short_repr
 
-__all__ = ["TargetTask", "Task"]
+__all__ = ["TargetTask", "Task", "frozen"]
+
+
+def frozen(arr: np.ndarray) -> np.ndarray:
+    """``arr`` made read-only: task parameters change by assignment only, which is what a
+    compiled controller notices (:mod:`taskprio.revision`)."""
+    arr.flags.writeable = False
+    return arr
 
 
 class Task(ABC):
@@ -45,6 +53,11 @@ class Task(ABC):
         self.feedforward = feedforward  # type: ignore[assignment]
         self.activation = 1.0
 
+    def __setattr__(self, name: str, value: object) -> None:
+        object.__setattr__(self, name, value)
+        if name[0] != "_":  # a parameter or the activation state changed
+            bump()
+
     # ------------------------------------------------------------- parameters
     @property
     def gain(self) -> np.ndarray:
@@ -60,7 +73,7 @@ class Task(ABC):
             arr = check_vector(what, value, self.dim).copy()
         if np.any(arr < 0):
             raise ValueError(f"{what} must be >= 0, got {short_repr(value)}")
-        self._gain = arr
+        self._gain = frozen(arr)
 
     @property
     def feedforward(self) -> np.ndarray | None:
@@ -71,7 +84,7 @@ class Task(ABC):
     def feedforward(self, value: np.ndarray | None) -> None:
         self._feedforward = (
             None if value is None
-            else check_vector(f"{self.name}: feedforward", value, self.dim).copy()
+            else frozen(check_vector(f"{self.name}: feedforward", value, self.dim).copy())
         )
 
     # ------------------------------------------------------------- the task
@@ -128,4 +141,4 @@ class TargetTask(Task):
         if self.target_size == 0:
             self._target = check_scalar(what, value)
         else:
-            self._target = check_vector(what, value, self.target_size).copy()
+            self._target = frozen(check_vector(what, value, self.target_size).copy())
