@@ -48,15 +48,17 @@ def test_mission_i_explores_maps_and_places_every_object(default_run):
     assert set(s.get("ignored_marker_ids", [])) <= {9}
     errors = s["placed_error_m"]
     assert len(errors) == 3 and max(errors.values()) < 0.12
-    # The success flag is the ground truth's verdict: every object within 3 cm.
-    assert s["success"] == (max(errors.values()) <= 0.03)
-    if not s["success"]:
+    # The success flag is the ground truth's verdict: every object within 3 cm of its place
+    # and none pushed by the robot while not carried.
+    pushed = max(o["pushed_m"] for o in s["objects"].values())
+    assert s["success"] == (max(errors.values()) <= 0.03 and pushed <= s["push_tolerance_m"])
+    if max(errors.values()) > 0.03:
         assert "off their place locations" in s["failure_reason"]
     assert (default_run.run_dir / "map.png").stat().st_size > 0
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="placement error is 1-10 cm (SLAM error at the place location); "
-                   "the target is 3 cm", strict=False)
+@pytest.mark.xfail(reason="in 1 of 6 runs the robot nudged a placed box by 2 cm afterwards "
+                   "(push tolerance 1 cm)", strict=False)
 def test_mission_i_succeeds(default_run):
     assert default_run.summary["success"], default_run.summary["failure_reason"]

@@ -70,6 +70,10 @@ class SlamConfig:
     min_fitness: float = 0.7
     max_rmse: float = 0.04
     max_correction: tuple[float, float] = (0.3, 0.3)
+    #: Scan matcher (see :func:`~taskprio.navigation.scan_matching.match_scans`): in the
+    #: mission runs point-to-line ICP kept the SLAM pose within 1 cm where GICP drifted by
+    #: 0.2-0.5 deg per match where the view opened up (e.g. at a corridor's mouth).
+    scan_method: str = "point_to_line"
     #: A match that did not meet the solver's convergence test is still used with at least
     #: this inlier fraction.
     unconverged_min_fitness: float = 0.9
@@ -243,7 +247,7 @@ class PoseGraphSlam:
     ) -> ScanMatch | None:
         cfg = self.config
         try:
-            m = match_scans(target, source, guess)
+            m = match_scans(target, source, guess, method=cfg.scan_method)
         except ScanMatchError:
             return None
         jump = relative(guess, m.transform)
