@@ -62,3 +62,16 @@ def test_mission_i_explores_maps_and_places_every_object(default_run):
                    "(push tolerance 1 cm)", strict=False)
 def test_mission_i_succeeds(default_run):
     assert default_run.summary["success"], default_run.summary["failure_reason"]
+
+
+@pytest.mark.slow
+def test_mission_i_on_the_rooms_layout(tmp_path):
+    from importlib import resources
+
+    path = resources.files("taskprio.missions") / "scenarios" / "task_i_rooms.toml"
+    s = run_mission(load_scenario(path), sim="kinematic", out_dir=tmp_path / "run",
+                    quiet=True, make_plots=False).summary
+    assert s["objects_total"] == 3 and s["objects_placed"] == 3, s["failure_reason"]
+    assert s["explored_fraction"] >= 0.95 and s["map_f1"] >= 0.9
+    assert max(s["placed_error_m"].values()) <= 0.03
+    assert s["slam_ate_m"] <= s["dead_reckoning_ate_m"] / 3
