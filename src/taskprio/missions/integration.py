@@ -382,6 +382,10 @@ class Explore(MissionBehaviour):
             status = nav.drive()
             if status is DwaStatus.GOAL_REACHED:
                 nav.stop()
+                if self.kind == "frontier":
+                    # Reached, yet chosen again next time if the lidar cannot uncover it
+                    # from there: after max_strikes visits it is blacklisted.
+                    self._strike(self.goal)
                 self.goal = None
                 if self.viewpoints is not None:
                     self.spinning = 0.0
@@ -432,14 +436,19 @@ class Explore(MissionBehaviour):
         near the same place (a stuck DWA or a slow approach is often passing)."""
         self.nav.stop()
         if self.goal is not None and self.kind == "frontier":
-            key = next((k for k in self.strikes if np.linalg.norm(np.array(k) - self.goal)
-                        < self.explorer.blacklist_radius), tuple(self.goal.tolist()))
-            self.strikes[key] = self.strikes.get(key, 0) + 1
-            if self.strikes[key] >= self.max_strikes:
-                self.explorer.blacklist(self.goal)
+            self._strike(self.goal)
         self.ctx.say(f"{self.name}: {self.kind} {np.round(self.goal, 2).tolist()} dropped "
                      f"({why})")
         self.goal = None
+
+    def _strike(self, goal: np.ndarray) -> None:
+        key = next((k for k in self.strikes if np.linalg.norm(np.array(k) - goal)
+                    < self.explorer.blacklist_radius), tuple(np.asarray(goal).tolist()))
+        self.strikes[key] = self.strikes.get(key, 0) + 1
+        if self.strikes[key] >= self.max_strikes:
+            self.explorer.blacklist(np.asarray(goal))
+            self.ctx.say(f"{self.name}: frontier {np.round(goal, 2).tolist()} blacklisted "
+                         f"after {self.strikes[key]} tries")
 
     def _spin(self) -> Status:
         ctx = self.ctx
