@@ -545,6 +545,8 @@ class WatchForObjects(MissionBehaviour):
         for marker_id, top in detect_objects(self.ctx, self.detector, self.object_size,
                                              self.max_range):
             if marker_id not in st.wanted:
+                # Not fetched, but still a box on the floor below the lidar's plane.
+                self.nav.set_object(f"other {marker_id}", top[:2])
                 if marker_id not in st.ignored:
                     st.ignored.add(marker_id)
                     self.ctx.say(f"{self.name}: ignoring marker id {marker_id} (not wanted)")
