@@ -26,6 +26,23 @@ def test_wall_clock_budget_ends_the_run_with_a_named_reason(tmp_path):
     assert set(s) >= FIGURES - {"placed_error_m"}  # the figures are written on failure too
     assert s["objects_total"] == 3 and s["objects_placed"] == 0
     assert (result.run_dir / "map.png").stat().st_size > 0
+    # Mission I's own MCAP topics, decoded with their ROS 2 schemas.
+    from taskprio.logging import topics
+    from taskprio.logging.mcap_log import read_messages
+
+    wanted = {topics.SLAM_MAP, topics.SLAM_POSE, topics.SLAM_PATH, topics.LIDAR,
+              topics.PLANNED_PATH}
+    msgs = read_messages(result.run_dir / "run.mcap", wanted)
+    assert {m.topic for m in msgs} == wanted
+    grid = [m.message for m in msgs if m.topic == topics.SLAM_MAP][-1]
+    assert grid.info.width * grid.info.height == len(grid.data) > 1000
+    assert grid.info.resolution == pytest.approx(0.05)
+    values = set(grid.data)
+    assert -1 in values and values <= set(range(-1, 101))
+    plan = [m.message for m in msgs if m.topic == topics.PLANNED_PATH][-1]
+    assert len(plan.poses) >= 2
+    scan = [m.message for m in msgs if m.topic == topics.LIDAR][-1]
+    assert len(scan.ranges) == 360
 
 
 @pytest.fixture(scope="module")

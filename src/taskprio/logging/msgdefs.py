@@ -59,6 +59,17 @@ DEFINITIONS: dict[str, str] = {
         "float64[] velocity\n"
         "float64[] effort"
     ),
+    "nav_msgs/MapMetaData": (
+        "builtin_interfaces/Time map_load_time\n"
+        "float32 resolution\n"
+        "uint32 width\n"
+        "uint32 height\n"
+        "geometry_msgs/Pose origin"
+    ),
+    "nav_msgs/OccupancyGrid": (
+        "std_msgs/Header header\nnav_msgs/MapMetaData info\nint8[] data"
+    ),
+    "nav_msgs/Path": "std_msgs/Header header\ngeometry_msgs/PoseStamped[] poses",
     "sensor_msgs/CompressedImage": "std_msgs/Header header\nstring format\nuint8[] data",
     "sensor_msgs/LaserScan": (
         "std_msgs/Header header\n"

@@ -31,8 +31,12 @@ __all__ = [
     "OBSTACLE_DISTANCE",
     "ODOM",
     "ODOM_GROUND_TRUTH",
+    "PLANNED_PATH",
     "PUMP_STATE",
     "SIM_WARNINGS",
+    "SLAM_MAP",
+    "SLAM_PATH",
+    "SLAM_POSE",
     "TASKS_PREFIX",
     "TF",
     "TF_STATIC",
@@ -91,6 +95,14 @@ SIM_WARNINGS = "/taskprio/sim/warnings"
 TASKS_PREFIX = "/taskprio/tasks"
 
 # --- frames and joints ---------------------------------------------------------------
+#: nav_msgs/OccupancyGrid: the SLAM map (mission I).
+SLAM_MAP = "/taskprio/slam/map"
+#: geometry_msgs/PoseStamped: the SLAM pose (mission I).
+SLAM_POSE = "/taskprio/slam/pose"
+#: nav_msgs/Path: the SLAM trajectory so far (mission I).
+SLAM_PATH = "/taskprio/slam/path"
+#: nav_msgs/Path: the latest global plan (mission I).
+PLANNED_PATH = "/taskprio/nav/plan"
 WORLD_FRAME = "world_ned"
 BASE_FRAME = "turtlebot/kobuki/base_footprint"
 EE_FRAME = "turtlebot/swiftpro/end_effector"

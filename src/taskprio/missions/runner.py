@@ -119,6 +119,7 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
         guard.check()
         ctx = MissionContext(robot, scenario, out=stream)
         logger = RunLogger(run_dir / "run.mcap")
+        ctx.run_logger = logger  # type: ignore[attr-defined]  # for a mission's own topics
         ctx.event_sink = lambda t, text: logger.text(t, topics.MISSION_EVENTS, text)
         ctx.detection_sink = lambda t, marker_id, pose, distance: _log_detection(
             logger, t, marker_id, pose, distance)
