@@ -127,6 +127,9 @@ def _random_dict(typ: str, rng: random.Random) -> tuple[dict, object]:
             if elem in ("uint32", "int32", "uint8"):
                 v = rng.randrange(200)
                 return v, v
+            if elem == "int8":
+                v = rng.randrange(-1, 101)
+                return v, v
             if elem == "bool":
                 v = rng.random() < 0.5
                 return v, v
@@ -138,9 +141,9 @@ def _random_dict(typ: str, rng: random.Random) -> tuple[dict, object]:
         n = array if array > 0 else rng.randrange(4)
         items = [one() for _ in range(n)]
         fields[name] = [a for a, _ in items]
-        if elem in ("float64", "float32", "uint8", "uint32"):
+        if elem in ("float64", "float32", "uint8", "uint32", "int8"):
             dtype = {"float64": float, "float32": np.float32, "uint8": np.uint8,
-                     "uint32": np.uint32}[elem]
+                     "uint32": np.uint32, "int8": np.int8}[elem]
             kwargs[name] = np.array([b for _, b in items], dtype)
         else:
             kwargs[name] = [b for _, b in items]
