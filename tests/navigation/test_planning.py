@@ -64,11 +64,14 @@ def test_replanning_check_sees_a_new_obstacle(room_map):
     w, _, cm = room_map
     plan = PathPlanner().plan(cm, (1.2, 1.4), (5.0, 1.4))
     assert plan.ok
-    blocked_world = World(walls=w.walls, obstacles=w.obstacles + (CylinderObstacle((3.0, 1.3),
-                                                                                   0.15),))
+    # A post dropped onto the path where it crosses x = 3 m (OMPL's path is random: OMPL
+    # takes one seed per process, so which path comes out depends on the tests run before).
+    post = plan.path[np.argmin(np.abs(plan.path[:, 0] - 3.0))]
+    blocked_world = World(walls=w.walls, obstacles=w.obstacles + (CylinderObstacle(
+        tuple(post), 0.15),))
     cm2 = CostMap(true_grid(blocked_world))
     k = path_blocked(cm2, plan.path)
-    assert k is not None and np.linalg.norm(plan.path[k] - (3.0, 1.3)) < 0.6
+    assert k is not None and np.linalg.norm(plan.path[k] - post) < 0.6
     assert path_blocked(cm2, plan.path, start_index=len(plan.path) - 3) is None
     assert PathPlanner().plan(cm2, (1.2, 1.4), (5.0, 1.4)).ok
 
