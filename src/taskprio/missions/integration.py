@@ -669,6 +669,30 @@ def _to_base(pose: np.ndarray, xy: np.ndarray) -> np.ndarray:
     return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
 
 
+class Relocalise(MissionBehaviour):
+    """Standing still before a precise manoeuvre (the place): re-localise the SLAM pose
+    against the map of earlier visits (:meth:`SlamEstimator.relocalise`), so the drift
+    gathered since the last loop closure does not go into where the object is put. Always
+    SUCCESS (with nothing near to match against, the pose stands); what it did is reported
+    and, per object, written to ``relocalised_m`` in the summary."""
+
+    records_subtask = False
+
+    def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
+                 state: IntegrationState) -> None:
+        super().__init__(name, ctx)
+        self.nav, self.state = nav, state
+
+    def update(self) -> Status:
+        self.nav.stop()
+        accepted, moved = self.nav.estimator.relocalise()
+        key = str(self.state.current)
+        self.ctx.extra_summary.setdefault("relocalised_m", {})[key] = round(moved, 4)
+        self.ctx.say(f"{self.name}: {accepted} match(es) against earlier keyframes, pose "
+                     f"moved {moved * 100:.1f} cm")
+        return Status.SUCCESS
+
+
 class MarkPlaced(MissionBehaviour):
     """Record that the current object is placed (a known obstacle at its place from now
     on) and report the placement error on a simulator."""
@@ -887,6 +911,7 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         AdjustEE("Arm home for driving", ctx),
         NavigateTo("Go to place vicinity", ctx, nav, standoff(place_xy, t["place_distance"]),
                    what="place location"),
+        Relocalise("Re-localise against the map", ctx, nav, state),
         TurnArm("Turn to platform (retrieve)", ctx, platform_q1(ctx)),
         *move(ctx, "Above object on platform", on_platform(plat_up), "arm"),
         *move(ctx, "Down to object on platform", on_platform(plat_top), "arm"),

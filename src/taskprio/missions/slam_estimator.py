@@ -136,6 +136,18 @@ class SlamEstimator:
             self._integrated = len(slam.keyframes)
             self.map_version += 1
 
+    def relocalise(self) -> tuple[int, float]:
+        """Re-localise now against the map of earlier visits
+        (:meth:`~taskprio.navigation.PoseGraphSlam.relocalise`) with a fresh scan; the grid
+        follows. Returns ``(accepted matches, how far the pose moved in m)``."""
+        before = self.pose.copy()
+        scan = self.robot.lidar_scan()
+        self._last_scan = float(self.odometry.time or 0.0)
+        accepted = self.slam.relocalise(self.odometry.pose, scan)
+        self.scan, self.scan_pose = scan, self.pose
+        self._update_map()
+        return accepted, float(np.linalg.norm(self.pose[:2] - before[:2]))
+
     def scan_obstacles(self) -> np.ndarray:
         """Points of the latest scan in the map frame (n x 2), at the pose it was taken."""
         from taskprio.navigation.scan_matching import ScanMatchError, scan_points, transform_points

@@ -3,8 +3,10 @@
 Every control period :meth:`DynamicWindow.step` samples forward speeds and yaw rates
 reachable within one period from the current ones (the *dynamic window*, bounded by the
 Kobuki's speed and acceleration limits of :mod:`taskprio.robots.params`), rolls each pair
-out as a circular arc over ``horizon`` seconds, drops arcs that bring the round footprint
-closer than ``safety_margin`` to any point of the latest scan, and scores the rest:
+out as a circular arc over ``horizon`` seconds, drops arcs that bring the footprint (the
+body disc and the platform behind it, covered by discs: :meth:`Footprint.circles
+<taskprio.navigation.footprint.Footprint.circles>`) closer than ``safety_margin`` to any
+point of the latest scan, and scores the rest:
 
 * **heading**: how well the arc's final heading points at a carrot ``lookahead`` metres
   ahead on the path,
@@ -74,7 +76,9 @@ class DwaConfig:
     rollout_steps: int = 16
     v_samples: int = 11
     w_samples: int = 21
-    safety_margin: float = 0.03
+    #: Clearance the footprint keeps from the scan, m (lidar noise and the pose error
+    #: between scans eat into it; 3 cm left the body 2-3 cm from walls in mission I).
+    safety_margin: float = 0.06
     clearance_cap: float = 0.4
     lookahead: float = 0.5
     goal_tolerance: float = 0.05
@@ -95,6 +99,8 @@ class DynamicWindow:
         config: tuning.
         max_linear_velocity, max_angular_velocity: tighter speed limits (m/s, rad/s) if
             wanted; never above the robot's.
+        footprint: discs ``(x, y, radius)`` in the base frame (m) that cover the robot;
+            default the body disc and the platform's two discs from ``params``.
     """
 
     def __init__(
@@ -103,10 +109,19 @@ class DynamicWindow:
         config: DwaConfig | None = None,
         max_linear_velocity: float | None = None,
         max_angular_velocity: float | None = None,
+        footprint: np.ndarray | None = None,
     ) -> None:
+        from taskprio.navigation.footprint import Footprint
+
         self.params = params
         self.config = config or DwaConfig()
         self.radius = float(params.body_radius)
+        circles = Footprint(params).circles() if footprint is None else footprint
+        self.footprint = np.asarray(circles, dtype=float).reshape(-1, 3)
+        if not (len(self.footprint) and np.all(np.isfinite(self.footprint))
+                and np.all(self.footprint[:, 2] > 0)):
+            raise ValueError(f"footprint must be n >= 1 discs (x, y, radius > 0), got "
+                             f"{self.footprint.tolist()}")
         self.v_max = min(params.max_linear_velocity, max_linear_velocity or math.inf)
         self.w_max = min(params.max_angular_velocity, max_angular_velocity or math.inf)
         self.a_v = float(params.max_linear_acceleration)
@@ -125,6 +140,7 @@ class DynamicWindow:
         self._best_remaining = math.inf
         self._best_time = 0.0
         self._time = 0.0
+        self._turn_sign = 0
 
     # ------------------------------------------------------------------ path
     def set_path(self, path: np.ndarray, goal_yaw: float | None = None) -> None:
@@ -142,6 +158,7 @@ class DynamicWindow:
         self._index = 0
         self._best_remaining = math.inf
         self._best_time = self._time
+        self._turn_sign = 0
 
     @property
     def path_index(self) -> int:
@@ -175,7 +192,7 @@ class DynamicWindow:
         if to_goal <= cfg.goal_tolerance or (self._index == len(self._path) - 1
                                                and to_goal <= 2 * cfg.goal_tolerance
                                                and self._velocity[0] < 0.05):
-            return self._finish(x)
+            return self._finish(x, tree)
 
         if remaining < self._best_remaining - cfg.min_progress:
             self._best_remaining, self._best_time = remaining, self._time
@@ -191,18 +208,21 @@ class DynamicWindow:
         vv, ww = (a.reshape(-1) for a in np.meshgrid(vs, ws, indexing="ij"))
         traj = _rollout(x, vv, ww, cfg.horizon, cfg.rollout_steps)  # m x k x 3
         if tree is not None:
-            d, _ = tree.query(traj[:, :, :2].reshape(-1, 2), distance_upper_bound=2.0)
-            steps = d.reshape(len(vv), -1) - self.radius
+            steps = self._clearance(tree, traj)
             clear = steps.min(axis=1)
-            now, _ = tree.query(x[:2])
-            now_clear = float(now) - self.radius
+            now_clear = float(self._clearance(tree, x[None, None, :])[0, 0])
             # Admissible (Fox et al. 1997): the robot can brake to a stop before the arc
             # first comes closer than the safety margin.
             hits = steps < cfg.safety_margin
-            t_hit = (np.argmax(hits, axis=1) + 1) * (cfg.horizon / cfg.rollout_steps)
+            step_t = cfg.horizon / cfg.rollout_steps
+            t_hit = (np.argmax(hits, axis=1) + 1) * step_t
             free_dist = np.where(hits.any(axis=1), vv * t_hit, np.inf)
             admissible = vv ** 2 / (2.0 * self.a_v) + 0.02 <= free_dist
-            admissible |= (vv == 0.0) & (now_clear >= cfg.safety_margin)  # turn in place
+            # Turning in place: the platform sweeps round; it must stay clear until the
+            # turn can be stopped.
+            t_stop = np.abs(ww) / self.a_w + cfg.dt
+            turn_free = np.where(hits.any(axis=1), t_hit, np.inf) > t_stop
+            admissible |= (vv == 0.0) & (now_clear >= cfg.safety_margin) & turn_free
         else:
             clear = np.full(len(vv), np.inf)
             now_clear = math.inf
@@ -244,6 +264,18 @@ class DynamicWindow:
         return DwaCommand(v, w, DwaStatus.MOVING, float(clear[best]))
 
     # ------------------------------------------------------------------ helpers
+    def _clearance(self, tree: cKDTree, poses: np.ndarray) -> np.ndarray:
+        """Distance of the footprint at each pose (``m x k x 3``) to the nearest obstacle
+        point, m (``m x k``)."""
+        th = poses[..., 2:3]
+        c, s = np.cos(th), np.sin(th)
+        best = np.full(poses.shape[:2], np.inf)
+        for cx, cy, r in self.footprint:
+            centre = poses[..., :2] + np.concatenate([c * cx - s * cy, s * cx + c * cy], axis=-1)
+            d, _ = tree.query(centre.reshape(-1, 2), distance_upper_bound=2.0 + r)
+            best = np.minimum(best, d.reshape(poses.shape[:2]) - r)
+        return best
+
     def _obstacles(self, pose: np.ndarray, scan: LaserScan | np.ndarray | None) -> np.ndarray:
         if scan is None:
             return np.zeros((0, 2))
@@ -273,11 +305,21 @@ class DynamicWindow:
         j = int(np.searchsorted(self._cum, target))
         return self._path[min(j, len(self._path) - 1)]
 
-    def _finish(self, pose: np.ndarray) -> DwaCommand:
+    def _finish(self, pose: np.ndarray, tree: cKDTree | None = None) -> DwaCommand:
         cfg = self.config
         v0, w0 = self._velocity
         if self._goal_yaw is not None:
-            err = _wrap(self._goal_yaw - pose[2])
+            err = float(_wrap(self._goal_yaw - pose[2]))
+            if abs(err) > cfg.yaw_tolerance and tree is not None:
+                # The platform sweeps round as the base turns: turn the way that keeps the
+                # footprint clear (the shorter way first), or say it cannot.
+                if self._turn_sign == 0:
+                    self._turn_sign = self._turn_way(pose, err, tree)
+                    if self._turn_sign == 0:
+                        return self._stuck("cannot turn to the goal heading: the footprint "
+                                           "would come too close to an obstacle either way")
+                if np.sign(err) != self._turn_sign and abs(err) > 0.5:
+                    err += 2 * math.pi * self._turn_sign
             if abs(err) > cfg.yaw_tolerance or abs(w0) > 0.3:
                 v = max(0.0, v0 - self.a_v * cfg.dt)
                 w_des = float(np.clip(2.0 * err, -self.w_max, self.w_max))
@@ -286,6 +328,22 @@ class DynamicWindow:
                 return DwaCommand(v, w, DwaStatus.MOVING)
         self._velocity = np.zeros(2)
         return DwaCommand(0.0, 0.0, DwaStatus.GOAL_REACHED)
+
+    def _turn_way(self, pose: np.ndarray, err: float, tree: cKDTree) -> int:
+        """+1 / -1: the direction of a clear in-place turn by ``err`` (rad; the shorter way
+        first), 0 if both ways bring the footprint closer than the safety margin (or than
+        it is now, when it is closer already)."""
+        now = float(self._clearance(tree, pose[None, None, :])[0, 0])
+        floor = min(self.config.safety_margin, now) - 1e-3
+        first = 1 if err >= 0 else -1
+        for sign in (first, -first):
+            sweep = err if sign == first else err - 2 * math.pi * first
+            n = max(2, math.ceil(abs(sweep) / 0.05))
+            th = pose[2] + sweep * np.arange(1, n + 1) / n
+            poses = np.column_stack([np.full(n, pose[0]), np.full(n, pose[1]), th])
+            if self._clearance(tree, poses[None])[0].min() >= floor:
+                return sign
+        return 0
 
     def _stuck(self, message: str, clearance: float = math.inf) -> DwaCommand:
         self._velocity = np.zeros(2)

@@ -15,6 +15,12 @@ keyframe gets
 
 The current pose is the last keyframe's estimate composed with the odometry since it.
 
+:meth:`PoseGraphSlam.relocalise` re-localises on demand (e.g. before a precise manoeuvre
+at a known map point): the scan becomes a keyframe matched against every older keyframe
+near it (the map of earlier visits), each acceptable match a loop-closure edge, and the
+graph is optimised, so that the drift gathered since those visits is taken out now rather
+than at the next loop-closure search.
+
 Frames: the map frame is the frame of ``initial_pose`` (the world NED frame in simulation,
 so SLAM, dead reckoning and ground truth compare directly); odometry poses come from any
 frame that moves with the odometry (e.g. :class:`~taskprio.navigation.DeadReckoning`). Poses
@@ -205,7 +211,8 @@ class PoseGraphSlam:
         if match is not None:
             self._track = (odom.copy(), np.asarray(match.transform, dtype=float))
 
-    def _add_keyframe(self, scan: LaserScan, points: np.ndarray, odom: np.ndarray) -> None:
+    def _add_keyframe(self, scan: LaserScan, points: np.ndarray, odom: np.ndarray,
+                      close_loops: bool = True) -> None:
         cfg = self.config
         self._track = None
         if not self.keyframes:
@@ -232,7 +239,55 @@ class PoseGraphSlam:
         else:
             self.stats["scan_rejected"] += 1
         self.keyframes.append(Keyframe(idx, scan, points, odom.copy()))
-        self._close_loops(idx, points)
+        if close_loops:
+            self._close_loops(idx, points)
+
+    def relocalise(self, odometry_pose: object, scan: LaserScan,
+                   max_matches: int = 4) -> int:
+        """Re-localise against the map of earlier visits (see the module docstring): the
+        scan becomes a keyframe; older keyframes (at least ``loop_min_separation`` back)
+        within ``loop_search_radius`` are matched, oldest first, until ``max_matches``
+        were accepted; each accepted match is a loop-closure edge and the graph is
+        optimised. Returns the number of accepted matches (0: nothing near to match
+        against, or no match good enough; the pose is then unchanged).
+
+        Raises:
+            ValueError: if ``odometry_pose`` is not three finite numbers.
+        """
+        odom = check_vector("odometry pose", odometry_pose, 3, ("x", "y", "theta"))
+        self._odom = odom
+        cfg = self.config
+        try:
+            points = scan_points(scan, cfg.sensor_pose, cfg.max_range, min_points=20)
+        except ScanMatchError:
+            return 0
+        if not self.keyframes:
+            self._add_keyframe(scan, points, odom)
+            return 0
+        self._add_keyframe(scan, points, odom, close_loops=False)
+        idx = self.keyframes[-1].index
+        poses = self.graph.poses()
+        here = poses[idx]
+        older = poses[: max(idx - cfg.loop_min_separation + 1, 0)]
+        dist = np.hypot(older[:, 0] - here[0], older[:, 1] - here[1])
+        accepted = 0
+        for k in (int(k) for k in np.flatnonzero(dist <= cfg.loop_search_radius)):
+            self.stats["loop_tried"] += 1
+            nbrs = [f for f in self.keyframes[max(k - 1, 0): k + 2] if f.index < idx]
+            match = self._match(self._submap(nbrs, poses[k]), points,
+                                relative(poses[k], here), cfg.loop_min_fitness)
+            if match is None:
+                self.stats["loop_rejected"] += 1
+                continue
+            self.graph.add_loop_closure(k, idx, match.transform, cfg.loop_sigmas)
+            self.loop_closures.append((k, idx))
+            accepted += 1
+            if accepted >= max_matches:
+                break
+        if accepted:
+            self.graph.optimize()
+            self.map_revision += 1
+        return accepted
 
     def _submap(self, frames: list[Keyframe], ref_pose: np.ndarray) -> np.ndarray:
         """Points of ``frames`` in the frame of the map pose ``ref_pose``."""
