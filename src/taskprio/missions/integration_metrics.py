@@ -7,6 +7,7 @@ go into ``summary.json``.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -16,7 +17,8 @@ from scipy import ndimage
 from taskprio.navigation import OccupancyGrid
 from taskprio.sim.world import World
 
-__all__ = ["absolute_trajectory_error", "map_scores", "report", "wall_distance"]
+__all__ = ["absolute_trajectory_error", "footprint_wall_clearance", "map_scores", "report",
+           "wall_distance"]
 
 
 def wall_distance(world: World, points: np.ndarray) -> np.ndarray:
@@ -33,6 +35,27 @@ def wall_distance(world: World, points: np.ndarray) -> np.ndarray:
     for ob in world.obstacles:
         best = np.minimum(best, np.linalg.norm(pts - np.asarray(ob.centre), axis=1) - ob.radius)
     return best
+
+
+def footprint_wall_clearance(world: World, poses: np.ndarray, params: Any,
+                             spacing: float = 0.01) -> np.ndarray:
+    """Clearance of the base's footprint from the walls and posts at each pose (``n x 3``
+    rows ``x, y, theta``), m (negative: overlap): the body disc and the platform rectangle
+    behind it (its outline sampled every ``spacing`` m)."""
+    p = np.asarray(poses, dtype=float).reshape(-1, 3)
+    body = wall_distance(world, p[:, :2]) - params.body_radius
+    hx, hy = 0.5 * params.platform_size[0], 0.5 * params.platform_size[1]
+    corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy], [-hx, -hy]])
+    outline = []
+    for a, b in itertools.pairwise(corners):
+        n = max(int(np.ceil(np.linalg.norm(b - a) / spacing)), 1)
+        outline.append(a + (b - a) * (np.arange(n)[:, None] / n))
+    local = np.vstack(outline) + [params.platform_x, params.platform_y]
+    c, s = np.cos(p[:, 2])[:, None], np.sin(p[:, 2])[:, None]
+    wx = p[:, 0:1] + c * local[:, 0] - s * local[:, 1]
+    wy = p[:, 1:2] + s * local[:, 0] + c * local[:, 1]
+    plat = wall_distance(world, np.column_stack([wx.ravel(), wy.ravel()])).reshape(wx.shape)
+    return np.minimum(body, plat.min(axis=1))
 
 
 def absolute_trajectory_error(estimate: np.ndarray, truth: np.ndarray) -> float:
@@ -87,7 +110,9 @@ def report(ctx: Any, nav: Any, estimator: Any, state: Any) -> None:
         s["slam_ate_m"] = round(absolute_trajectory_error(np.array(estimator.slam_path), truth), 4)
         s["dead_reckoning_ate_m"] = round(
             absolute_trajectory_error(np.array(estimator.odometry_path), truth), 4)
-        clear = wall_distance(world, truth[:, 1:3]) - ctx.robot.params.body_radius
+        # The whole footprint (body and platform) at every control tick's true pose.
+        poses = np.array(estimator.true_poses) if estimator.true_poses else truth[:, 1:4]
+        clear = footprint_wall_clearance(world, poses, ctx.robot.params)
         s["min_wall_clearance_m"] = round(float(clear.min()), 4)
     scores = map_scores(estimator.grid, world, np.asarray(world.start_pose[:2]))
     s.update({k: round(v, 4) for k, v in scores.items()})

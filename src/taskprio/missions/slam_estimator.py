@@ -70,6 +70,9 @@ class SlamEstimator:
         self.slam_path: list[np.ndarray] = []
         self.odometry_path: list[np.ndarray] = []
         self.true_path: list[np.ndarray] = []
+        #: True poses ``[x, y, theta]`` whenever the base moved 5 mm or 0.02 rad (simulator
+        #: only; for the wall clearance of the footprint).
+        self.true_poses: list[np.ndarray] = []
 
     # ------------------------------------------------------------ DeadReckoning's interface
     @property
@@ -103,6 +106,12 @@ class SlamEstimator:
         if scan is not None:
             self.scan, self.scan_pose = scan, pose
             self._update_map()
+        if self.robot.is_simulated:
+            true = np.asarray(self.robot.ground_truth_pose(), dtype=float)
+            last = self.true_poses[-1] if self.true_poses else None
+            if last is None or (math.hypot(*(true[:2] - last[:2])) > 0.005
+                                or abs(true[2] - last[2]) > 0.02):
+                self.true_poses.append(true)
         if time - self._last_sample >= self.trajectory_period - 1e-9:
             self._last_sample = time
             self.slam_path.append(np.array([time, *pose]))
