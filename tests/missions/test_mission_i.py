@@ -45,55 +45,67 @@ def test_wall_clock_budget_ends_the_run_with_a_named_reason(tmp_path):
     assert len(scan.ranges) == 360
 
 
+ROOMS = "task_i_rooms.toml"
+
+
+def _scenario(layout: str | None):
+    from importlib import resources
+
+    if layout is None:
+        return load_scenario(mission="I")
+    return load_scenario(resources.files("taskprio.missions") / "scenarios" / layout)
+
+
+def assert_targets(s: dict) -> None:
+    """The issue's targets for mission I, judged by the ground truth."""
+    assert s["success"], s["failure_reason"]
+    assert set(s) >= FIGURES
+    assert s["objects_total"] == 3 and s["objects_placed"] == 3
+    errors = s["placed_error_m"]
+    assert len(errors) == 3 and max(errors.values()) <= 0.03, errors
+    assert s["explored_fraction"] >= 0.95
+    assert s["map_f1"] >= 0.9
+    # SLAM does real work: dead reckoning alone drifts by more than 10 cm.
+    assert s["dead_reckoning_ate_m"] >= 0.1
+    assert s["slam_ate_m"] <= 0.05 and s["slam_ate_m"] <= s["dead_reckoning_ate_m"] / 3
+    # The whole footprint (body and platform) keeps a margin from the walls all run.
+    assert s["min_wall_clearance_m"] > 0.02
+    # Nothing was pushed while not carried: placed boxes and the distractor are obstacles.
+    pushed = {k: o["pushed_m"] for k, o in s["objects"].items()}
+    assert max(pushed.values()) <= s["push_tolerance_m"], pushed
+
+
 @pytest.fixture(scope="module")
 def default_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("mission_i") / "run"
-    return run_mission(load_scenario(mission="I"), sim="kinematic", out_dir=out, quiet=True,
+    return run_mission(_scenario(None), sim="kinematic", out_dir=out, quiet=True,
                        make_plots=False)
 
 
 @pytest.mark.slow
-def test_mission_i_explores_maps_and_places_every_object(default_run):
+def test_mission_i_succeeds(default_run):
     s = default_run.summary
-    assert set(s) >= FIGURES
-    assert s["objects_total"] == 3 and s["objects_placed"] == 3, s["failure_reason"]
-    assert s["explored_fraction"] >= 0.95
-    assert s["map_f1"] >= 0.9
-    assert s["min_wall_clearance_m"] > 0.0
-    assert s["slam_ate_m"] <= s["dead_reckoning_ate_m"] / 3
+    assert_targets(s)
     assert s["objects_found"] == [1, 2, 3]  # the distractor (id 9) is never fetched
     assert set(s.get("ignored_marker_ids", [])) <= {9}
-    errors = s["placed_error_m"]
-    assert len(errors) == 3 and max(errors.values()) < 0.12
-    # The success flag is the ground truth's verdict: every object within 3 cm of its place
-    # and none pushed by the robot while not carried.
-    pushed = max(o["pushed_m"] for o in s["objects"].values())
-    assert s["success"] == (max(errors.values()) <= 0.03 and pushed <= s["push_tolerance_m"])
-    if max(errors.values()) > 0.03:
-        assert "off their place locations" in s["failure_reason"]
+    # Re-localised before every place.
+    assert set(s["relocalised_m"]) == {"1", "2", "3"}
     assert (default_run.run_dir / "map.png").stat().st_size > 0
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="in 1 of 6 runs the robot nudged a placed box by 2 cm afterwards "
-                   "(push tolerance 1 cm)", strict=False)
-def test_mission_i_succeeds(default_run):
-    assert default_run.summary["success"], default_run.summary["failure_reason"]
+def test_mission_i_on_the_rooms_layout(tmp_path):
+    s = run_mission(_scenario(ROOMS), sim="kinematic", out_dir=tmp_path / "run",
+                    quiet=True, make_plots=False).summary
+    assert_targets(s)
+    assert s["objects_found"] == [4, 5, 6]
 
 
 @pytest.mark.slow
-def test_mission_i_on_the_rooms_layout(tmp_path):
-    from importlib import resources
-
-    path = resources.files("taskprio.missions") / "scenarios" / "task_i_rooms.toml"
-    s = run_mission(load_scenario(path), sim="kinematic", out_dir=tmp_path / "run",
-                    quiet=True, make_plots=False).summary
-    assert s["objects_total"] == 3 and s["objects_placed"] == 3, s["failure_reason"]
-    assert s["explored_fraction"] >= 0.95 and s["map_f1"] >= 0.9
-    assert s["slam_ate_m"] <= s["dead_reckoning_ate_m"] / 3
-    # Placed within 3 cm in most runs; one run of three had the SLAM pose 6 cm off at a
-    # place: the success flag must then say so.
-    errors = s["placed_error_m"]
-    assert max(errors.values()) < 0.12
-    pushed = max(o["pushed_m"] for o in s["objects"].values())
-    assert s["success"] == (max(errors.values()) <= 0.03 and pushed <= s["push_tolerance_m"])
+@pytest.mark.parametrize("layout", [None, ROOMS], ids=["default", "rooms"])
+def test_mission_i_succeeds_in_mujoco(tmp_path, layout):
+    pytest.importorskip("taskprio.sim.mujoco")
+    s = run_mission(_scenario(layout), sim="mujoco", out_dir=tmp_path / "run", quiet=True,
+                    make_plots=False).summary
+    assert s["simulator"] == "mujoco"
+    assert_targets(s)

@@ -106,3 +106,30 @@ def test_slam_without_scans_is_odometry_and_rejects_bad_pose():
     assert np.allclose(slam.update((0.0, 0.0, 0.0), None), (1.0, 2.0, 0.0))
     with pytest.raises(ValueError, match="odometry pose"):
         slam.update((np.nan, 0.0, 0.0), None)
+
+
+def test_slam_relocalise_takes_out_the_drift_against_earlier_keyframes():
+    from dataclasses import replace
+
+    world = room()
+    truth = _square_loop()
+    odom = _drifting_odometry(truth)
+    # No loop closures on the way: the pose carries the drift of the scan-matching chain.
+    slam = PoseGraphSlam(truth[0])
+    slam.config = replace(slam.config, loop_search_radius=0.0)
+    for k in range(len(truth)):
+        slam.update(odom[k], scan_at(world, truth[k], noise=0.01, seed=k) if k % 2 == 0 else None)
+    assert not slam.loop_closures
+    before = float(np.linalg.norm(slam.pose[:2] - truth[-1, :2]))
+    slam.config = replace(slam.config, loop_search_radius=1.5)
+    revision = slam.map_revision
+    accepted = slam.relocalise(odom[-1], scan_at(world, truth[-1], noise=0.01, seed=7))
+    after = float(np.linalg.norm(slam.pose[:2] - truth[-1, :2]))
+    assert accepted >= 1 and slam.map_revision == revision + 1
+    assert after < 0.02 and after < before / 2, (before, after)
+    # Nothing near to match against (the robot far from every keyframe): the pose stands.
+    far = PoseGraphSlam(truth[0])
+    far.update(odom[0], scan_at(world, truth[0]))
+    assert far.relocalise(odom[0], scan_at(world, truth[0])) == 0
+    with pytest.raises(ValueError, match="odometry pose"):
+        slam.relocalise((np.nan, 0.0, 0.0), scan_at(world, truth[-1]))
