@@ -63,3 +63,16 @@ def test_no_way_out_of_a_closed_ring_is_none():
     ring = [Disc(0.5 * math.cos(a), 0.5 * math.sin(a), 0.1)
             for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)]
     assert plan_detour((0, 0, 0), (2.0, 0.0), ring, FP) is None
+
+
+def test_circles_cover_the_body_and_the_platform():
+    circles = FP.circles()
+    assert circles[0].tolist() == [0.0, 0.0, TURTLEBOT.body_radius]
+    p = TURTLEBOT
+    hx, hy = p.platform_size[0] / 2, p.platform_size[1] / 2
+    gx, gy = np.meshgrid(np.linspace(-hx, hx, 11), np.linspace(-hy, hy, 17))
+    pts = np.column_stack([gx.ravel() + p.platform_x, gy.ravel() + p.platform_y])
+    inside = [(np.hypot(*(pts - c[:2]).T) <= c[2] + 1e-9) for c in circles]
+    assert np.logical_or.reduce(inside).all()
+    # Not much more than the rectangle: no disc reaches past the turn radius.
+    assert max(np.hypot(c[0], c[1]) + c[2] for c in circles[1:]) < FP.turn_radius + 0.01

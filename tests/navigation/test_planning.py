@@ -144,3 +144,33 @@ def test_dwa_bad_input():
         dwa.step((np.nan, 0.0, 0.0), None)
     # A NaN-only scan is no obstacle information at all, not a crash.
     assert dwa.step((0.0, 0.0, 0.0), np.full((5, 2), np.nan)).status is DwaStatus.MOVING
+
+
+def test_dwa_turns_in_place_the_way_that_keeps_the_platform_clear():
+    from taskprio.navigation.footprint import Disc, Footprint
+
+    fp = Footprint(TURTLEBOT)
+    # A point (say a box corner) beside the platform, where it would sweep turning the
+    # short way to -pi/2; the body itself is 7 cm from it.
+    a = math.radians(165.0)
+    point = 0.245 * np.array([math.cos(a), math.sin(a)])
+    dwa = DynamicWindow()
+    dwa.set_path(np.array([[0.0, 0.0]]), goal_yaw=-math.pi / 2)
+    pose = np.zeros(3)
+    cmd = None
+    for _ in range(400):
+        cmd = dwa.step(pose, point[None, :])
+        assert fp.clearance(pose, [Disc(*point, 0.0)]) > 0.0
+        if cmd.status is not DwaStatus.MOVING:
+            break
+        pose = pose + np.array([cmd.v * math.cos(pose[2]) * 0.1,
+                                cmd.v * math.sin(pose[2]) * 0.1, cmd.w * 0.1])
+    assert cmd.status is DwaStatus.GOAL_REACHED
+    assert abs(math.remainder(pose[2] + math.pi / 2, 2 * math.pi)) < 0.1
+    # Boxed in: points all round, 7 cm from the body, except where the platform is now;
+    # the platform would sweep through them turning either way: it says so.
+    angles = np.radians(np.arange(-100.0, 150.0, 3.0))
+    ring = 0.245 * np.column_stack([np.cos(angles), np.sin(angles)])
+    dwa.set_path(np.array([[0.0, 0.0]]), goal_yaw=math.pi / 2)
+    cmd = dwa.step(np.zeros(3), ring)
+    assert cmd.status is DwaStatus.STUCK and "turn" in cmd.message

@@ -44,6 +44,8 @@ def footprint_wall_clearance(world: World, poses: np.ndarray, params: Any,
     behind it (its outline sampled every ``spacing`` m)."""
     p = np.asarray(poses, dtype=float).reshape(-1, 3)
     body = wall_distance(world, p[:, :2]) - params.body_radius
+    if len(p) == 0:
+        return body
     hx, hy = 0.5 * params.platform_size[0], 0.5 * params.platform_size[1]
     corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy], [-hx, -hy]])
     outline = []
@@ -112,6 +114,10 @@ def report(ctx: Any, nav: Any, estimator: Any, state: Any) -> None:
             absolute_trajectory_error(np.array(estimator.odometry_path), truth), 4)
         # The whole footprint (body and platform) at every control tick's true pose.
         poses = np.array(estimator.true_poses) if estimator.true_poses else truth[:, 1:4]
+        # Only poses whose body is near the closest approach can hold the minimum (the
+        # platform reaches at most 8 cm farther out than the body).
+        body = wall_distance(world, poses[:, :2])
+        poses = poses[body <= body.min() + 0.08]
         clear = footprint_wall_clearance(world, poses, ctx.robot.params)
         s["min_wall_clearance_m"] = round(float(clear.min()), 4)
     scores = map_scores(estimator.grid, world, np.asarray(world.start_pose[:2]))

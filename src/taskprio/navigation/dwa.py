@@ -12,7 +12,9 @@ point of the latest scan, and scores the rest:
   ahead on the path,
 * **clearance**: the arc's smallest distance to the scan points (capped),
 * **progress**: how much closer the arc's end is to the carrot,
-* **velocity**: forward speed (prefer moving).
+* **velocity**: forward speed (prefer moving),
+* less a penalty for arcs that come closer than ``comfort_margin`` (a margin the robot
+  keeps where it can, without being stopped where the path passes closer).
 
 At the end of the path it stops within ``goal_tolerance`` and, if a goal heading was given,
 turns in place to it. It reports :attr:`DwaStatus.STUCK` (and commands zero) when no arc is
@@ -56,7 +58,7 @@ class DwaCommand:
         v, w: forward speed (m/s) and yaw rate (rad/s), finite and within the limits.
         status: moving, goal reached (v = w = 0) or stuck (v = w = 0).
         clearance: smallest predicted distance of the footprint to the scan along the
-            chosen arc, m (inf without obstacles).
+            chosen arc, m (inf without obstacles within ``DwaConfig.clearance_cap``).
         message: why the robot is stuck (empty otherwise).
     """
 
@@ -76,9 +78,14 @@ class DwaConfig:
     rollout_steps: int = 16
     v_samples: int = 11
     w_samples: int = 21
-    #: Clearance the footprint keeps from the scan, m (lidar noise and the pose error
-    #: between scans eat into it; 3 cm left the body 2-3 cm from walls in mission I).
-    safety_margin: float = 0.06
+    #: Clearance the footprint must keep from the scan (arcs that come closer are not
+    #: admissible), m.
+    safety_margin: float = 0.03
+    #: Clearance it should keep: arcs that come closer than this score up to
+    #: ``weight_comfort`` less (a hard 3 cm alone left the body 2-3 cm from the walls in
+    #: mission I; a hard 6 cm stopped the robot where the planned path passes closer).
+    comfort_margin: float = 0.08
+    weight_comfort: float = 1.0
     clearance_cap: float = 0.4
     lookahead: float = 0.5
     goal_tolerance: float = 0.05
@@ -252,8 +259,11 @@ class DynamicWindow:
                                                                       1e-9)
         clearance = np.minimum(clear, cfg.clearance_cap) / cfg.clearance_cap
         velocity = vv / self.v_max
+        span = max(cfg.comfort_margin - cfg.safety_margin, 1e-9)
+        intrusion = np.clip((cfg.comfort_margin - clear) / span, 0.0, 1.0)
         score = (cfg.weight_heading * heading + cfg.weight_clearance * clearance
-                 + cfg.weight_progress * progress + cfg.weight_velocity * velocity)
+                 + cfg.weight_progress * progress + cfg.weight_velocity * velocity
+                 - cfg.weight_comfort * intrusion)
         # Slow down towards the goal: no arc may overshoot the remaining distance.
         stop_dist = vv ** 2 / (2 * self.a_v)
         score = np.where(stop_dist > to_goal + cfg.goal_tolerance, score - 1.0, score)
@@ -272,7 +282,10 @@ class DynamicWindow:
         best = np.full(poses.shape[:2], np.inf)
         for cx, cy, r in self.footprint:
             centre = poses[..., :2] + np.concatenate([c * cx - s * cy, s * cx + c * cy], axis=-1)
-            d, _ = tree.query(centre.reshape(-1, 2), distance_upper_bound=2.0 + r)
+            # Farther than the clearance cap does not change a decision (inf beyond it):
+            # the bound keeps the queries cheap.
+            d, _ = tree.query(centre.reshape(-1, 2),
+                              distance_upper_bound=self.config.clearance_cap + r)
             best = np.minimum(best, d.reshape(poses.shape[:2]) - r)
         return best
 

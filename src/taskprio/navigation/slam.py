@@ -204,6 +204,10 @@ class PoseGraphSlam:
             points = scan_points(scan, cfg.sensor_pose, cfg.max_range, min_points=20)
         except ScanMatchError:
             return
+        if self._track is not None:
+            still = relative(self._track[0], odom)
+            if math.hypot(still[0], still[1]) < 1e-3 and abs(still[2]) < 2e-3:
+                return  # standing still (e.g. the arm at work): the tracked pose holds
         last = self.keyframes[-1]
         ref = self.graph.pose(last.index)
         submap = self._submap(self.keyframes[-cfg.submap_keyframes:], ref)
