@@ -148,6 +148,10 @@ class Navigator:
         self.dwa = DynamicWindow(p, max_linear_velocity=max_v, max_angular_velocity=max_w)
         self.dwa_period = self.dwa.config.dt
         self.object_radius = float(object_radius)
+        #: Clearance of planned paths from walls beyond the body, m: the DWA cuts corners
+        #: a little, and the path keeps this margin from the walls it sees (8 cm left the
+        #: body 2-4 cm from a block's corner).
+        self.margin = 0.12
         self.objects: dict[str, np.ndarray] = {}
         self._cache: tuple[tuple[int, int], CostMap] | None = None
         self._objects_version = 0
@@ -182,7 +186,7 @@ class Navigator:
             for xy in self.objects.values():
                 inside = np.linalg.norm(centres - xy, axis=-1) <= self.object_radius
                 grid.log_odds[inside] = grid.clamp
-        cm = CostMap(grid, self.ctx.robot.params.body_radius, safety_margin=0.08,
+        cm = CostMap(grid, self.ctx.robot.params.body_radius, safety_margin=self.margin,
                      unknown_is_free=unknown_is_free)
         if not unknown_is_free:
             self._cache = (key, cm)
@@ -503,7 +507,9 @@ class Explore(MissionBehaviour):
 
 
 class WatchForObjects(MissionBehaviour):
-    """Look for wanted markers in camera images every ``period`` s while the robot explores.
+    """Look for wanted markers in camera images every ``period`` s while the robot explores
+    (skipping images while the base has not moved ``min_travel`` or turned ``min_turn``
+    since the last one: the view is the same).
 
     SUCCESS (``state.current`` set) as soon as a wanted id that is not placed is known;
     RUNNING otherwise. Ignores (and reports once) other ids. FAILURE if the robot has no
@@ -521,6 +527,10 @@ class WatchForObjects(MissionBehaviour):
         self.max_range, self.period = max_range, period
         self.detector = None
         self.last = -math.inf
+        self.last_pose: np.ndarray | None = None
+        #: A new image only once the base moved this far (m) or turned this much (rad)
+        #: since the last one (rendering is the costly part of a simulated camera).
+        self.min_travel, self.min_turn = 0.15, 0.2
 
     def setup(self, **kwargs: object) -> None:
         from taskprio.perception import MarkerDetector
@@ -542,7 +552,14 @@ class WatchForObjects(MissionBehaviour):
             return Status.SUCCESS
         if self.ctx.time - self.last < self.period - 1e-9:
             return Status.RUNNING
+        pose = self.ctx.base_pose
+        if self.last_pose is not None:
+            moved = pose - self.last_pose
+            if (math.hypot(moved[0], moved[1]) < self.min_travel
+                    and abs(math.remainder(moved[2], 2 * math.pi)) < self.min_turn):
+                return Status.RUNNING  # the same view as the last image: no new render
         self.last = self.ctx.time
+        self.last_pose = pose.copy()
         for marker_id, top in detect_objects(self.ctx, self.detector, self.object_size,
                                              self.max_range):
             if marker_id not in st.wanted:
