@@ -148,10 +148,9 @@ class Navigator:
         self.dwa = DynamicWindow(p, max_linear_velocity=max_v, max_angular_velocity=max_w)
         self.dwa_period = self.dwa.config.dt
         self.object_radius = float(object_radius)
-        #: Clearance of planned paths from walls beyond the body, m: the DWA cuts corners
-        #: a little, and the path keeps this margin from the walls it sees (8 cm left the
-        #: body 2-4 cm from a block's corner).
-        self.margin = 0.12
+        #: Clearance of planned paths from walls beyond the body, m (8 cm left the body
+        #: 2-4 cm from a block's corner, 12 cm made the robot drive 60 % farther).
+        self.margin = 0.10
         self.objects: dict[str, np.ndarray] = {}
         self._cache: tuple[tuple[int, int], CostMap] | None = None
         self._objects_version = 0

@@ -97,6 +97,10 @@ class SlamConfig:
     #: pose between keyframes carries no odometry drift (biased wheels drift by degrees
     #: per metre).
     track_scans: bool = True
+    #: ... once the odometry moved this far (m) or turned this much (rad) since the last
+    #: tracked scan (between two, the odometry's drift is well below a millimetre).
+    track_distance: float = 0.1
+    track_angle: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -204,10 +208,11 @@ class PoseGraphSlam:
             points = scan_points(scan, cfg.sensor_pose, cfg.max_range, min_points=20)
         except ScanMatchError:
             return
-        if self._track is not None:
-            still = relative(self._track[0], odom)
-            if math.hypot(still[0], still[1]) < 1e-3 and abs(still[2]) < 2e-3:
-                return  # standing still (e.g. the arm at work): the tracked pose holds
+        since = relative(self._track[0] if self._track is not None
+                         else self.keyframes[-1].odometry_pose, odom)
+        if math.hypot(since[0], since[1]) < cfg.track_distance and abs(
+                since[2]) < cfg.track_angle:
+            return  # barely moved (or standing still while the arm works): odometry holds
         last = self.keyframes[-1]
         ref = self.graph.pose(last.index)
         submap = self._submap(self.keyframes[-cfg.submap_keyframes:], ref)
