@@ -14,8 +14,7 @@ point of the latest scan, and scores the rest:
 * **progress**: how much closer the arc's end is to the carrot,
 * **velocity**: forward speed (prefer moving),
 * less a penalty for arcs that come closer than ``comfort_margin`` (a margin the robot
-  keeps where it can, without being stopped where the path passes closer) and one for
-  arcs that stray from the path (the carrot alone cuts corners).
+  keeps where it can, without being stopped where the path passes closer).
 
 At the end of the path it stops within ``goal_tolerance`` and, if a goal heading was given,
 turns in place to it. It reports :attr:`DwaStatus.STUCK` (and commands zero) when no arc is
@@ -87,11 +86,6 @@ class DwaConfig:
     #: mission I; a hard 6 cm stopped the robot where the planned path passes closer).
     comfort_margin: float = 0.08
     weight_comfort: float = 1.0
-    #: Arcs that stray from the planned path (largest distance of the arc's points from
-    #: it, capped at ``path_scale`` m) score up to ``weight_path`` less: the carrot alone
-    #: cuts corners, and the path keeps the cost map's margin from the walls.
-    weight_path: float = 1.0
-    path_scale: float = 0.15
     clearance_cap: float = 0.4
     lookahead: float = 0.5
     goal_tolerance: float = 0.05
@@ -265,13 +259,11 @@ class DynamicWindow:
                                                                       1e-9)
         clearance = np.minimum(clear, cfg.clearance_cap) / cfg.clearance_cap
         velocity = vv / self.v_max
-        stray = self._path_distance(traj[:, 1::2, :2])
         span = max(cfg.comfort_margin - cfg.safety_margin, 1e-9)
         intrusion = np.clip((cfg.comfort_margin - clear) / span, 0.0, 1.0)
         score = (cfg.weight_heading * heading + cfg.weight_clearance * clearance
                  + cfg.weight_progress * progress + cfg.weight_velocity * velocity
-                 - cfg.weight_comfort * intrusion
-                 - cfg.weight_path * np.minimum(stray / max(cfg.path_scale, 1e-9), 1.0))
+                 - cfg.weight_comfort * intrusion)
         # Slow down towards the goal: no arc may overshoot the remaining distance.
         stop_dist = vv ** 2 / (2 * self.a_v)
         score = np.where(stop_dist > to_goal + cfg.goal_tolerance, score - 1.0, score)
@@ -296,24 +288,6 @@ class DynamicWindow:
                               distance_upper_bound=self.config.clearance_cap + r)
             best = np.minimum(best, d.reshape(poses.shape[:2]) - r)
         return best
-
-    def _path_distance(self, points: np.ndarray) -> np.ndarray:
-        """Largest distance of each arc's points (``m x k x 2``) from the path ahead of
-        the robot (its polyline from the current waypoint, 1.5 m on), m."""
-        lo = max(self._index - 1, 0)
-        hi = int(np.searchsorted(self._cum, self._cum[self._index] + 1.5)) + 1
-        seg = self._path[lo:max(hi, lo + 1) + 1]
-        pts = points.reshape(-1, 2)
-        if len(seg) < 2:
-            d = np.linalg.norm(pts - seg[0], axis=1)
-        else:
-            a, b = seg[:-1], seg[1:]
-            ab = b - a
-            t = np.clip(np.einsum("pnk,nk->pn", pts[:, None, :] - a[None], ab)
-                        / np.maximum(np.einsum("nk,nk->n", ab, ab), 1e-12), 0.0, 1.0)
-            near = a[None] + t[..., None] * ab[None]
-            d = np.linalg.norm(pts[:, None, :] - near, axis=2).min(axis=1)
-        return d.reshape(points.shape[:2]).max(axis=1)
 
     def _obstacles(self, pose: np.ndarray, scan: LaserScan | np.ndarray | None) -> np.ndarray:
         if scan is None:
