@@ -80,12 +80,12 @@ class DwaConfig:
     w_samples: int = 21
     #: Clearance the footprint must keep from the scan (arcs that come closer are not
     #: admissible), m.
-    safety_margin: float = 0.03
+    safety_margin: float = 0.04
     #: Clearance it should keep: arcs that come closer than this score up to
     #: ``weight_comfort`` less (a hard 3 cm alone left the body 2-3 cm from the walls in
     #: mission I; a hard 6 cm stopped the robot where the planned path passes closer).
-    comfort_margin: float = 0.08
-    weight_comfort: float = 1.0
+    comfort_margin: float = 0.10
+    weight_comfort: float = 1.5
     clearance_cap: float = 0.4
     lookahead: float = 0.5
     goal_tolerance: float = 0.05
