@@ -80,7 +80,7 @@ class DwaConfig:
     w_samples: int = 21
     #: Clearance the footprint must keep from the scan (arcs that come closer are not
     #: admissible), m.
-    safety_margin: float = 0.04
+    safety_margin: float = 0.05
     #: Clearance it should keep: arcs that come closer than this score up to
     #: ``weight_comfort`` less (a hard 3 cm alone left the body 2-3 cm from the walls in
     #: mission I; a hard 6 cm stopped the robot where the planned path passes closer).
