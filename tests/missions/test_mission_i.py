@@ -1,6 +1,8 @@
-"""Mission I (integration) end to end in the kinematic simulator: it always ends with a
-named outcome, its figures are in the summary on success and failure, and its success flag
-means every wanted object lies within the tolerance of its place (ground truth judges)."""
+"""Mission I (integration) end to end: it always ends with a named outcome and its figures
+are in the summary on success and failure; on both shipped layouts, in the kinematic
+simulator and in MuJoCo (slow), it succeeds and meets the issue's targets, judged by the
+ground truth (every object within 3 cm of its place, none pushed, the footprint clear of
+the walls, SLAM far better than dead reckoning)."""
 
 from __future__ import annotations
 
