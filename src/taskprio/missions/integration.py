@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -147,6 +148,12 @@ class Navigator:
         max_w = min(p.max_angular_velocity, ctx.settings.max_velocity[1])
         self.dwa = DynamicWindow(p, max_linear_velocity=max_v, max_angular_velocity=max_w)
         self.dwa_period = self.dwa.config.dt
+        #: The DWA's tuning, and a tight one for a retry after it got stuck (a gap that
+        #: the path fits through but the comfort margin shuns): the hard margin 3 cm, no
+        #: comfort term. Back to normal at every new goal.
+        self.normal_config = self.dwa.config
+        self.tight_config = dataclasses.replace(self.normal_config, safety_margin=0.03,
+                                                weight_comfort=0.0)
         self.object_radius = float(object_radius)
         #: Clearance of planned paths from walls beyond the body, m (8 cm left the body
         #: 2-4 cm from a block's corner, 12 cm made the robot drive 60 % farther).
@@ -162,6 +169,10 @@ class Navigator:
         self.distance = 0.0
         self._last_pose: np.ndarray | None = None
         self.last_message = ""
+
+    def tight(self, on: bool) -> None:
+        """Drive with the tight DWA tuning (after getting stuck) or the normal one."""
+        self.dwa.config = self.tight_config if on else self.normal_config
 
     def set_object(self, key: str, xy: np.ndarray | None) -> None:
         """Add (or with ``None`` remove) a known object obstacle at ``xy``."""
@@ -277,6 +288,7 @@ class NavigateTo(MissionBehaviour):
         super().initialise()
         self.replans = 0
         self.approaches = 0
+        self.nav.tight(False)
         self._target()
 
     def _target(self) -> None:
@@ -323,6 +335,7 @@ class NavigateTo(MissionBehaviour):
 
     def _replan(self, why: str) -> Status:
         self.nav.stop()
+        self.nav.tight(True)  # stuck: retry with the tight tuning
         self.replans += 1
         if self.replans > self.max_replans:
             return self.failure(f"{self.what} not reached after {self.max_replans} replans: {why}")
@@ -386,6 +399,7 @@ class Explore(MissionBehaviour):
             status = nav.drive()
             if status is DwaStatus.GOAL_REACHED:
                 nav.stop()
+                nav.tight(False)
                 if self.kind == "frontier":
                     # Reached, yet chosen again next time if the lidar cannot uncover it
                     # from there: after max_strikes visits it is blacklisted.
@@ -395,6 +409,7 @@ class Explore(MissionBehaviour):
                     self.spinning = 0.0
             elif status is DwaStatus.STUCK:
                 self._drop_goal(f"stuck: {nav.last_message}")
+                nav.tight(True)  # the next goal with the tight tuning
             return Status.RUNNING
         # Choose the next goal: a frontier, else a viewpoint of the sweep.
         pose = ctx.base_pose

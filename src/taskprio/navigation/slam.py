@@ -71,7 +71,7 @@ class SlamConfig:
     scan_sigmas: tuple[float, float, float] = (0.01, 0.01, 0.005)
     loop_sigmas: tuple[float, float, float] = (0.02, 0.02, 0.01)
     #: Keyframes matched against as the local submap of a new keyframe.
-    submap_keyframes: int = 3
+    submap_keyframes: int = 6
     #: ICP acceptance: inlier fraction, inlier RMSE (m), largest jump from the guess.
     min_fitness: float = 0.7
     max_rmse: float = 0.04
