@@ -256,7 +256,7 @@ def _fields(msg_type: str) -> list[tuple[str, str, int | None]]:
         fields = []
         for line in DEFINITIONS[msg_type].splitlines():
             line = line.split("#", 1)[0].strip()
-            if not line:
+            if not line or "=" in line:  # a constant (``int32 ARROW=0``) is not a field
                 continue
             typ, name = line.split()[:2]
             array: int | None = None

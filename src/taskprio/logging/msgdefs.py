@@ -83,6 +83,36 @@ DEFINITIONS: dict[str, str] = {
         "float32[] ranges\n"
         "float32[] intensities"
     ),
+    "builtin_interfaces/Duration": "int32 sec\nuint32 nanosec",
+    "std_msgs/ColorRGBA": "float32 r\nfloat32 g\nfloat32 b\nfloat32 a",
+    "visualization_msgs/UVCoordinate": "float32 u\nfloat32 v",
+    "visualization_msgs/MeshFile": "string filename\nuint8[] data",
+    "visualization_msgs/Marker": (
+        "int32 ARROW=0\nint32 CUBE=1\nint32 SPHERE=2\nint32 CYLINDER=3\nint32 LINE_STRIP=4\n"
+        "int32 LINE_LIST=5\nint32 CUBE_LIST=6\nint32 SPHERE_LIST=7\nint32 POINTS=8\n"
+        "int32 TEXT_VIEW_FACING=9\nint32 MESH_RESOURCE=10\nint32 TRIANGLE_LIST=11\n"
+        "int32 ADD=0\nint32 MODIFY=0\nint32 DELETE=2\nint32 DELETEALL=3\n"
+        "std_msgs/Header header\n"
+        "string ns\n"
+        "int32 id\n"
+        "int32 type\n"
+        "int32 action\n"
+        "geometry_msgs/Pose pose\n"
+        "geometry_msgs/Vector3 scale\n"
+        "std_msgs/ColorRGBA color\n"
+        "builtin_interfaces/Duration lifetime\n"
+        "bool frame_locked\n"
+        "geometry_msgs/Point[] points\n"
+        "std_msgs/ColorRGBA[] colors\n"
+        "string texture_resource\n"
+        "sensor_msgs/CompressedImage texture\n"
+        "visualization_msgs/UVCoordinate[] uv_coordinates\n"
+        "string text\n"
+        "string mesh_resource\n"
+        "visualization_msgs/MeshFile mesh_file\n"
+        "bool mesh_use_embedded_materials"
+    ),
+    "visualization_msgs/MarkerArray": "visualization_msgs/Marker[] markers",
 }
 
 _FIELD = re.compile(r"^\s*([A-Za-z0-9_/]+)(\[[0-9<=]*\])?\s+\w+")

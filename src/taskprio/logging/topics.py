@@ -20,10 +20,12 @@ __all__ = [
     "CMD_WHEELS",
     "CMD_ZETA",
     "DEFAULT_LABELS",
+    "DETECTION_MARKERS",
     "EE_ERROR_NORM",
     "EE_FRAME",
     "EE_POSE",
     "EE_TARGET",
+    "FRONTIER_MARKERS",
     "JOINT_STATES",
     "LIDAR",
     "MISSION_EVENTS",
@@ -103,6 +105,11 @@ SLAM_POSE = "/taskprio/slam/pose"
 SLAM_PATH = "/taskprio/slam/path"
 #: nav_msgs/Path: the latest global plan (mission I).
 PLANNED_PATH = "/taskprio/nav/plan"
+#: visualization_msgs/MarkerArray: frontier cells, clusters and the exploration goal (mission I).
+FRONTIER_MARKERS = "/taskprio/nav/frontiers"
+#: visualization_msgs/MarkerArray: detected objects (wanted, placed, ignored) and place
+#: locations (mission I).
+DETECTION_MARKERS = "/taskprio/aruco/markers"
 WORLD_FRAME = "world_ned"
 BASE_FRAME = "turtlebot/kobuki/base_footprint"
 EE_FRAME = "turtlebot/swiftpro/end_effector"

@@ -916,6 +916,9 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         AllPlaced("Every wanted object placed", ctx, state, t["require_all"],
                   t["place_tolerance"]),
     ])
+    from .nav_markers import attach
+
+    attach(root, ctx, nav, state)  # frontier and detection markers in the MCAP log
     ctx.integration = (nav, estimator, state)  # type: ignore[attr-defined]
 
     def write_map(run_dir: Any) -> None:
