@@ -79,14 +79,11 @@ def parse_targets(parser: Any, t: dict, world: Any) -> dict[str, Any]:
                        for i in ids)):
         raise parser.fail("targets.marker_ids", ids, "must be a non-empty list of distinct "
                           "marker ids 0..49")
-    places = t.get("places")
-    if not isinstance(places, list) or len(places) != len(ids):
-        raise parser.fail("targets.places", places,
-                          f"must be a list of {len(ids)} [x, y] places, one per marker id")
+    from .integration_checks import parse_places
+
     out: dict[str, Any] = {
         "marker_ids": ids,
-        "places": [parser.as_vector(f"targets.places[{i}]", p, 2) for i, p in
-                   enumerate(places)],
+        "places": parse_places(parser, ids, t.get("places")),  # list or {id = [x, y]}
         "object_size": parser.vector(t, s, "object_size", 3, (0.10, 0.10, 0.12),
                                      positive=True),
         "marker_size": parser.number(t, s, "marker_size", 0.075, positive=True),

@@ -290,3 +290,7 @@ def check_scenario(scenario: object, fail: Fail) -> None:
                 raise fail("targets.place", value,
                            f"box {label} placed there would overlap boxes[{j}] "
                            f"({short_repr(other.name)})")
+    if scenario.name == "I":  # type: ignore[attr-defined]
+        from .integration_checks import check_integration
+
+        check_integration(scenario, fail)
