@@ -117,7 +117,7 @@ def _parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="run a mission on many random layouts and tabulate the "
                                      "outcomes")
     w.add_argument("name", help=f"mission: {', '.join(MISSIONS)}")
-    w.add_argument("--n", type=int, default=20, help="number of layouts (default 20)")
+    w.add_argument("-n", "--n", type=int, default=20, help="number of layouts (default 20)")
     w.add_argument("--seed", type=int, default=0, help="generator seed (default 0)")
     w.add_argument("--sim", choices=("mujoco", "kinematic"), default="kinematic",
                    help="simulator (default kinematic)")

@@ -167,7 +167,6 @@ wall_timeout_s = 120
 """
 
 
-@pytest.mark.slow
 def test_a_wanted_id_that_no_box_carries_fails_never_found(tmp_path) -> None:
     path = tmp_path / "empty.toml"
     path.write_text(SMALL_ROOM)

@@ -29,7 +29,9 @@ radians; every layout keeps objects, places and the start at least ``MIN_GAP`` a
   by as much), H within N(0, 8 cm) (its camera corrects it); distractors are known within
   N(0, 1 cm);
 * distractors: 0-2 more boxes (H: with other marker ids) 0.6 m or more from everything;
-* sensor noise: lidar noise 0-1 cm; wheel slip (kinematic simulator) 0-0.3 %.
+* sensor noise: lidar noise 0-1 cm; wheel slip (kinematic simulator) 0-0.3 %;
+* I: indoor areas of 5-7 m with a loop, a dead end, furniture, three wanted boxes out of
+  sight of the start and a distractor (:mod:`taskprio.missions.layout_i`).
 """
 
 from __future__ import annotations
@@ -74,6 +76,10 @@ def _ring(rng: np.random.Generator, centre: np.ndarray, r0: float, r1: float) ->
 def generate_layout(mission: str, seed: int, index: int) -> dict[str, Any]:
     """One random, sensible layout of ``mission`` as a scenario table (see the module
     docstring for the distributions); deterministic in ``(seed, index)``."""
+    if mission == "I":
+        from .layout_i import generate_layout_i
+
+        return generate_layout_i(seed, index)
     rng = np.random.default_rng([seed, index])
     start = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)])
     theta = rng.uniform(-math.pi, math.pi)
@@ -175,10 +181,11 @@ def layout_toml(data: dict[str, Any]) -> str:
             lines.append(f"[{section}]")
             lines += [f"{k} = {_toml_value(v)}" for k, v in data[section].items()]
             lines.append("")
-    for box in data.get("boxes", []):
-        lines.append("[[boxes]]")
-        lines += [f"{k} = {_toml_value(v)}" for k, v in box.items()]
-        lines.append("")
+    for array in ("walls", "obstacles", "boxes"):
+        for item in data.get(array, []):
+            lines.append(f"[[{array}]]")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in item.items()]
+            lines.append("")
     return "\n".join(lines)
 
 
@@ -240,6 +247,9 @@ def run_layout(job: tuple[str, str, str, int, str]) -> dict[str, Any]:
     pushed = max((o.get("pushed_m", 0.0) for o in objects.values()), default=0.0)
     placed = next((o["placed_error_m"] for o in objects.values() if "placed_error_m" in o),
                   None)
+    extra = {k: s[k] for k in _MISSION_FIGURES.get(mission, ()) if k in s}
+    if isinstance(extra.get("placed_error_m"), dict):  # mission I: per object
+        extra["placed_error_m"] = max(extra["placed_error_m"].values(), default=None)
     return {
         "index": index,
         "mission": mission,
@@ -252,7 +262,16 @@ def run_layout(job: tuple[str, str, str, int, str]) -> dict[str, Any]:
         "max_joint_limit_violation_rad": s.get("max_joint_limit_violation_rad"),
         "placed_error_m": placed,
         "max_pushed_m": round(float(pushed), 4),
+        **extra,
     }
+
+
+#: Figures of a mission's summary copied into its sweep records.
+_MISSION_FIGURES: dict[str, tuple[str, ...]] = {
+    "I": ("objects_total", "objects_placed", "placed_error_m", "explored_fraction", "map_f1",
+          "slam_ate_m", "dead_reckoning_ate_m", "min_wall_clearance_m",
+          "distance_travelled_m"),
+}
 
 
 # ----------------------------------------------------------------------------- the sweep
@@ -297,6 +316,8 @@ def _layout_features(mission: str, data: dict[str, Any]) -> dict[str, float]:
         fx, fy = rel(worst)
         return {"target_fwd_m": fx, "target_right_m": fy}
     ox, oy = rel(data["boxes"][0]["position"])
+    if mission == "I":  # the first wanted box; the plan and size of the area
+        return {"target_fwd_m": ox, "target_right_m": oy, **data.get("layout", {})}
     out = {"target_fwd_m": ox, "target_right_m": oy,
            "distractors": float(len(data["boxes"]) - 1)}
     if "place" in t:
