@@ -285,6 +285,12 @@ def _draw(rng: np.random.Generator, defaults: dict[str, Any]) -> dict[str, Any] 
         return None
     box_objs = [Box(b["name"], tuple(b["size"]), (*b["position"], -BOX[2] / 2), b["yaw"],
                     b["marker_id"]) for b in boxes]
+    for b in box_objs:  # still reachable with the other boxes on the floor
+        if b.name != "distractor":
+            rest = [o for o in box_objs if o is not b]
+            if reach_problem(free_floor(_world(start, walls, posts, rest)), b.position[:2],
+                             t.get("vicinity_distance", 0.6)):
+                return None
     floor = free_floor(_world(start, walls, posts, box_objs))
     places: list[list[float]] = []
     for _ in range(3):

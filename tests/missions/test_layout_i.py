@@ -1,0 +1,105 @@
+"""Random mission I layouts: valid scenarios, varied, one connected free floor with a loop,
+wanted boxes hidden from the start, and a sweep that writes reproducible failed layouts."""
+
+from __future__ import annotations
+
+import json
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from taskprio.missions import layout_i as layout_module
+from taskprio.missions import load_scenario
+from taskprio.missions.integration_checks import free_floor, reach_problem
+from taskprio.missions.layout_i import MIN_GAP_M, _visible, free_space_connected, has_loop
+from taskprio.missions.sweep import generate_layout, layout_toml, run_sweep
+
+N = 12
+
+
+@pytest.fixture(scope="module")
+def layouts(tmp_path_factory):
+    out = []
+    folder = tmp_path_factory.mktemp("layouts")
+    for i in range(N):
+        data = generate_layout("I", 0, i)
+        path = folder / f"{i}.toml"
+        path.write_text(layout_toml(data))
+        out.append((data, load_scenario(path, mission="I")))  # passes check_scenario
+    return out
+
+
+def test_layouts_are_deterministic() -> None:
+    assert generate_layout("I", 3, 1) == generate_layout("I", 3, 1)
+    assert generate_layout("I", 3, 1) != generate_layout("I", 3, 2)
+
+
+def test_layouts_vary(layouts) -> None:
+    plans = {d["layout"]["plan"] for d, _ in layouts}
+    assert plans == {"block", "rooms"}
+    sizes = np.array([(d["layout"]["width"], d["layout"]["height"]) for d, _ in layouts])
+    assert sizes.min() >= 5.0 and sizes.max() <= 7.0 and np.ptp(sizes) > 1.0
+    assert len({tuple(np.round(s.world.start_pose, 3)) for _, s in layouts}) == N
+    assert any(d["layout"]["furniture"] for d, _ in layouts)
+
+
+def test_free_floor_is_connected_with_a_loop(layouts) -> None:
+    for data, s in layouts:
+        floor = free_floor(s.world, boxes=False)
+        w, h = data["layout"]["width"], data["layout"]["height"]
+        assert free_space_connected(floor, w, h), data["mission"]["description"]
+        assert has_loop(floor), data["mission"]["description"]
+
+
+def test_wanted_boxes_are_hidden_reachable_and_apart(layouts) -> None:
+    for _, s in layouts:
+        t = s.targets
+        wanted = [b for b in s.world.boxes if b.marker_id in t["marker_ids"]]
+        others = [b for b in s.world.boxes if b.marker_id not in t["marker_ids"]]
+        assert len(wanted) == 3 and len(others) == 1 and len(t["places"]) == 3
+        floor = free_floor(s.world)
+        start = np.array(s.world.start_pose[:2])
+        for b in wanted:
+            assert not _visible(floor, start, np.array(b.position[:2]))
+            world = SimpleNamespace(  # the other boxes in the way
+                start_pose=s.world.start_pose, walls=s.world.walls,
+                obstacles=s.world.obstacles, boxes=[o for o in s.world.boxes if o is not b])
+            assert reach_problem(free_floor(world), b.position[:2],
+                                 t["vicinity_distance"]) is None
+        pts = [start, *(np.array(b.position[:2]) for b in s.world.boxes),
+               *(np.array(p) for p in t["places"])]
+        gaps = [np.linalg.norm(p - q) for i, p in enumerate(pts) for q in pts[i + 1:]]
+        assert min(gaps) >= MIN_GAP_M - 1e-9
+        assert s.world.kinematic_camera and s.world.wheel_track_error != 0.0
+
+
+def test_connectivity_check_sees_a_walled_off_room() -> None:
+    from taskprio.sim.world import Wall
+
+    walls = [Wall((0.0, 0.0), (5.0, 0.0)), Wall((5.0, 0.0), (5.0, 5.0)),
+             Wall((5.0, 5.0), (0.0, 5.0)), Wall((0.0, 5.0), (0.0, 0.0))]
+    world = SimpleNamespace(start_pose=(1.0, 1.0, 0.0), walls=walls, obstacles=[], boxes=[])
+    floor = free_floor(world, boxes=False)
+    assert free_space_connected(floor, 5.0, 5.0) and not has_loop(floor)
+    world.walls = [*walls, Wall((2.5, 0.0), (2.5, 5.0))]  # the east half is closed off
+    assert not free_space_connected(free_floor(world, boxes=False), 5.0, 5.0)
+    world.walls = [*walls, Wall((1.5, 2.5), (3.5, 2.5), thickness=1.0)]  # a block: a loop
+    floor = free_floor(world, boxes=False)
+    assert free_space_connected(floor, 5.0, 5.0) and has_loop(floor)
+
+
+def test_sweep_of_mission_i_writes_reproducible_failed_layouts(tmp_path, monkeypatch) -> None:
+    # A 2 s wall-clock budget: the run fails with a named reason, quickly.
+    monkeypatch.setattr(layout_module, "WALL_TIMEOUT_S", 2.0)
+    result = run_sweep("I", 1, seed=5, workers=1, out_dir=tmp_path / "sw", progress=None)
+    (rec,) = result.records
+    assert not rec["success"] and "wall-clock" in rec["failure_reason"]
+    assert rec["objects_total"] == 3 and rec["objects_placed"] == 0
+    assert rec["plan"] in ("block", "rooms")
+    failed = tmp_path / "sw" / "failed" / "I-0.toml"
+    scenario = load_scenario(failed, mission="I")  # the layout file loads as it is
+    data = generate_layout("I", 5, 0)
+    assert len(scenario.world.walls) == len(data["walls"])
+    assert scenario.targets["places"] == [tuple(p) for p in data["targets"]["places"]]
+    assert json.loads((tmp_path / "sw" / "sweep.json").read_text())["n"] == 1
