@@ -103,3 +103,14 @@ def test_sweep_of_mission_i_writes_reproducible_failed_layouts(tmp_path, monkeyp
     assert len(scenario.world.walls) == len(data["walls"])
     assert scenario.targets["places"] == [tuple(p) for p in data["targets"]["places"]]
     assert json.loads((tmp_path / "sw" / "sweep.json").read_text())["n"] == 1
+
+
+def test_wall_clearance_treats_thick_furniture_as_a_rectangle() -> None:
+    from taskprio.missions.integration_metrics import wall_distance
+    from taskprio.sim.world import Wall
+
+    block = Wall((1.0, 2.0), (3.0, 2.0), thickness=2.0)  # the square [1, 3] x [1, 3]
+    world = SimpleNamespace(walls=[block], obstacles=[])
+    pts = np.array([[0.5, 2.0], [3.2, 2.0], [2.0, 3.4], [2.0, 2.0], [0.5, 0.5], [2.9, 2.0]])
+    np.testing.assert_allclose(wall_distance(world, pts),
+                               [0.5, 0.2, 0.4, -1.0, np.hypot(0.5, 0.5), -0.1], atol=1e-12)

@@ -25,11 +25,15 @@ def wall_distance(world: World, points: np.ndarray) -> np.ndarray:
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     best = np.full(len(pts), np.inf)
     for wall in world.walls:
-        a, b = np.asarray(wall.start), np.asarray(wall.end)
-        d = b - a
-        t = np.clip(((pts - a) @ d) / (d @ d), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(pts - (a + t[:, None] * d), axis=1)
-                          - 0.5 * wall.thickness)
+        # A wall is a rectangle (as in both simulators): its length by its thickness.
+        a, b = np.asarray(wall.start, dtype=float), np.asarray(wall.end, dtype=float)
+        length = float(np.linalg.norm(b - a))
+        u = (b - a) / length
+        rel = pts - 0.5 * (a + b)
+        local = np.abs(np.column_stack([rel @ u, rel @ np.array([-u[1], u[0]])]))
+        q = local - np.array([0.5 * length, 0.5 * wall.thickness])
+        outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
+        best = np.minimum(best, outside + np.minimum(q.max(axis=1), 0.0))
     for ob in world.obstacles:
         best = np.minimum(best, np.linalg.norm(pts - np.asarray(ob.centre), axis=1) - ob.radius)
     return best
