@@ -109,13 +109,13 @@ def _fmt(v: Any) -> str:
 
 def _print_table(title: str, rows: list[dict[str, Any]], out: Any) -> None:
     print(f"\n{title}", file=out)
-    print(f"  {'row':32s} {'target':26s} {'measured':>14s}  result", file=out)
+    print(f"  {'row':32s} {'target':26s} {'measured':>26s}  result", file=out)
     for r in rows:
         verdict = {True: "pass", False: "FAIL", None: "-"}[r["pass"]]
         shown = _fmt(r["measured"])
         if "all" in r and len(r["all"]) > 1:
             shown = " / ".join(_fmt(v) for v in r["all"])
-        print(f"  {r['row']:32s} {r['target']:26s} {shown:>14s}  {verdict}", file=out)
+        print(f"  {r['row']:32s} {r['target']:26s} {shown:>26s}  {verdict}", file=out)
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
