@@ -114,3 +114,13 @@ def test_wall_clearance_treats_thick_furniture_as_a_rectangle() -> None:
     pts = np.array([[0.5, 2.0], [3.2, 2.0], [2.0, 3.4], [2.0, 2.0], [0.5, 0.5], [2.9, 2.0]])
     np.testing.assert_allclose(wall_distance(world, pts),
                                [0.5, 0.2, 0.4, -1.0, np.hypot(0.5, 0.5), -0.1], atol=1e-12)
+
+
+def test_failure_class_of_a_stuck_base() -> None:
+    from taskprio.missions.sweep import failure_class
+
+    assert failure_class("Go to pick vicinity: pick vicinity not reached after 4 replans: "
+                         "stuck (no progress along the path for 6.0 s (1.93 m left))") == \
+        "base stuck (DWA)"
+    assert failure_class("Every wanted object placed: area explored but objects never "
+                         "found: markers [28]") == "marker not found"

@@ -197,6 +197,7 @@ _CLASSES = [
     (r"no free side", "no free approach side"),
     (r"cannot turn in place", "no room to turn"),
     (r"no object under the cup", "pick missed"),
+    (r"not reached after \d+ replans: stuck", "base stuck (DWA)"),
     (r"marker", "marker not found"),
     (r"mission timed out", "mission timeout"),
     (r"timed out", "sub-task timeout"),
