@@ -275,9 +275,11 @@ class NavigateTo(MissionBehaviour):
     def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
                  target: Callable[[], tuple[np.ndarray, float | None]],
                  timeout: float = 240.0, max_replans: int = 4, search_radius: float = 0.3,
-                 what: str = "goal") -> None:
+                 what: str = "goal", watcher: WatchForObjects | None = None) -> None:
         super().__init__(name, ctx)
         self.nav, self.target = nav, target
+        #: Keeps looking for boxes on the way (obstacles below the lidar's plane).
+        self.watcher = watcher
         self.timeout, self.max_replans = timeout, max_replans
         self.search_radius, self.what = search_radius, what
 
@@ -314,6 +316,8 @@ class NavigateTo(MissionBehaviour):
             if not ok:
                 self.nav.stop()
                 return self.failure(f"{self.what} unreachable after the map changed: {err}")
+        if self.watcher is not None:
+            self.watcher.look()
         status = self.nav.drive()
         if status is DwaStatus.GOAL_REACHED:
             self.nav.stop()
@@ -561,14 +565,27 @@ class WatchForObjects(MissionBehaviour):
         if waiting:
             st.current = waiting[0]
             return Status.SUCCESS
-        if self.ctx.time - self.last < self.period - 1e-9:
-            return Status.RUNNING
+        self.look()
+        waiting = st.waiting()
+        if waiting:
+            st.current = waiting[0]
+            return Status.SUCCESS
+        return Status.RUNNING
+
+    def look(self) -> None:
+        """Take an image (every ``period`` s, once the base moved or turned enough) and
+        note what it shows: wanted objects found, other ids as obstacles. Also called while
+        the robot drives to a pick or place (a box below the lidar's plane that no image
+        showed yet is invisible to the planner and the DWA)."""
+        if self.detector is None or self.ctx.time - self.last < self.period - 1e-9:
+            return
+        st = self.state
         pose = self.ctx.base_pose
         if self.last_pose is not None:
             moved = pose - self.last_pose
             if (math.hypot(moved[0], moved[1]) < self.min_travel
                     and abs(math.remainder(moved[2], 2 * math.pi)) < self.min_turn):
-                return Status.RUNNING  # the same view as the last image: no new render
+                return  # the same view as the last image: no new render
         self.last = self.ctx.time
         self.last_pose = pose.copy()
         for marker_id, top in detect_objects(self.ctx, self.detector, self.object_size,
@@ -587,11 +604,6 @@ class WatchForObjects(MissionBehaviour):
             self.nav.set_object(f"object {marker_id}", top[:2])
             self.ctx.say(f"{self.name}: found marker {marker_id}, object top at "
                          f"{np.round(top, 3).tolist()}")
-        waiting = st.waiting()
-        if waiting:
-            st.current = waiting[0]
-            return Status.SUCCESS
-        return Status.RUNNING
 
 
 def detect_objects(ctx: MissionContext, detector: Any, size: tuple[float, ...],
@@ -913,7 +925,8 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
 
     fetch = Seq("Fetch object", memory=True, children=[
         NavigateTo("Go to pick vicinity", ctx, nav,
-                   standoff(current_top, t["vicinity_distance"]), what="pick vicinity"),
+                   standoff(current_top, t["vicinity_distance"]), what="pick vicinity",
+                   watcher=watcher),
         AdjustEE("Arm out of camera view", ctx),
         DetectAgain("Detect_ArUco (close)", ctx, nav, state, watcher),
         obstacle(lambda: current_top()[:2], "Obstacle avoidance on (object)"),
@@ -938,7 +951,7 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         *move(ctx, "Move up from platform", on_platform(plat_up), "arm"),
         AdjustEE("Arm home for driving", ctx),
         NavigateTo("Go to place vicinity", ctx, nav, standoff(place_xy, t["place_distance"]),
-                   what="place location"),
+                   what="place location", watcher=watcher),
         Relocalise("Re-localise against the map", ctx, nav, state),
         TurnArm("Turn to platform (retrieve)", ctx, platform_q1(ctx)),
         *move(ctx, "Above object on platform", on_platform(plat_up), "arm"),
