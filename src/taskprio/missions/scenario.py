@@ -118,7 +118,9 @@ class Scenario:
         home_arm: arm joints whose cup position ``Adjust_EE`` goes to, rad.
         timeout_s: simulated seconds the whole mission may take.
         log_rate_hz: rate of the logged state topics.
-        camera_rate_hz: rate of the logged camera images (0: none).
+        camera_rate_hz: rate of the logged camera images (0: none). Rendering a 640 x 480
+            image costs 15-30 ms (EGL on llvmpipe): at 1 Hz that is already about a quarter
+            of a MuJoCo mission's wall time; perception renders its own images.
         targets: mission-specific values (``locations``, ``object``, ``place``, ...).
         source: the file it was read from (``None`` if built in code).
     """
@@ -130,9 +132,23 @@ class Scenario:
     home_arm: tuple[float, ...] = TURTLEBOT.arm.home
     timeout_s: float = 900.0
     log_rate_hz: float = 20.0
-    camera_rate_hz: float = 2.0
+    camera_rate_hz: float = 1.0
     targets: dict[str, Any] = field(default_factory=dict)
     source: Path | None = None
+
+    def with_rates(self, log_rate_hz: float | None = None,
+                   camera_rate_hz: float | None = None) -> Scenario:
+        """The same scenario with other log rates (``None`` keeps one); ``ScenarioError``
+        for a log rate that is not positive or a camera rate that is negative."""
+        log = self.log_rate_hz if log_rate_hz is None else float(log_rate_hz)
+        cam = self.camera_rate_hz if camera_rate_hz is None else float(camera_rate_hz)
+        if not (math.isfinite(log) and log > 0):
+            raise ScenarioError(f"log rate must be a positive number of Hz, got "
+                                f"{short_repr(log_rate_hz)}")
+        if not (math.isfinite(cam) and cam >= 0):
+            raise ScenarioError(f"camera rate must be a number of Hz >= 0, got "
+                                f"{short_repr(camera_rate_hz)}")
+        return dataclasses.replace(self, log_rate_hz=log, camera_rate_hz=cam)
 
     def with_seed(self, seed: int) -> Scenario:
         """The same scenario with another random seed."""
@@ -290,7 +306,7 @@ class _Parser:
             raise self.fail("mission.description", description, "must be a string")
         timeout = self.number(m, "mission", "timeout_s", 900.0, positive=True)
         log_rate = self.number(m, "mission", "log_rate_hz", 20.0, positive=True)
-        camera_rate = self.number(m, "mission", "camera_rate_hz", 2.0, minimum=0.0)
+        camera_rate = self.number(m, "mission", "camera_rate_hz", 1.0, minimum=0.0)
 
         robot = self.table(data, "robot")
         self.unknown(robot, "robot", {"start_pose", "start_arm", "home_arm"})
