@@ -205,3 +205,19 @@ def test_repair_command(tmp_path, capsys):
     assert "already complete" in capsys.readouterr().out
     assert main(["repair", str(tmp_path / "nothing")]) == 2
     assert "no MCAP log" in _one_line_error(capsys)
+
+
+def test_log_rates_from_the_command_line(tmp_path, capsys):
+    from taskprio.logging import read_log, topics
+
+    out = tmp_path / "e"
+    assert main(["mission", "E", "--sim", "kinematic", "--out", str(out), "--quiet",
+                 "--log-rate", "5", "--camera-rate", "0"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    states = read_log(out, topics=[topics.JOINT_STATES]).messages
+    # every 10th tick of the 50 Hz control, plus the final state
+    assert abs(len(states) - (summary["sim_time_s"] * 5 + 2)) <= 2
+    assert min(b.t - a.t for a, b in zip(states, states[1:-1], strict=False)) >= 0.2 - 1e-9
+    for bad in (["--log-rate", "0"], ["--camera-rate", "-1"], ["--log-rate", "nan"]):
+        assert main(["mission", "E", "--sim", "kinematic", "--out", str(out), *bad]) == 2
+        assert "--log-rate/--camera-rate" in capsys.readouterr().err

@@ -3,7 +3,7 @@
 ::
 
     taskprio mission NAME [--scenario FILE] [--sim mujoco|kinematic] [--seed N] [--out DIR]
-                          [--video] [--quiet]
+                          [--video] [--quiet] [--log-rate HZ] [--camera-rate HZ]
     taskprio plot RUN_DIR [--out DIR]
     taskprio scenario NAME            # print the default scenario file of a mission
     taskprio mjcf NAME --out DIR      # the MuJoCo model of a mission's world (or --empty)
@@ -99,6 +99,11 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--video", action="store_true",
                    help="record video.mp4 from a camera following the robot (mujoco)")
     m.add_argument("--quiet", action="store_true", help="no progress display")
+    m.add_argument("--log-rate", type=float, metavar="HZ",
+                   help="rate of the logged state topics (default: the scenario's, 20 Hz)")
+    m.add_argument("--camera-rate", type=float, metavar="HZ",
+                   help="rate of the logged camera images, 0 for none (default: the "
+                        "scenario's, 1 Hz); each image costs 15-30 ms to render in MuJoCo")
 
     p = sub.add_parser("plot", help="redraw the report's three figures from a run's log")
     p.add_argument("run_dir", type=Path, help="run folder (or its run.mcap)")
@@ -160,6 +165,10 @@ def _mission(args: argparse.Namespace) -> int:
             scenario = load_scenario(args.scenario, mission=args.name)
         except ScenarioError as exc:
             return _error(str(exc))
+        try:
+            scenario = scenario.with_rates(args.log_rate, args.camera_rate)
+        except ScenarioError as exc:
+            return _error(f"--log-rate/--camera-rate: {exc}")
         run_dir = args.out if args.out is not None else default_run_dir(scenario.name)
         problem = _check_writable_dir(run_dir)
         if problem:
