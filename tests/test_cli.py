@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import random
 import subprocess
@@ -217,7 +218,7 @@ def test_log_rates_from_the_command_line(tmp_path, capsys):
     states = read_log(out, topics=[topics.JOINT_STATES]).messages
     # every 10th tick of the 50 Hz control, plus the final state
     assert abs(len(states) - (summary["sim_time_s"] * 5 + 2)) <= 2
-    assert min(b.t - a.t for a, b in zip(states, states[1:-1], strict=False)) >= 0.2 - 1e-9
+    assert min(b.t - a.t for a, b in itertools.pairwise(states[:-1])) >= 0.2 - 1e-9
     for bad in (["--log-rate", "0"], ["--camera-rate", "-1"], ["--log-rate", "nan"]):
         assert main(["mission", "E", "--sim", "kinematic", "--out", str(out), *bad]) == 2
         assert "--log-rate/--camera-rate" in capsys.readouterr().err

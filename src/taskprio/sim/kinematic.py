@@ -40,12 +40,16 @@ Modelling choices, kept simple on purpose:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from taskprio.interface import CameraInfo, LaserScan, NotAvailableError, RobotInterface
-from taskprio.kinematics.unicycle import body_velocity, integrate_unicycle, wrap_angle
+from taskprio.kinematics.unicycle import (
+    _integrate_unicycle,
+    body_velocity,
+    wrap_angle,
+)
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 from taskprio.robots.turtlebot_swiftpro import TurtlebotSwiftPro
 from taskprio.sim.odometry import EncoderModel
@@ -72,11 +76,14 @@ class _BoxState:
     parent: str = "world"
     rel_position: np.ndarray | None = None
     rel_yaw: float = 0.0
+    #: Half edge lengths (x, y, z), m (the box's size is fixed).
+    half: np.ndarray = field(init=False, repr=False)
+    #: Radius of the footprint's circumscribed circle, m.
+    footprint_radius: float = field(init=False, repr=False)
 
-    @property
-    def half(self) -> np.ndarray:
-        """Half edge lengths (x, y, z), m."""
-        return 0.5 * np.asarray(self.box.size)
+    def __post_init__(self) -> None:
+        self.half = 0.5 * np.asarray(self.box.size)
+        self.footprint_radius = math.hypot(float(self.half[0]), float(self.half[1]))
 
     @property
     def top_z(self) -> float:
@@ -176,6 +183,12 @@ class KinematicSim(RobotInterface):
             b.name: _BoxState(b, np.array(b.position, dtype=float), float(b.yaw))
             for b in world.boxes
         }
+        p = params
+        # Farthest point of the base's body disc and platform rectangle from its centre, m:
+        # a box whose footprint circle lies beyond it cannot be pushed (cheap broad phase).
+        plat = math.hypot(abs(p.platform_x) + 0.5 * p.platform_size[0],
+                          abs(p.platform_y) + 0.5 * p.platform_size[1])
+        self._push_reach = max(float(p.body_radius), plat)
 
     # ------------------------------------------------------------------ clock
     @property
@@ -195,18 +208,24 @@ class KinematicSim(RobotInterface):
             raise ValueError(f"time step dt must be finite and >= 0, got {dt}")
         if dt == 0.0:
             return
-        achieved = self._wheel_cmd.copy()
+        # Python floats and few numpy calls: this runs every control tick.
         if self.world.wheel_slip > 0:
-            achieved *= 1.0 + self.world.wheel_slip * self._slip_rng.standard_normal(2)
-        v, w = body_velocity(
-            achieved[0], achieved[1], self.params.wheel_radius, self.params.wheel_separation
-        )
-        self._pose = integrate_unicycle(self._pose, v, w, dt, method="exact")
+            achieved = self._wheel_cmd * (
+                1.0 + self.world.wheel_slip * self._slip_rng.standard_normal(2))
+            left, right = achieved.tolist()
+        else:
+            left, right = self._wheel_cmd.tolist()
+        v, w = body_velocity(left, right, self.params.wheel_radius, self.params.wheel_separation)
+        x, y, th = self._pose.tolist()
+        self._pose = np.array(_integrate_unicycle(x, y, th, v, w, dt, "exact"))
         self._wheel_angles = self._wheel_angles + self._wheel_cmd * dt
         self._encoders.advance(self._wheel_angles)
-        self._q_arm = np.clip(self._q_arm + self._arm_cmd * dt, self._lower, self._upper)
+        # np.minimum/np.maximum: np.clip's Python wrapper costs several microseconds
+        self._q_arm = np.minimum(np.maximum(self._q_arm + self._arm_cmd * dt, self._lower),
+                                 self._upper)
         self._time += dt
-        self._update_carried()
+        if self._held is not None or self._riding:
+            self._update_carried()
         self._push_boxes()
         if self._suction and self._held is None:
             self._try_pick()
@@ -322,6 +341,11 @@ class KinematicSim(RobotInterface):
             st.rel_position = np.array([local[0], local[1], st.position[2]])
             st.rel_yaw = st.yaw - th
 
+    @property
+    def _riding(self) -> bool:
+        """Whether a box rides on the base (on the platform, or on a box on it)."""
+        return any(st.parent == "base" for st in self._boxes.values())
+
     def _update_carried(self) -> None:
         """Move the boxes riding on the base and the one held by the cup."""
         x, y, th = self._pose
@@ -346,9 +370,13 @@ class KinematicSim(RobotInterface):
         plat_centre = centre + _rotate(plat_local, th)
         plat_half = 0.5 * np.asarray(p.platform_size, dtype=float)
         floor_top = -p.platform_height  # boxes lower than the platform's top are hit
+        reach = self._push_reach + 1e-6
         for st in self._boxes.values():
             if st.parent != "world" or st.bottom_z < floor_top:
                 continue
+            bx, by = st.position[:2].tolist()
+            if math.hypot(bx - x, by - y) > reach + st.footprint_radius:
+                continue  # out of reach of the disc and the platform: no push
             move = _disc_rectangle_push(centre, p.body_radius, st.position[:2], st.half[:2],
                                         st.yaw)
             st.position[:2] += move
