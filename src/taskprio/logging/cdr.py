@@ -133,27 +133,52 @@ def encode_float64_multi_array(label: str, data: Sequence[float]) -> bytes:
     return prefix + doubles.pack(*data)
 
 
+# Fixed layouts: once the strings of a message are known, everything after the stamp is at
+# a fixed offset, so one struct format (the strings as one ``s`` field, the padding as ``x``)
+# packs the whole message in one call.
+def _strings_block(offset: int, strings: Sequence[str], align_after: int) -> bytes:
+    """The CDR bytes of ``strings`` (each 4-aligned) starting at ``offset`` after the
+    encapsulation header, padded so that the next field is ``align_after``-aligned."""
+    buf = bytearray(_HEADER) + bytes(offset)
+    for text in strings:
+        _string(buf, text)
+    _align(buf, align_after)
+    return bytes(buf[4 + offset:])
+
+
+_POSE: dict[str, tuple[bytes, struct.Struct]] = {}
+
+
 def encode_pose_stamped(sec: int, nanosec: int, frame_id: str,
                         pose: Sequence[float]) -> bytes:
     """geometry_msgs/PoseStamped; ``pose`` is ``(x, y, z, qx, qy, qz, qw)``."""
-    buf = bytearray(_HEADER)
-    _header(buf, sec, nanosec, frame_id)
-    _doubles(buf, pose)
-    return bytes(buf)
+    cached = _POSE.get(frame_id)
+    if cached is None:
+        block = _strings_block(8, (frame_id,), 8)
+        cached = (block, struct.Struct(f"<iI{len(block)}s7d"))
+        if len(_POSE) < 256:
+            _POSE[frame_id] = cached
+    block, packer = cached
+    return _HEADER + packer.pack(sec, nanosec, block, *pose)
+
+
+_ODOM: dict[tuple[str, str], tuple[bytes, struct.Struct]] = {}
 
 
 def encode_odometry(sec: int, nanosec: int, frame_id: str, child_frame_id: str,
                     pose: Sequence[float], twist: Sequence[float]) -> bytes:
     """nav_msgs/Odometry with zero covariances; ``pose`` is ``(x, y, z, qx, qy, qz, qw)``,
     ``twist`` is ``(vx, vy, vz, wx, wy, wz)``."""
-    buf = bytearray(_HEADER)
-    _header(buf, sec, nanosec, frame_id)
-    _string(buf, child_frame_id)
-    _doubles(buf, pose)
-    buf += _COVARIANCE
-    buf += struct.pack("<6d", *twist)
-    buf += _COVARIANCE
-    return bytes(buf)
+    key = (frame_id, child_frame_id)
+    cached = _ODOM.get(key)
+    if cached is None:
+        block = _strings_block(8, key, 8)
+        zeros = len(_COVARIANCE)  # the covariances: struct pad bytes are zeros
+        cached = (block, struct.Struct(f"<iI{len(block)}s7d{zeros}x6d{zeros}x"))
+        if len(_ODOM) < 256:
+            _ODOM[key] = cached
+    block, packer = cached
+    return _HEADER + packer.pack(sec, nanosec, block, *pose, *twist)
 
 
 _JS: dict[tuple, tuple[bytes, struct.Struct]] = {}
@@ -198,17 +223,37 @@ def _names_block(frame_id: str, names: Sequence[str]) -> bytes:
     return bytes(buf[12:])
 
 
+_TF: dict[tuple[tuple[str, str], ...], tuple[tuple[bytes, ...], struct.Struct]] = {}
+
+
+def _tf_layout(frames: tuple[tuple[str, str], ...]) -> tuple[tuple[bytes, ...], struct.Struct]:
+    fmt, blocks, offset = "<I", [], 4  # the count, then per transform:
+    for parent, child in frames:
+        pad = -offset % 4  # header: stamp (4-aligned), frame id; child id; 7 doubles
+        fmt += "x" * pad + "iI"
+        offset += pad + 8
+        block = _strings_block(offset, (parent, child), 8)
+        fmt += f"{len(block)}s7d"
+        offset += len(block) + 56
+        blocks.append(block)
+    return tuple(blocks), struct.Struct(fmt)
+
+
 def encode_tf_message(
     transforms: Sequence[tuple[int, int, str, str, Sequence[float]]],
 ) -> bytes:
     """tf2_msgs/TFMessage from ``(sec, nanosec, parent, child, (tx, ty, tz, qx, qy, qz, qw))``."""
-    buf = bytearray(_HEADER)
-    buf += _U32.pack(len(transforms))
-    for sec, nanosec, parent, child, values in transforms:
-        _header(buf, sec, nanosec, parent)
-        _string(buf, child)
-        _doubles(buf, values)
-    return bytes(buf)
+    key = tuple((parent, child) for _, _, parent, child, _ in transforms)
+    cached = _TF.get(key)
+    if cached is None:
+        cached = _tf_layout(key)
+        if len(_TF) < 256:
+            _TF[key] = cached
+    blocks, packer = cached
+    args: list[Any] = [len(transforms)]
+    for (sec, nanosec, _, _, values), block in zip(transforms, blocks, strict=True):
+        args += (sec, nanosec, block, *values)
+    return _HEADER + packer.pack(*args)
 
 
 def encode_compressed_image(sec: int, nanosec: int, frame_id: str, fmt: str,

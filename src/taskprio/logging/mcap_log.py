@@ -86,8 +86,14 @@ def quaternion_from_yaw(yaw: float) -> dict[str, float]:
 
 def quaternion_from_matrix(R: np.ndarray) -> dict[str, float]:
     """Unit quaternion (x, y, z, w, with w >= 0) of a 3x3 rotation matrix."""
-    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = (
-        np.asarray(R, dtype=float)[:3, :3].tolist())
+    x, y, z, w = _quaternion(np.asarray(R, dtype=float)[:3, :3].tolist())
+    return {"x": x, "y": y, "z": z, "w": w}
+
+
+def _quaternion(rows: list[list[float]]) -> tuple[float, float, float, float]:
+    """(x, y, z, w), w >= 0, of the rotation whose first three rows (of at least three
+    columns each) are ``rows``."""
+    (r00, r01, r02, *_), (r10, r11, r12, *_), (r20, r21, r22, *_) = rows[:3]
     tr = r00 + r11 + r22
     if tr > 0:
         s = 2.0 * math.sqrt(tr + 1.0)
@@ -108,7 +114,7 @@ def quaternion_from_matrix(R: np.ndarray) -> dict[str, float]:
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if w < 0:
         n = -n
-    return {"x": x / n, "y": y / n, "z": z / n, "w": w / n}
+    return x / n, y / n, z / n, w / n
 
 
 def _floats(values: Iterable[float] | np.ndarray) -> list[float]:
@@ -165,6 +171,7 @@ class RunLogger:
         self._flush_interval = float(flush_interval)
         self._last_flush = time.monotonic()
         self._closed = False
+        self._stamp_cache: tuple[float, tuple[int, int, int]] = (-1.0, (0, 0, 0))
         atexit.register(self.close)
 
     # --- lifecycle ----------------------------------------------------------------------
@@ -252,10 +259,16 @@ class RunLogger:
         ns = seconds_to_ns(t)
         self._write(ns, topic, msg_type, cdr.encode(msg_type, message))
 
-    @staticmethod
-    def _stamp(t: float) -> tuple[int, int, int]:
+    def _stamp(self, t: float) -> tuple[int, int, int]:
+        """``(ns, sec, nanosec)`` of ``t``; the messages of one logged step share ``t``, so
+        the last one is kept."""
+        last, stamp = self._stamp_cache
+        if t == last:
+            return stamp
         ns = seconds_to_ns(t)
-        return ns, ns // 1_000_000_000, ns % 1_000_000_000
+        stamp = (ns, ns // 1_000_000_000, ns % 1_000_000_000)
+        self._stamp_cache = (t, stamp)
+        return stamp
 
     # --- typed helpers ---------------------------------------------------------------
     def joint_states(
@@ -313,12 +326,13 @@ class RunLogger:
         ns, sec, nsec = self._stamp(t)
         tfs = []
         for parent, child, M in frames:
-            M = np.asarray(M, dtype=float)
+            if type(M) is not np.ndarray or M.dtype != np.float64:
+                M = np.asarray(M, dtype=float)
             if M.shape != (4, 4):
                 raise ValueError(f"transform {parent}->{child} must be 4x4, got {M.shape}")
-            q = quaternion_from_matrix(M)
-            tx, ty, tz = M[:3, 3].tolist()
-            tfs.append((sec, nsec, parent, child, (tx, ty, tz, q["x"], q["y"], q["z"], q["w"])))
+            rows = M.tolist()
+            tfs.append((sec, nsec, parent, child,
+                        (rows[0][3], rows[1][3], rows[2][3], *_quaternion(rows))))
         self._write(ns, topic, "tf2_msgs/TFMessage", cdr.encode_tf_message(tfs))
 
     def static_transforms(self, t: float, frames: Iterable[tuple[str, str, np.ndarray]]) -> None:
@@ -339,20 +353,21 @@ class RunLogger:
         """
         data = _floats(values)
         lab = label if label is not None else topics.DEFAULT_LABELS.get(topic, "data")
-        self._write(seconds_to_ns(t), topic, "std_msgs/Float64MultiArray",
+        self._write(self._stamp(t)[0], topic, "std_msgs/Float64MultiArray",
                     cdr.encode_float64_multi_array(lab, data))
 
     def scalar(self, t: float, topic: str, value: float) -> None:
         """std_msgs/Float64 (units are the topic's, e.g. m for ``/taskprio/ee_error_norm``)."""
-        self._write(seconds_to_ns(t), topic, "std_msgs/Float64", cdr.encode_float64(float(value)))
+        self._write(self._stamp(t)[0], topic, "std_msgs/Float64",
+                    cdr.encode_float64(float(value)))
 
     def flag(self, t: float, topic: str, value: bool) -> None:
         """std_msgs/Bool."""
-        self._write(seconds_to_ns(t), topic, "std_msgs/Bool", cdr.encode_bool(bool(value)))
+        self._write(self._stamp(t)[0], topic, "std_msgs/Bool", cdr.encode_bool(bool(value)))
 
     def text(self, t: float, topic: str, value: str) -> None:
         """std_msgs/String."""
-        self._write(seconds_to_ns(t), topic, "std_msgs/String", cdr.encode_string(str(value)))
+        self._write(self._stamp(t)[0], topic, "std_msgs/String", cdr.encode_string(str(value)))
 
     def pose(
         self,
@@ -382,13 +397,15 @@ class RunLogger:
         """
         if not (len(names) == len(errors) == len(activations)):
             raise ValueError("names, errors and activations must have the same length")
-        ns = seconds_to_ns(t)
-        for name, err, act in zip(names, errors, activations, strict=True):
-            error_topic, activation_topic = _task_topics(name)
-            self._write(ns, error_topic, "std_msgs/Float64MultiArray",
-                        cdr.encode_float64_multi_array("error", _floats(err)))
-            self._write(ns, activation_topic, "std_msgs/Float64",
-                        cdr.encode_float64(float(act)))
+        ns = self._stamp(t)[0]
+        write, encode_error, encode_activation = (
+            self._write, cdr.encode_float64_multi_array, cdr.encode_float64)
+        with self._lock:  # taken once for all the tasks' messages
+            for name, err, act in zip(names, errors, activations, strict=True):
+                error_topic, activation_topic = _task_topics(name)
+                write(ns, error_topic, "std_msgs/Float64MultiArray",
+                      encode_error("error", _floats(err)))
+                write(ns, activation_topic, "std_msgs/Float64", encode_activation(float(act)))
 
     def compressed_image(
         self,
