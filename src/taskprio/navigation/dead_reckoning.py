@@ -22,7 +22,12 @@ import math
 
 import numpy as np
 
-from taskprio.kinematics.unicycle import body_velocity, integrate_unicycle, wrap_angle
+from taskprio.kinematics.unicycle import (
+    _integrate_unicycle,
+    body_velocity,
+    integrate_unicycle,
+    wrap_angle,
+)
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 
 __all__ = ["DeadReckoning"]
@@ -101,6 +106,9 @@ class DeadReckoning:
             ValueError: if ``wheel_positions`` is not two finite numbers or ``time`` is not
                 finite.
         """
+        if (type(wheel_positions) is np.ndarray and wheel_positions.dtype == np.float64
+                and wheel_positions.shape == (2,) and type(time) is float):
+            return self._update_floats(wheel_positions, time)  # every control tick
         try:
             wheels = np.array(wheel_positions, dtype=float).reshape(-1)
         except (TypeError, ValueError) as exc:
@@ -135,6 +143,31 @@ class DeadReckoning:
         self._velocity = np.array([v, w])
         self._last_wheels, self._last_time = wheels, t
         return self.pose
+
+    def _update_floats(self, wheels: np.ndarray, t: float) -> np.ndarray:
+        """:meth:`update` of a float64 ``(2,)`` array and a float time, on Python floats
+        (the same arithmetic, bit for bit, without numpy's per-call overhead)."""
+        left, right = wheels.tolist()
+        if not (math.isfinite(left) and math.isfinite(right) and math.isfinite(t)):
+            if not math.isfinite(t):
+                raise ValueError(f"time must be finite, got {t!r}")
+            raise ValueError(f"wheel_positions must be finite, got {[left, right]}")
+        last = self._last_wheels
+        if self._last_time is None or last is None:
+            self._last_wheels, self._last_time = wheels.copy(), t
+            return self.pose
+        dt = t - self._last_time
+        if dt <= 0.0:
+            return self.pose
+        last_left, last_right = last.tolist()
+        p = self.params
+        v, w = body_velocity((left - last_left) / dt, (right - last_right) / dt,
+                             p.wheel_radius, p.wheel_separation)
+        x, y, th = self._pose.tolist()
+        self._pose = np.array(_integrate_unicycle(x, y, th, v, w, dt, self.method))
+        self._velocity = np.array([v, w])
+        self._last_wheels, self._last_time = wheels.copy(), t
+        return self._pose.copy()
 
 
 def _check_pose(pose: object) -> np.ndarray:
