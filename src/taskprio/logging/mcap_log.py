@@ -171,7 +171,7 @@ class RunLogger:
         self._flush_interval = float(flush_interval)
         self._last_flush = time.monotonic()
         self._closed = False
-        self._stamp_cache: tuple[float, tuple[int, int, int]] = (-1.0, (0, 0, 0))
+        self._stamp_cache: tuple[float, tuple[int, int, int]] = (math.nan, (0, 0, 0))
         atexit.register(self.close)
 
     # --- lifecycle ----------------------------------------------------------------------
