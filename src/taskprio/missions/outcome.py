@@ -85,9 +85,13 @@ class ObjectMonitor:
         """Whether the robot carries ``name`` now: in the cup, or on the platform."""
         if self.robot.held_object == name:
             return True
+        return self._on_platform(np.asarray(self.robot.object_position(name), dtype=float),
+                                 self.robot.ground_truth_pose())
+
+    def _on_platform(self, pos: np.ndarray, base_pose: np.ndarray) -> bool:
+        """Whether an object at ``pos`` rides on the platform of the base at ``base_pose``."""
         p = self.params
-        pos = np.asarray(self.robot.object_position(name), dtype=float)
-        x, y, th = (float(v) for v in self.robot.ground_truth_pose())
+        x, y, th = (float(v) for v in base_pose)
         c, s = math.cos(th), math.sin(th)
         dx, dy = pos[0] - x, pos[1] - y
         lx, ly = c * dx + s * dy, -s * dx + c * dy
@@ -111,12 +115,21 @@ class ObjectMonitor:
                 and self._was_held in self.tracks:
             self.tracks[self._was_held].settle_until = time + self.settle_s
         self._was_held = held
+        base_pose = None  # read once per sample, and only when needed
         for name, tr in self.tracks.items():
-            if self.carried(name) or time < tr.settle_until:
+            # carried(name), with each object's position read once
+            pos = None
+            carried = held == name
+            if not carried:
+                pos = np.asarray(self.robot.object_position(name), dtype=float)
+                if base_pose is None:
+                    base_pose = self.robot.ground_truth_pose()
+                carried = self._on_platform(pos, base_pose)
+            if carried or time < tr.settle_until:
                 tr.anchor = None
                 tr.last = None
                 continue
-            p = np.asarray(self.robot.object_position(name), dtype=float)[:2]
+            p = pos[:2]
             if tr.anchor is None:
                 tr.anchor = p.copy()
                 tr.periods.append(0.0)
