@@ -34,6 +34,7 @@ __all__ = [
 
 
 _WHEELS = ("left", "right")
+_PLAIN_FLOATS = (float, np.float64)
 _ARM_RATES = ("dq1", "dq2", "dq3", "dq4")
 
 
@@ -188,9 +189,14 @@ class RobotInterface(ABC):
     ) -> np.ndarray:
         """``values`` as a new finite float vector (one entry per name), clipped to
         ``±limit`` (counted in :attr:`clipped_commands`); :class:`CommandError` otherwise."""
-        arr = check_vector(what, values, len(names), names, error=CommandError)
-        if arr is values:
-            arr = arr.copy()
+        if (type(values) is list and len(values) == len(names)
+                and all(type(v) in _PLAIN_FLOATS for v in values)
+                and math.isfinite(sum(values))):
+            arr = np.array(values)  # a list of finite floats (every tick): no checks needed
+        else:
+            arr = check_vector(what, values, len(names), names, error=CommandError)
+            if arr is values:
+                arr = arr.copy()
         if math.isfinite(limit):
             # A few values: Python floats are cheaper than numpy reductions (every tick).
             over = sum(abs(v) > limit for v in arr.tolist())
