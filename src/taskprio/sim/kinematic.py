@@ -155,6 +155,7 @@ class KinematicSim(RobotInterface):
         self.support_tolerance = float(support_tolerance)
         self._lower = np.array(params.arm.lower_limits, dtype=float)
         self._upper = np.array(params.arm.upper_limits, dtype=float)
+        self._lower_list, self._upper_list = self._lower.tolist(), self._upper.tolist()
 
         q_arm = np.array(world.start_arm, dtype=float)
         slack = _START_LIMIT_SLACK
@@ -238,10 +239,11 @@ class KinematicSim(RobotInterface):
     def arm_joint_velocities(self) -> np.ndarray:
         """Rates the arm joints move at now, rad/s: the command, zero for a joint that is at
         a limit and commanded into it."""
-        blocked = ((self._q_arm >= self._upper) & (self._arm_cmd > 0)) | (
-            (self._q_arm <= self._lower) & (self._arm_cmd < 0)
-        )
-        return np.where(blocked, 0.0, self._arm_cmd)
+        q, cmd = self._q_arm.tolist(), self._arm_cmd.tolist()
+        return np.array([
+            0.0 if (qi >= hi and c > 0) or (qi <= lo and c < 0) else c
+            for qi, c, lo, hi in zip(q, cmd, self._lower_list, self._upper_list, strict=True)
+        ])
 
     def wheel_joint_positions(self) -> np.ndarray:
         """Wheel angles ``[left, right]`` from the encoders, rad (accumulated since start;
