@@ -136,7 +136,7 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
                 f"log in {run_dir}")
         recorder = _Recorder(ctx, logger, scenario, video and sim == "mujoco")
         nodes = list(root.iterate())  # the tree's shape is fixed once built
-        statuses: dict[py_trees.behaviour.Behaviour, Status] = {}
+        statuses: list[Status | None] = [None] * len(nodes)
         monitor = ObjectMonitor(robot, [b.name for b in scenario.world.boxes], robot.params)
         recorder.start()
         step = 0
@@ -285,12 +285,16 @@ def _log_detection(logger: RunLogger, t: float, marker_id: int, pose: np.ndarray
 
 def _log_status_changes(ctx: MissionContext, logger: RunLogger,
                         nodes: list[py_trees.behaviour.Behaviour],
-                        seen: dict[py_trees.behaviour.Behaviour, Status]) -> None:
-    for node in nodes:
-        status = node.status
-        if seen.get(node) is not status:
-            seen[node] = status
+                        seen: list[Status | None]) -> None:
+    """Log each node whose status changed since the last call (``seen``: the statuses
+    then, one per node, updated)."""
+    now = [node.status for node in nodes]
+    if now == seen:  # most ticks change nothing: one comparison of two lists
+        return
+    for node, status, before in zip(nodes, now, seen, strict=True):
+        if before is not status:
             logger.text(ctx.time, topics.MISSION_STATUS, f"{node.name}: {status.value}")
+    seen[:] = now
 
 
 class _Recorder:
