@@ -305,7 +305,10 @@ class _Recorder:
                  video: bool) -> None:
         self.ctx, self.logger, self.scenario = ctx, logger, scenario
         rate = scenario.controller.control_rate_hz
-        self.log_every = max(1, round(rate / scenario.log_rate_hz))
+        # The state is logged at the control tick nearest after each multiple of the log
+        # period: 20 Hz of a 50 Hz control is every 2.5 ticks on average (3, 2, 3, 2...).
+        self.log_rate, self.control_rate = float(scenario.log_rate_hz), float(rate)
+        self.logged = 0
         self.camera_every = (max(1, round(rate / scenario.camera_rate_hz))
                              if scenario.camera_rate_hz > 0 else 0)
         self.video_every = max(1, round(rate / 10.0)) if video else 0
@@ -332,7 +335,8 @@ class _Recorder:
         q_arm = ctx.robot.arm_joint_positions()
         self.max_violation = max(self.max_violation, float(np.max(self.lo - q_arm)),
                                  float(np.max(q_arm - self.hi)), 0.0)
-        if step % self.log_every == 0:
+        if step * self.log_rate >= self.logged * self.control_rate:
+            self.logged += 1
             self.log_state()
         if self.has_camera and self.camera_every and step % self.camera_every == 0:
             self.log_camera()
