@@ -206,14 +206,25 @@ def _png(img: np.ndarray) -> bytes:
     return buf.tobytes()
 
 
+@functools.lru_cache(maxsize=256)
+def _face_png(look: tuple, face: str, pixels: int) -> bytes:  # type: ignore[type-arg]
+    """PNG of one face texture of a box that looks like ``look`` (size, colour, marker id,
+    marker size, marker faces): drawing a marker face costs about 20 ms, and every
+    simulator of the same boxes (tests, sweeps) uses the same textures."""
+    size, rgba, marker_id, marker_size, faces = look
+    box = Box("texture", size=size, rgba=rgba, marker_id=marker_id, marker_size=marker_size,
+              marker_faces=faces)
+    return _png(_face_orientation(face, marker_face_image(box, face, pixels)))
+
+
 def _box_xml(box: Box, settings: ModelSettings, assets: dict[str, bytes]) -> tuple[str, str]:
     """(asset XML, body XML) of one box."""
     n = box.name
     files = []
+    look = (box.size, box.rgba, box.marker_id, box.marker_size, tuple(box.marker_faces))
     for face, attr in _CUBE_FACES.items():
         fname = f"box_{n}_{face.replace('+', 'p').replace('-', 'n')}.png"
-        img = _face_orientation(face, marker_face_image(box, face, settings.texture_pixels))
-        assets[fname] = _png(img)
+        assets[fname] = _face_png(look, face, settings.texture_pixels)
         files.append(f'{attr}="{fname}"')
     asset = (
         f'<texture name="tex_{n}" type="cube" {" ".join(files)}/>\n'
