@@ -39,6 +39,8 @@ from .trees import build_tree
 
 __all__ = ["MissionResult", "default_run_dir", "run_mission"]
 
+_JOINT_NAMES = (*topics.ARM_JOINTS, *topics.WHEEL_JOINTS)
+
 
 @dataclass(frozen=True)
 class MissionResult:
@@ -315,6 +317,7 @@ class _Recorder:
         self.frames: list[np.ndarray] = []
         self.max_violation = 0.0
         self.lo, self.hi = ctx.whole.joint_limits
+        self.lo_list, self.hi_list = np.asarray(self.lo).tolist(), np.asarray(self.hi).tolist()
         self.has_camera = True
 
     def start(self) -> None:
@@ -332,9 +335,10 @@ class _Recorder:
 
     def record(self, step: int) -> None:
         ctx = self.ctx
-        q_arm = ctx.robot.arm_joint_positions()
-        self.max_violation = max(self.max_violation, float(np.max(self.lo - q_arm)),
-                                 float(np.max(q_arm - self.hi)), 0.0)
+        q_arm = ctx.robot.arm_joint_positions().tolist()  # floats: this runs every tick
+        self.max_violation = max(self.max_violation,
+                                 *(lo - q for lo, q in zip(self.lo_list, q_arm, strict=True)),
+                                 *(q - hi for q, hi in zip(q_arm, self.hi_list, strict=True)))
         if step * self.log_rate >= self.logged * self.control_rate:
             self.logged += 1
             self.log_state()
@@ -348,23 +352,24 @@ class _Recorder:
     def log_state(self) -> None:
         ctx, log = self.ctx, self.logger
         t, robot = ctx.time, ctx.robot
-        names = [*topics.ARM_JOINTS, *topics.WHEEL_JOINTS]
-        log.joint_states(t, names,
-                         [*robot.arm_joint_positions(), *robot.wheel_joint_positions()],
-                         [*robot.arm_joint_velocities(), *robot.wheel_joint_velocities()])
-        pose = ctx.base_pose
-        log.odometry(t, topics.ODOM, pose, ctx.dead_reckoning.velocity)
+        log.joint_states(t, _JOINT_NAMES,
+                         [*robot.arm_joint_positions().tolist(),
+                          *robot.wheel_joint_positions().tolist()],
+                         [*robot.arm_joint_velocities().tolist(),
+                          *robot.wheel_joint_velocities().tolist()])
+        q = ctx.q  # the estimated configuration, once for every topic below
+        log.odometry(t, topics.ODOM, q[:3], ctx.dead_reckoning.velocity)
         if robot.is_simulated:
             log.odometry(t, topics.ODOM_GROUND_TRUTH, robot.ground_truth_pose(),
                          child_frame_id="turtlebot/kobuki/base_footprint_ground_truth")
-        T_base = ctx.whole.base_pose(ctx.q)
-        T_ee = ctx.whole.ee_pose(ctx.q)
+        T_base = ctx.whole.base_pose(q)
+        T_ee = ctx.whole.ee_pose(q)
         log.transforms(t, [(topics.WORLD_FRAME, topics.BASE_FRAME, T_base),
                            (topics.WORLD_FRAME, topics.EE_FRAME, T_ee)])
         log.float_array(t, topics.CMD_ZETA, ctx.last_zeta)
         log.float_array(t, topics.CMD_WHEELS, robot.last_wheel_command)
         log.float_array(t, topics.CMD_ARM, robot.last_arm_command)
-        log.pose(t, topics.EE_POSE, T_ee[:3, 3], ctx.ee_yaw())
+        log.pose(t, topics.EE_POSE, T_ee[:3, 3], ctx.whole.ee_yaw(q))
         log.flag(t, topics.PUMP_STATE, robot.suction_on)
         motion = ctx.motion
         if motion is not None:
@@ -377,7 +382,7 @@ class _Recorder:
         if ctx.obstacle is not None:
             from taskprio import Configuration
 
-            d = ctx.obstacle.distance(Configuration(ctx.whole, ctx.q))
+            d = ctx.obstacle.distance(Configuration(ctx.whole, q))
             log.scalar(t, topics.OBSTACLE_DISTANCE, d)
 
     def log_camera(self) -> None:
