@@ -150,7 +150,11 @@ class RobotInterface(ABC):
     def command_base_velocity(self, v: float, w: float) -> None:
         """Command the base forward speed ``v`` (m/s) and yaw rate ``w`` (rad/s, about the
         world z axis, down). Converted to wheel speeds with the wheel radius and separation."""
-        v, w = self._check("base velocity command", [v, w], ("v", "w"), math.inf).tolist()
+        if (type(v) in _PLAIN_FLOATS and type(w) in _PLAIN_FLOATS
+                and math.isfinite(v) and math.isfinite(w)):
+            v, w = float(v), float(w)  # every tick: no vector to build
+        else:
+            v, w = self._check("base velocity command", [v, w], ("v", "w"), math.inf).tolist()
         left, right = wheel_speeds(v, w, self.params.wheel_radius, self.params.wheel_separation)
         if not (math.isfinite(left) and math.isfinite(right)):
             raise CommandError(f"base velocity command [v, w] = {short_repr([v, w])} is too "
