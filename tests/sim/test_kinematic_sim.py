@@ -359,3 +359,36 @@ def test_lidar_ignores_carried_boxes_and_low_objects_in_plane_mode() -> None:
     no_held = KinematicSim(World(boxes=(low,), obstacles=(post,))).lidar_scan()
     assert n_all == int(np.isfinite(no_held.ranges).sum())
     assert scan.time == sim.time
+
+
+def test_box_pushes_agree_with_the_exact_contact_everywhere_around_the_base() -> None:
+    """The broad phase that skips far boxes never skips a contact: for boxes all around the
+    base (touching, overlapping, just clear, far), one step moves each box exactly as the
+    disc and platform contacts alone would."""
+    from taskprio.sim.kinematic import _disc_rectangle_push, _rectangle_push, _rotate
+
+    rng = np.random.default_rng(3)
+    pose = np.array([0.4, -0.2, 0.7])
+    boxes = []
+    for i in range(300):
+        r = rng.uniform(0.0, 0.6)
+        a = rng.uniform(-math.pi, math.pi)
+        size = (rng.uniform(0.04, 0.2), rng.uniform(0.04, 0.2), 0.12)
+        xy = pose[:2] + r * np.array([math.cos(a), math.sin(a)])
+        boxes.append(Box.on_floor(f"b{i}", float(xy[0]), float(xy[1]), size=size,
+                                  yaw=float(rng.uniform(-math.pi, math.pi))))
+    sim = KinematicSim(World(start_pose=tuple(pose), boxes=tuple(boxes)), lidar=False)
+    before = {b.name: sim.object_position(b.name) for b in boxes}
+    sim.advance(0.01)  # standing still: only the pushes move boxes
+    pose = sim.ground_truth_pose()  # (the yaw is wrapped again, to the last bit)
+    plat_c = pose[:2] + _rotate(np.array([P.platform_x, P.platform_y]), pose[2])
+    moved = 0
+    for b in boxes:
+        p = before[b.name][:2].copy()
+        half = 0.5 * np.asarray(b.size)[:2]
+        p += _disc_rectangle_push(pose[:2], P.body_radius, p, half, b.yaw)
+        p += _rectangle_push(plat_c, 0.5 * np.asarray(P.platform_size), pose[2], p, half,
+                             b.yaw)
+        assert sim.object_position(b.name)[:2].tolist() == p.tolist(), b.name
+        moved += bool(np.any(p != before[b.name][:2]))
+    assert 20 < moved < 280  # both cases occur

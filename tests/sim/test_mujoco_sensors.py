@@ -152,3 +152,26 @@ def test_lidar_noise_uses_the_world_seed() -> None:
     exact = MujocoSim(World(walls=walls), render=False).lidar_scan().ranges
     err = a.ranges[hit] - exact[hit]
     assert 0.01 < err.std() < 0.03
+
+
+def test_box_textures_are_cached_by_look_not_by_name_or_place() -> None:
+    """A second model of boxes that look the same reuses their face textures (building an
+    MJCF is then cheap), and the cached textures are exactly the ones drawn afresh."""
+    from taskprio.robots.params import TURTLEBOT
+    from taskprio.sim.mujoco.model import ModelSettings, _face_png, build_mjcf
+
+    def world(name: str, x: float, marker: int) -> World:
+        return World(boxes=(Box.on_floor(name, x, 0.3, size=(0.1, 0.1, 0.12), marker_id=marker,
+                                         marker_size=0.075),))
+
+    settings = ModelSettings()
+    _, first = build_mjcf(world("a", 1.0, 7), TURTLEBOT, settings)
+    hits = _face_png.cache_info().hits
+    _, second = build_mjcf(world("b", 1.7, 7), TURTLEBOT, settings)
+    assert _face_png.cache_info().hits >= hits + 6  # all six faces
+    assert sorted(first.values()) == sorted(second.values())
+    _, other = build_mjcf(world("c", 1.0, 8), TURTLEBOT, settings)
+    assert sorted(other.values()) != sorted(first.values())  # another marker, other faces
+    box = world("a", 1.0, 7).boxes[0]
+    look = (box.size, box.rgba, box.marker_id, box.marker_size, tuple(box.marker_faces))
+    assert first["box_a_px.png"] == _face_png.__wrapped__(look, "+x", settings.texture_pixels)
