@@ -175,3 +175,13 @@ def test_box_textures_are_cached_by_look_not_by_name_or_place() -> None:
     box = world("a", 1.0, 7).boxes[0]
     look = (box.size, box.rgba, box.marker_id, box.marker_size, tuple(box.marker_faces))
     assert first["box_a_px.png"] == _face_png.__wrapped__(look, "+x", settings.texture_pixels)
+
+
+def test_each_image_is_a_new_array() -> None:
+    """Images are not copied after rendering: each call must still return its own array."""
+    with MujocoSim(World(boxes=(Box.on_floor("b", 1.0, 0.0, size=(0.1, 0.1, 0.12)),))) as sim:
+        a, b = sim.camera_image(), sim.camera_image()
+        c, d = sim.render_follow(64, 48), sim.render_follow(64, 48)
+        assert a.flags.c_contiguous and a.shape == (480, 640, 3)
+        assert not np.shares_memory(a, b) and not np.shares_memory(c, d)
+        assert np.array_equal(a, b)

@@ -318,7 +318,7 @@ class MujocoSim(RobotInterface):
         r = self._renderer(p.camera_width, p.camera_height_px)
         self._sync()
         r.update_scene(self.data, camera="realsense", scene_option=self._camera_option)
-        return r.render().copy()
+        return r.render()  # a new array each call (no copy needed)
 
     def render_follow(
         self,
@@ -344,7 +344,7 @@ class MujocoSim(RobotInterface):
         cam.azimuth = math.degrees(float(d.qpos[self._q_base[2]]))
         cam.elevation = float(elevation_deg)
         r.update_scene(d, camera=cam, scene_option=self._follow_option)
-        return r.render().copy()
+        return r.render()  # a new array each call
 
     def lidar_scan(self) -> LaserScan:
         """360 rays from the lidar, about the base z axis (down): angle 0 is forward,
