@@ -423,7 +423,7 @@ class RunLogger:
             raise ValueError(f"expected uint8 HxWx3 RGB image, got {img.dtype} {img.shape}")
         ok, buf = cv2.imencode(
             ".jpg",
-            np.ascontiguousarray(img[:, :, ::-1]),
+            cv2.cvtColor(img, cv2.COLOR_RGB2BGR),  # several times faster than a numpy copy
             [int(cv2.IMWRITE_JPEG_QUALITY), int(quality)],
         )
         if not ok:
