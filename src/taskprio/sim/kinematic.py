@@ -358,10 +358,10 @@ class KinematicSim(RobotInterface):
                 st.yaw = wrap_angle(th + st.rel_yaw)
         if self._held is not None:
             st = self._boxes[self._held]
-            q = self.configuration()
-            tip = self.model.ee_position(q)
+            q = self.configuration()  # finite by construction: the unchecked kernels
+            tip = self.model._ee_position(q)
             st.position = tip + np.array([0.0, 0.0, st.half[2]])
-            st.yaw = wrap_angle(self.model.ee_yaw(q) + st.rel_yaw)
+            st.yaw = wrap_angle(self.model._ee_yaw(q) + st.rel_yaw)
 
     def _push_boxes(self) -> None:
         """Shove floor boxes out of the base's body disc and its platform rectangle."""
