@@ -91,14 +91,15 @@ class ObjectMonitor:
     def _on_platform(self, pos: np.ndarray, base_pose: np.ndarray) -> bool:
         """Whether an object at ``pos`` rides on the platform of the base at ``base_pose``."""
         p = self.params
-        x, y, th = (float(v) for v in base_pose)
+        x, y, th = np.asarray(base_pose, dtype=float).tolist()  # floats: every tick
+        px, py, pz = pos.tolist()
         c, s = math.cos(th), math.sin(th)
-        dx, dy = pos[0] - x, pos[1] - y
+        dx, dy = px - x, py - y
         lx, ly = c * dx + s * dy, -s * dx + c * dy
         margin = 0.03
         return (abs(lx - p.platform_x) <= 0.5 * p.platform_size[0] + margin
                 and abs(ly - p.platform_y) <= 0.5 * p.platform_size[1] + margin
-                and pos[2] < -p.platform_height + 0.01)
+                and pz < -p.platform_height + 0.01)
 
     def sample(self, time: float) -> None:
         """Record the objects' state (once per control tick)."""
