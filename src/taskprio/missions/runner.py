@@ -39,6 +39,8 @@ from .trees import build_tree
 
 __all__ = ["MissionResult", "default_run_dir", "run_mission"]
 
+_JOINT_NAMES = (*topics.ARM_JOINTS, *topics.WHEEL_JOINTS)
+
 
 @dataclass(frozen=True)
 class MissionResult:
@@ -136,7 +138,7 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
                 f"log in {run_dir}")
         recorder = _Recorder(ctx, logger, scenario, video and sim == "mujoco")
         nodes = list(root.iterate())  # the tree's shape is fixed once built
-        statuses: dict[py_trees.behaviour.Behaviour, Status] = {}
+        statuses: list[Status | None] = [None] * len(nodes)
         monitor = ObjectMonitor(robot, [b.name for b in scenario.world.boxes], robot.params)
         recorder.start()
         step = 0
@@ -285,12 +287,16 @@ def _log_detection(logger: RunLogger, t: float, marker_id: int, pose: np.ndarray
 
 def _log_status_changes(ctx: MissionContext, logger: RunLogger,
                         nodes: list[py_trees.behaviour.Behaviour],
-                        seen: dict[py_trees.behaviour.Behaviour, Status]) -> None:
-    for node in nodes:
-        status = node.status
-        if seen.get(node) is not status:
-            seen[node] = status
+                        seen: list[Status | None]) -> None:
+    """Log each node whose status changed since the last call (``seen``: the statuses
+    then, one per node, updated)."""
+    now = [node.status for node in nodes]
+    if now == seen:  # most ticks change nothing: one comparison of two lists
+        return
+    for node, status, before in zip(nodes, now, seen, strict=True):
+        if before is not status:
             logger.text(ctx.time, topics.MISSION_STATUS, f"{node.name}: {status.value}")
+    seen[:] = now
 
 
 class _Recorder:
@@ -301,13 +307,17 @@ class _Recorder:
                  video: bool) -> None:
         self.ctx, self.logger, self.scenario = ctx, logger, scenario
         rate = scenario.controller.control_rate_hz
-        self.log_every = max(1, round(rate / scenario.log_rate_hz))
+        # The state is logged at the control tick nearest after each multiple of the log
+        # period: 20 Hz of a 50 Hz control is every 2.5 ticks on average (3, 2, 3, 2...).
+        self.log_rate, self.control_rate = float(scenario.log_rate_hz), float(rate)
+        self.logged = 0
         self.camera_every = (max(1, round(rate / scenario.camera_rate_hz))
                              if scenario.camera_rate_hz > 0 else 0)
         self.video_every = max(1, round(rate / 10.0)) if video else 0
         self.frames: list[np.ndarray] = []
         self.max_violation = 0.0
         self.lo, self.hi = ctx.whole.joint_limits
+        self.lo_list, self.hi_list = np.asarray(self.lo).tolist(), np.asarray(self.hi).tolist()
         self.has_camera = True
 
     def start(self) -> None:
@@ -325,10 +335,12 @@ class _Recorder:
 
     def record(self, step: int) -> None:
         ctx = self.ctx
-        q_arm = ctx.robot.arm_joint_positions()
-        self.max_violation = max(self.max_violation, float(np.max(self.lo - q_arm)),
-                                 float(np.max(q_arm - self.hi)), 0.0)
-        if step % self.log_every == 0:
+        q_arm = ctx.robot.arm_joint_positions().tolist()  # floats: this runs every tick
+        self.max_violation = max(self.max_violation,
+                                 *(lo - q for lo, q in zip(self.lo_list, q_arm, strict=True)),
+                                 *(q - hi for q, hi in zip(q_arm, self.hi_list, strict=True)))
+        if step * self.log_rate >= self.logged * self.control_rate:
+            self.logged += 1
             self.log_state()
         if self.has_camera and self.camera_every and step % self.camera_every == 0:
             self.log_camera()
@@ -340,23 +352,24 @@ class _Recorder:
     def log_state(self) -> None:
         ctx, log = self.ctx, self.logger
         t, robot = ctx.time, ctx.robot
-        names = [*topics.ARM_JOINTS, *topics.WHEEL_JOINTS]
-        log.joint_states(t, names,
-                         [*robot.arm_joint_positions(), *robot.wheel_joint_positions()],
-                         [*robot.arm_joint_velocities(), *robot.wheel_joint_velocities()])
-        pose = ctx.base_pose
-        log.odometry(t, topics.ODOM, pose, ctx.dead_reckoning.velocity)
+        log.joint_states(t, _JOINT_NAMES,
+                         [*robot.arm_joint_positions().tolist(),
+                          *robot.wheel_joint_positions().tolist()],
+                         [*robot.arm_joint_velocities().tolist(),
+                          *robot.wheel_joint_velocities().tolist()])
+        q = ctx.q  # the estimated configuration, once for every topic below
+        log.odometry(t, topics.ODOM, q[:3], ctx.dead_reckoning.velocity)
         if robot.is_simulated:
             log.odometry(t, topics.ODOM_GROUND_TRUTH, robot.ground_truth_pose(),
                          child_frame_id="turtlebot/kobuki/base_footprint_ground_truth")
-        T_base = ctx.whole.base_pose(ctx.q)
-        T_ee = ctx.whole.ee_pose(ctx.q)
+        T_base = ctx.whole.base_pose(q)
+        T_ee = ctx.whole.ee_pose(q)
         log.transforms(t, [(topics.WORLD_FRAME, topics.BASE_FRAME, T_base),
                            (topics.WORLD_FRAME, topics.EE_FRAME, T_ee)])
         log.float_array(t, topics.CMD_ZETA, ctx.last_zeta)
         log.float_array(t, topics.CMD_WHEELS, robot.last_wheel_command)
         log.float_array(t, topics.CMD_ARM, robot.last_arm_command)
-        log.pose(t, topics.EE_POSE, T_ee[:3, 3], ctx.ee_yaw())
+        log.pose(t, topics.EE_POSE, T_ee[:3, 3], ctx.whole.ee_yaw(q))
         log.flag(t, topics.PUMP_STATE, robot.suction_on)
         motion = ctx.motion
         if motion is not None:
@@ -369,7 +382,7 @@ class _Recorder:
         if ctx.obstacle is not None:
             from taskprio import Configuration
 
-            d = ctx.obstacle.distance(Configuration(ctx.whole, ctx.q))
+            d = ctx.obstacle.distance(Configuration(ctx.whole, q))
             log.scalar(t, topics.OBSTACLE_DISTANCE, d)
 
     def log_camera(self) -> None:
