@@ -32,9 +32,8 @@ class CostMap:
     Args:
         grid: the occupancy grid (copied: later grid updates need a new cost map).
         footprint_radius: radius of the robot's footprint, m (Kobuki body by default).
-        safety_margin: extra clearance required of traversable cells, m; above the local
-            controller's comfort margin (:class:`~taskprio.navigation.DwaConfig`), so a
-            planned path keeps the footprint clear of walls with room to spare.
+        safety_margin: extra clearance required of traversable cells, m (mission I plans
+            with 10 cm, so that the local controller's margins are met along the path).
         inflation_radius: distance at which the cost reaches 0, m.
         unknown_is_free: whether unknown cells may be traversed (optimistic planning; the
             local controller still avoids what the lidar sees). By default unknown cells
@@ -46,7 +45,7 @@ class CostMap:
         self,
         grid: OccupancyGrid,
         footprint_radius: float = TURTLEBOT.body_radius,
-        safety_margin: float = 0.07,
+        safety_margin: float = 0.05,
         inflation_radius: float = 0.6,
         unknown_is_free: bool = False,
     ) -> None:
