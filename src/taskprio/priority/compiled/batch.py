@@ -163,7 +163,7 @@ class TaskPriorityBatch:
             kernel = self._serial
             if not kernel.signatures:
                 compiled.compile_note("step_batch_serial", "the batch kernel")
-            bad = kernel(Q, out, ip, fp, self._W)
+            bad = kernel(Q, out, ip, fp, self._W, self._step._sc)
         else:
             kernel = self._parallel
             if not kernel.signatures:

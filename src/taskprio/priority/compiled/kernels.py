@@ -93,12 +93,13 @@ V_EE, V_BASE, V_ARMB, V_XDOT, V_EVAL, V_TMP = 0, 1, 2, 3, 4, 5
 I_WORK = 7  #: offset of the work row in the single-step buffer
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy", "_nrt": False}
+_JIT_INLINE = {**_JIT, "inline": "always"}  #: helpers: inlined into the step
 _JIT_ALLOC = {"cache": True, "nogil": True, "error_model": "numpy"}
 _TWO_PI = 2.0 * math.pi
 
 
 # ============================================================== kinematics
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def wrap_angle(angle: float) -> float:
     """:func:`taskprio.kinematics.unicycle.wrap_angle`."""
     a = np.fmod(angle + math.pi, _TWO_PI)
@@ -107,7 +108,7 @@ def wrap_angle(angle: float) -> float:
     return a - math.pi
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _base_frames(x, y, th, fp, fr):
     """DH frames of the base chain (``DHChain.joint_frames`` with a floor translation):
     fr[0] = z0, fr[1] = O0, fr[2] = z1, fr[3] = O1 (rows of a 6 x 6 scratch)."""
@@ -142,7 +143,7 @@ def _base_frames(x, y, th, fp, fr):
                          r20 * c0 + r21 * c1 + r22 * ca)
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _base_columns(fr, px, py, pz, J, rows):
     """Columns ``v`` (0) and ``w`` (1) of Algorithm 1 at point p into the first ``rows``
     rows of J."""
@@ -156,7 +157,7 @@ def _base_columns(fr, px, py, pz, J, rows):
         J[k, 1] = w[k]
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _whole_kinematics(q, fp, sc, points):
     """Cup position, yaw, Jacobian (and the base / arm-base points when ``points`` asks) of
     the Turtlebot + Swift Pro, as ``TurtlebotSwiftPro``. Returns the cup yaw."""
@@ -244,7 +245,7 @@ def _whole_kinematics(q, fp, sc, points):
     return yaw_ee
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _arm_kinematics(q, fp, sc, points):
     """Cup position, yaw and Jacobian of the Swift Pro alone (``kinematics.swiftpro``)."""
     g = F_ROBOT
@@ -279,7 +280,7 @@ def _arm_kinematics(q, fp, sc, points):
 
 
 # ============================================================== tasks
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _point(sc, point):
     """(position row, Jacobian matrix) of a named point."""
     if point == POINT_EE:
@@ -289,7 +290,7 @@ def _point(sc, point):
     return sc[S_VEC, V_ARMB], sc[S_JARMB]
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _obstacle_offset(sc, fp, fo, point, shape):
     p, _ = _point(sc, point)
     dx = p[0] - fp[fo + FT_EXTRA]
@@ -298,7 +299,7 @@ def _obstacle_offset(sc, fp, fo, point, shape):
     return dx, dy, dz
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _activation(kind, q, ip, io, fp, fo, a, sc):
     """The task's activation for this step (set-based tasks: with hysteresis from ``a``)."""
     if kind == T_JOINT_LIMIT:
@@ -324,7 +325,7 @@ def _activation(kind, q, ip, io, fp, fo, a, sc):
     return 1.0
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _error(kind, q, ip, io, wk, wt, yaw, sc):
     """The task's error into wk[wt + WT_ERR ...]."""
     e = wt + WT_ERR
@@ -345,7 +346,7 @@ def _error(kind, q, ip, io, wk, wt, yaw, sc):
         wk[e] = 1.0
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _jacobian(kind, nv, ip, io, fp, fo, sc):
     """The task's Jacobian into the rows of sc[S_J]."""
     J = sc[S_J]
@@ -381,7 +382,7 @@ def _jacobian(kind, nv, ip, io, fp, fo, sc):
 
 
 # ============================================================== solve
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _damping2(s_min, damping, region_none, region):
     """``solver._damping2``: the squared damping of a task whose smallest singular value is
     ``s_min``."""
@@ -394,7 +395,7 @@ def _damping2(s_min, damping, region_none, region):
     return lam2 * (1.0 - t * t)
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _min_eigenvalue3(A):
     """``solver._min_eigenvalue3``."""
     a00, a01, a02 = A[0, 0], A[0, 1], A[0, 2]
@@ -416,7 +417,7 @@ def _min_eigenvalue3(A):
     return q + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _inverse3(A, shift, out):
     """``solver._inverse3``: inverse of ``A + shift I`` into ``out``; False where the
     reference returns None (not positive definite to working precision)."""
@@ -498,7 +499,7 @@ def _jacobi_eigh(A, m, U, ev):
             j -= 1
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _jt_times(Jt, M, nv, out):
     """``out = Jt^T @ M`` for a 3 x nv ``Jt`` and a 3 x 3 ``M``."""
     for k in range(nv):
@@ -506,7 +507,7 @@ def _jt_times(Jt, M, nv, out):
             out[k, j] = Jt[0, k] * M[0, j] + Jt[1, k] * M[1, j] + Jt[2, k] * M[2, j]
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _inverses(m, nv, fp, region_none, sc):
     """``TaskPriority._inverses`` of sc[S_JT] (m x nv) into sc[S_DLS] and sc[S_PINV]
     (nv x m). Returns 1 when the pseudo-inverse exists (rank > 0), 0 when not, and -1 when
@@ -667,12 +668,19 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
                 for i in range(nv):
                     for k in range(nv):
                         P[i, k] = 1.0 if i == k else 0.0
+            # P -= ppinv @ pjbar, row by row: the inner loops run over contiguous
+            # columns (independent sums, each in the order j = 0, 1, ...)
+            row = tmp
             for i in range(nv):
+                a0 = ppinv[i, 0]
                 for k in range(nv):
-                    acc = 0.0
-                    for j in range(pending):
-                        acc += ppinv[i, j] * pjbar[j, k]
-                    P[i, k] = P[i, k] - acc
+                    row[k] = a0 * pjbar[0, k]
+                for j in range(1, pending):
+                    a_j = ppinv[i, j]
+                    for k in range(nv):
+                        row[k] += a_j * pjbar[j, k]
+                for k in range(nv):
+                    P[i, k] = P[i, k] - row[k]
             have_p = True
             pending = 0
         _jacobian(kind, nv, ip, io, fp, fo, sc)
@@ -683,13 +691,15 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
             if a != 1.0:
                 v = a * v
             xdot[i] = v
-        if have_p:
+        if have_p:  # Jbar = J @ P, row by row (as the projector update)
             for i in range(m):
+                a0 = J[i, 0]
                 for k in range(nv):
-                    acc = 0.0
-                    for j in range(nv):
-                        acc += J[i, j] * P[j, k]
-                    Jbar[i, k] = acc
+                    Jbar[i, k] = a0 * P[0, k]
+                for j in range(1, nv):
+                    a_j = J[i, j]
+                    for k in range(nv):
+                        Jbar[i, k] += a_j * P[j, k]
         else:
             for i in range(m):
                 for k in range(nv):
@@ -793,14 +803,14 @@ def step_one(q, zeta, ip, buf, sc):
     return _step_changes(q, zeta, ip, buf, buf, ip[I_WORK], sc)
 
 
-@njit(**_JIT_ALLOC)  # compiled (or loaded from the cache) at its first call
-def step_batch_serial(Q, Z, ip, fp, W):
-    """Step robot i with ``Q[i]`` and work row ``W[i]`` into ``Z[i]``, one after the other.
-    Per-robot status in ``W[i, tail + 2]``; returns how many robots failed."""
-    sc = np.zeros((S_COUNT, 6, 6))
+@njit(**_JIT)
+def _run_block(Q, Z, ip, fp, W, sc, lo, hi):
+    """Step robots ``lo .. hi-1`` (robot i: ``Q[i]``, work row ``W[i]``, into ``Z[i]``);
+    per-robot status in ``W[i, tail + 2]``. Returns how many failed. (No reference counting
+    here: the row views cost nothing.)"""
     tail = ip[I_NTASKS] * W_STRIDE + W_STATUS
     bad = 0
-    for i in range(Q.shape[0]):
+    for i in range(lo, hi):
         st = _step(Q[i], Z[i], ip, fp, W[i], 0, sc)
         W[i, tail] = st
         if st != OK:
@@ -808,19 +818,20 @@ def step_batch_serial(Q, Z, ip, fp, W):
     return bad
 
 
+@njit(**_JIT)  # compiled (or loaded from the cache) at its first call
+def step_batch_serial(Q, Z, ip, fp, W, sc):
+    """Step robot i with ``Q[i]`` and work row ``W[i]`` into ``Z[i]``, one after the other,
+    with the scratch ``sc``. Per-robot status in ``W[i, tail + 2]``; returns how many robots
+    failed."""
+    return _run_block(Q, Z, ip, fp, W, sc, 0, Q.shape[0])
+
+
 @njit(parallel=True, **_JIT_ALLOC)  # compiled (or loaded from the cache) at its first call
 def step_batch_parallel(Q, Z, ip, fp, W, chunks):
     """:func:`step_batch_serial` over ``chunks`` contiguous blocks of robots in threads."""
     n = Q.shape[0]
-    tail = ip[I_NTASKS] * W_STRIDE + W_STATUS
     bad = np.zeros(chunks, dtype=np.int64)
     for c in prange(chunks):
-        sc = np.zeros((S_COUNT, 6, 6))
-        lo = c * n // chunks
-        hi = (c + 1) * n // chunks
-        for i in range(lo, hi):
-            st = _step(Q[i], Z[i], ip, fp, W[i], 0, sc)
-            W[i, tail] = st
-            if st != OK:
-                bad[c] += 1
+        sc = np.empty((S_COUNT, 6, 6))
+        bad[c] = _run_block(Q, Z, ip, fp, W, sc, c * n // chunks, (c + 1) * n // chunks)
     return bad.sum()
