@@ -101,6 +101,8 @@ def _pack(controller: TaskPriority) -> tuple[np.ndarray, np.ndarray, np.ndarray,
         p = robot.params
         fp[g + lay.G_MOUNT_X], fp[g + lay.G_MOUNT_H] = p.arm_mount_x, p.arm_mount_height
         fp[g + lay.G_MOUNT_YAW] = p.arm_mount_yaw
+        fp[g + lay.G_COS_MY], fp[g + lay.G_SIN_MY] = math.cos(p.arm_mount_yaw), math.sin(
+            p.arm_mount_yaw)
         chain = robot.base_chain
         if tuple(chain.revolute) != (True, False):
             raise Unsupported("base chain is not (revolute, prismatic)")
@@ -108,6 +110,10 @@ def _pack(controller: TaskPriority) -> tuple[np.ndarray, np.ndarray, np.ndarray,
         fp[d:d + 2], fp[d + 2:d + 4], fp[d + 4:d + 6] = chain.d, chain.theta, chain.a
         fp[d + 6:d + 8] = [math.cos(a) for a in chain.alpha]
         fp[d + 8:d + 10] = [math.sin(a) for a in chain.alpha]
+        fp[g + lay.G_COS_T0], fp[g + lay.G_SIN_T0] = math.cos(chain.theta[0]), math.sin(
+            chain.theta[0])
+        fp[g + lay.G_COS_T1], fp[g + lay.G_SIN_T1] = math.cos(chain.theta[1]), math.sin(
+            chain.theta[1])
     points = 0
     set_based: list[int] = []
     stub = _RobotOnly(robot)

@@ -55,7 +55,9 @@ G_LOWER, G_UPPER, G_SHOULDER, G_WRIST, G_BASE_H, G_CUP = 0, 1, 2, 3, 4, 5
 G_MOUNT_X, G_MOUNT_H, G_MOUNT_YAW = 6, 7, 8
 G_DH = 9  #: base chain: d0, d1, theta0, theta1, a0, a1, cos(alpha0), cos(alpha1),
 #: sin(alpha0), sin(alpha1)
-F_ROBOT_SIZE = 19
+#: cos and sin of the constant angles: mount yaw, DH theta0 and theta1
+G_COS_MY, G_SIN_MY, G_COS_T0, G_SIN_T0, G_COS_T1, G_SIN_T1 = 19, 20, 21, 22, 23, 24
+F_ROBOT_SIZE = 25
 F_HEADER = F_ROBOT + F_ROBOT_SIZE
 #: Per task: gain[4], feedforward[4], then the set-based parameters (joint limit:
 #: lower, upper, alpha, delta; obstacle: cx, cy, cz, r_activation, r_release).
@@ -109,7 +111,18 @@ def wrap_angle(angle: float) -> float:
 
 
 @njit(**_JIT_INLINE)
-def _base_frames(x, y, th, fp, fr):
+def _dh_angle(i, c_th, s_th, fp):
+    """(cos, sin) of the DH angle of base link ``i``: ``theta0 + th`` (revolute, from
+    cos/sin of ``th`` by the sum formulas), ``theta1`` (prismatic joint: constant)."""
+    g = F_ROBOT
+    if i == 0:
+        c0, s0 = fp[g + G_COS_T0], fp[g + G_SIN_T0]
+        return c0 * c_th - s0 * s_th, s0 * c_th + c0 * s_th
+    return fp[g + G_COS_T1], fp[g + G_SIN_T1]
+
+
+@njit(**_JIT_INLINE)
+def _base_frames(x, y, c_th, s_th, fp, fr):
     """DH frames of the base chain (``DHChain.joint_frames`` with a floor translation):
     fr[0] = z0, fr[1] = O0, fr[2] = z1, fr[3] = O1 (rows of a 6 x 6 scratch)."""
     g = F_ROBOT + G_DH
@@ -120,11 +133,8 @@ def _base_frames(x, y, th, fp, fr):
     for i in range(2):
         fr[2 * i, 0], fr[2 * i, 1], fr[2 * i, 2] = r02, r12, r22
         fr[2 * i + 1, 0], fr[2 * i + 1, 1], fr[2 * i + 1, 2] = ox, oy, oz
-        if i == 0:  # revolute: the yaw
-            theta, d = fp[g + 2] + th, fp[g + 0]
-        else:  # prismatic: forward translation (joint value 0)
-            theta, d = fp[g + 3], fp[g + 1] + 0.0
-        ct, st = math.cos(theta), math.sin(theta)
+        d = fp[g + 0] if i == 0 else fp[g + 1] + 0.0  # (prismatic: joint value 0)
+        ct, st = _dh_angle(i, c_th, s_th, fp)
         ca, sa = fp[g + 6 + i], fp[g + 8 + i]
         a = fp[g + 4 + i]
         tx, ty = a * ct, a * st
@@ -168,28 +178,28 @@ def _whole_kinematics(q, fp, sc, points):
     mx, mh, myaw = fp[g + G_MOUNT_X], fp[g + G_MOUNT_H], fp[g + G_MOUNT_YAW]
     x, y, th, q1, q2, q3, q4 = q[0], q[1], q[2], q[3], q[4], q[5], q[6]
     vec = sc[S_VEC]
-    # ee_position
-    reach = upper * math.cos(q3) - lower * math.sin(q2) + wrist + shoulder
-    phi = th + myaw + q1
-    vec[V_EE, 0] = x + mx * math.cos(th) + reach * math.cos(phi)
-    vec[V_EE, 1] = y + mx * math.sin(th) + reach * math.sin(phi)
-    vec[V_EE, 2] = -mh + cup - base_h - lower * math.cos(q2) - upper * math.sin(q3)
-    yaw_ee = th + myaw + q1 + q4
-    # jacobian
+    # Four sines and cosines; those of sums of angles by the sum formulas (they differ
+    # from the reference's direct ones by rounding only).
+    c_th, s_th = math.cos(th), math.sin(th)
     c1, s1 = math.cos(q1), math.sin(q1)
-    dr2 = -lower * math.cos(q2)
-    dr3 = -upper * math.sin(q3)
-    yaw = th + myaw
-    c, s = math.cos(yaw), math.sin(yaw)
-    u_x, u_y = c * c1 - s * s1, s * c1 + c * s1
-    px = x + mx * math.cos(th) + reach * u_x
-    py = y + mx * math.sin(th) + reach * u_y
-    pz = -mh + cup - base_h + dr2 - upper * math.sin(q3)
+    c2, s2 = math.cos(q2), math.sin(q2)
+    c3, s3 = math.cos(q3), math.sin(q3)
+    c_my, s_my = fp[g + G_COS_MY], fp[g + G_SIN_MY]
+    c, s = c_th * c_my - s_th * s_my, s_th * c_my + c_th * s_my  # of yaw = th + mount yaw
+    u_x, u_y = c * c1 - s * s1, s * c1 + c * s1  # of phi = yaw + q1
+    reach = upper * c3 - lower * s2 + wrist + shoulder
+    dr2 = -lower * c2
+    dr3 = -upper * s3
+    px = x + mx * c_th + reach * u_x
+    py = y + mx * s_th + reach * u_y
+    pz = -mh + cup - base_h + dr2 - upper * s3
+    vec[V_EE, 0], vec[V_EE, 1], vec[V_EE, 2] = px, py, pz
+    yaw_ee = th + myaw + q1 + q4
     fr = sc[S_TMP]
-    _base_frames(x, y, th, fp, fr)
+    _base_frames(x, y, c_th, s_th, fp, fr)
     J = sc[S_JEE]
     _base_columns(fr, px, py, pz, J, 6)
-    sq2, cq3 = lower * math.sin(q2), -upper * math.cos(q3)
+    sq2, cq3 = lower * s2, -upper * c3
     J[0, 2], J[0, 3], J[0, 4], J[0, 5] = -reach * u_y, dr2 * u_x, dr3 * u_x, 0.0
     J[1, 2], J[1, 3], J[1, 4], J[1, 5] = reach * u_x, dr2 * u_y, dr3 * u_y, 0.0
     J[2, 2], J[2, 3], J[2, 4], J[2, 5] = 0.0, sq2, cq3, 0.0
@@ -203,7 +213,7 @@ def _whole_kinematics(q, fp, sc, points):
         for r in range(3):
             for k in range(6):
                 Jb[r, k] = 0.0
-        Jb[0, 0], Jb[1, 0] = math.cos(th), math.sin(th)
+        Jb[0, 0], Jb[1, 0] = c_th, s_th
     if points & (1 << POINT_ARM_BASE):
         # arm_frame(q)[:3, 3]: base translation @ DH link 0 @ DH link 1, as 4 x 4 products
         gd = F_ROBOT + G_DH
@@ -215,11 +225,8 @@ def _whole_kinematics(q, fp, sc, points):
         T[0, 3], T[1, 3] = x, y
         tmp = sc[S_PINV]
         for i in range(2):
-            if i == 0:
-                theta, d = fp[gd + 2] + th, fp[gd + 0]
-            else:
-                theta, d = fp[gd + 3], fp[gd + 1] + 0.0
-            ct, st = math.cos(theta), math.sin(theta)
+            d = fp[gd + 0] if i == 0 else fp[gd + 1] + 0.0
+            ct, st = _dh_angle(i, c_th, s_th, fp)
             ca, sa = fp[gd + 6 + i], fp[gd + 8 + i]
             a = fp[gd + 4 + i]
             L[0, 0], L[0, 1], L[0, 2], L[0, 3] = ct, -st * ca, st * sa, a * ct
@@ -418,6 +425,18 @@ def _min_eigenvalue3(A):
 
 
 @njit(**_JIT_INLINE)
+def _positive_definite3(A, c):
+    """Whether the symmetric 3 x 3 ``A - c I`` is positive definite (leading minors > 0),
+    i.e. its smallest eigenvalue exceeds ``c``."""
+    b00, b11, b22 = A[0, 0] - c, A[1, 1] - c, A[2, 2] - c
+    a01, a02, a12 = A[0, 1], A[0, 2], A[1, 2]
+    m2 = b00 * b11 - a01 * a01
+    det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) + a02 * (
+        a01 * a12 - b11 * a02)
+    return b00 > 0.0 and m2 > 0.0 and det > 0.0
+
+
+@njit(**_JIT_INLINE)
 def _inverse3(A, shift, out):
     """``solver._inverse3``: inverse of ``A + shift I`` into ``out``; False where the
     reference returns None (not positive definite to working precision)."""
@@ -508,10 +527,11 @@ def _jt_times(Jt, M, nv, out):
 
 
 @njit(**_JIT_INLINE)
-def _inverses(m, nv, fp, region_none, sc):
+def _inverses(m, nv, fp, region_none, sc, need_pinv):
     """``TaskPriority._inverses`` of sc[S_JT] (m x nv) into sc[S_DLS] and sc[S_PINV]
-    (nv x m). Returns 1 when the pseudo-inverse exists (rank > 0), 0 when not, and -1 when
-    the reference rescales (a trace outside [2**-300, 2**300] that is not 0)."""
+    (nv x m; the pseudo-inverse is only formed when ``need_pinv``: a later task needs the
+    projector). Returns 1 when the pseudo-inverse exists (rank > 0), 0 when not, and -1
+    when the reference rescales (a trace outside [2**-300, 2**300] that is not 0)."""
     Jt = sc[S_JT]
     dls = sc[S_DLS]
     pinv = sc[S_PINV]
@@ -533,18 +553,20 @@ def _inverses(m, nv, fp, region_none, sc):
         for k in range(nv):
             dls[k, 0] = Jt[0, k] * f
         if s2 > tol2:
-            g = 1.0 / s2
-            for k in range(nv):
-                pinv[k, 0] = Jt[0, k] * g
+            if need_pinv:
+                g = 1.0 / s2
+                for k in range(nv):
+                    pinv[k, 0] = Jt[0, k] * g
             return 1
         return 0
     A = sc[S_A]
-    for i in range(m):
-        for j in range(m):
+    for i in range(m):  # symmetric: the upper triangle, mirrored (the same sums)
+        for j in range(i, m):
             acc = 0.0
             for k in range(nv):
                 acc += Jt[i, k] * Jt[j, k]
             A[i, j] = acc
+            A[j, i] = acc
     if m == 3:
         trace = A[0, 0] + A[1, 1] + A[2, 2]
     else:
@@ -560,21 +582,30 @@ def _inverses(m, nv, fp, region_none, sc):
                 dls[k, i] = 0.0
         return 0
     if m == 3:
-        ev_min = _min_eigenvalue3(A)
+        # The reference takes the smallest eigenvalue (acos and cos) for the closed form's
+        # test and the damping. Where A - c I is positive definite for a c that settles
+        # both (no damping above the region, or a constant one), that test is enough.
+        thr = max(1e-9 * trace, tol2)
+        if region_none or damping == 0.0:
+            known = _positive_definite3(A, thr)
+            lam2 = damping * damping
+        else:
+            known = region * region > thr and _positive_definite3(A, region * region)
+            lam2 = 0.0
+        if known:
+            ev_min = thr + 1.0  # (stands for: above thr)
+        else:
+            ev_min = _min_eigenvalue3(A)
+            lam2 = _damping2(math.sqrt(ev_min), damping, region_none, region)
         if ev_min > 1e-9 * trace and ev_min > tol2:
             inv = sc[S_U]
             inv_dls = sc[S_TMP]
             ok = _inverse3(A, 0.0, inv)
-            lam2 = _damping2(math.sqrt(ev_min), damping, region_none, region)
             ok_dls = ok if lam2 == 0.0 else _inverse3(A, lam2, inv_dls)
             if ok and ok_dls:
-                _jt_times(Jt, inv, nv, pinv)
-                if lam2 == 0.0:
-                    for k in range(nv):
-                        for j in range(3):
-                            dls[k, j] = pinv[k, j]
-                else:
-                    _jt_times(Jt, inv_dls, nv, dls)
+                _jt_times(Jt, inv if lam2 == 0.0 else inv_dls, nv, dls)
+                if need_pinv:
+                    _jt_times(Jt, inv, nv, pinv)
                 return 1
     U = sc[S_U]
     ev = sc[S_VEC, V_EVAL]
@@ -614,6 +645,26 @@ def _inverses(m, nv, fp, region_none, sc):
     return 1 if any_keep else 0
 
 
+@njit(**_JIT_INLINE)
+def _flush(P, have_p, ppinv, pjbar, pending, nv, row):
+    """``P -= ppinv @ pjbar`` (``P = I`` first unless ``have_p``), row by row: the inner
+    loops run over contiguous columns (independent sums, each in the order j = 0, 1, ...)."""
+    if not have_p:
+        for i in range(nv):
+            for k in range(nv):
+                P[i, k] = 1.0 if i == k else 0.0
+    for i in range(nv):
+        a0 = ppinv[i, 0]
+        for k in range(nv):
+            row[k] = a0 * pjbar[0, k]
+        for j in range(1, pending):
+            a_j = ppinv[i, j]
+            for k in range(nv):
+                row[k] += a_j * pjbar[j, k]
+        for k in range(nv):
+            P[i, k] = P[i, k] - row[k]
+
+
 @njit(**_JIT)
 def _step(q, zeta, ip, fp, wk, wo, sc):
     """One controller step (``TaskPriority.step``): zeta into ``zeta``, the record and the
@@ -645,7 +696,7 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
     w_isqrt = fp[F_W_ISQRT:F_W_ISQRT + nv]
     have_p = False
     solved = False  # a task has been solved (its zeta composed) in this step
-    pending = 0  # rows of the pending projector update (0: none)
+    pending = 0  # rows of the projector's low-rank factors ppinv (nv x pending), pjbar
     changes = 0
     for t in range(nt):
         io = I_HEADER + t * I_STRIDE
@@ -663,24 +714,8 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
                 return OUT_OF_RANGE
         if a == 0.0:
             continue
-        if pending:
-            if not have_p:
-                for i in range(nv):
-                    for k in range(nv):
-                        P[i, k] = 1.0 if i == k else 0.0
-            # P -= ppinv @ pjbar, row by row: the inner loops run over contiguous
-            # columns (independent sums, each in the order j = 0, 1, ...)
-            row = tmp
-            for i in range(nv):
-                a0 = ppinv[i, 0]
-                for k in range(nv):
-                    row[k] = a0 * pjbar[0, k]
-                for j in range(1, pending):
-                    a_j = ppinv[i, j]
-                    for k in range(nv):
-                        row[k] += a_j * pjbar[j, k]
-                for k in range(nv):
-                    P[i, k] = P[i, k] - row[k]
+        if pending + m > 6:  # the factors' room is used up: into P (materialised)
+            _flush(P, have_p, ppinv, pjbar, pending, nv, tmp)
             have_p = True
             pending = 0
         _jacobian(kind, nv, ip, io, fp, fo, sc)
@@ -691,7 +726,9 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
             if a != 1.0:
                 v = a * v
             xdot[i] = v
-        if have_p:  # Jbar = J @ P, row by row (as the projector update)
+        # Jbar = J @ P_eff with P_eff = P - ppinv @ pjbar (P = I until materialised): the
+        # projector is kept as its low-rank factors while they fit (``pending`` rows)
+        if have_p:  # J @ P, row by row (independent sums over contiguous columns)
             for i in range(m):
                 a0 = J[i, 0]
                 for k in range(nv):
@@ -704,6 +741,18 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
             for i in range(m):
                 for k in range(nv):
                     Jbar[i, k] = J[i, k]
+        if pending:  # - (J @ ppinv) @ pjbar
+            for i in range(m):
+                for j in range(pending):
+                    acc = 0.0
+                    for k in range(nv):
+                        acc += J[i, k] * ppinv[k, j]
+                    tmp[j] = acc
+                for k in range(nv):
+                    acc = 0.0
+                    for j in range(pending):
+                        acc += tmp[j] * pjbar[j, k]
+                    Jbar[i, k] = Jbar[i, k] - acc
         for i in range(m):
             for k in range(nv):
                 Jt[i, k] = Jbar[i, k] * w_isqrt[k] if weighted else Jbar[i, k]
@@ -715,10 +764,10 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
                     return OUT_OF_RANGE
         if not sum_abs <= HUGE_VELOCITY:  # the reference composes normalised (or raises)
             return OUT_OF_RANGE
-        rank = _inverses(m, nv, fp, region_none, sc)
+        rank = _inverses(m, nv, fp, region_none, sc, t < nt - 1)
         if rank < 0:  # the reference rescales this Jacobian
             return OUT_OF_RANGE
-        has_pinv = rank > 0
+        has_pinv = rank > 0 and t < nt - 1  # (the last task's is not formed)
         if weighted:
             for k in range(nv):
                 for i in range(m):
@@ -743,14 +792,14 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
                     acc += dls[k, i] * xdot[i]
                 zeta[k] = acc
         solved = True
-        if has_pinv:
+        if has_pinv:  # the projector's new factors, for the later tasks
             for k in range(nv):
                 for i in range(m):
-                    ppinv[k, i] = pinv[k, i]
+                    ppinv[k, pending + i] = pinv[k, i]
             for i in range(m):
                 for k in range(nv):
-                    pjbar[i, k] = Jbar[i, k]
-            pending = m
+                    pjbar[pending + i, k] = Jbar[i, k]
+            pending += m
     total = 0.0
     for k in range(nv):
         total += zeta[k]

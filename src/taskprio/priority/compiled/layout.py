@@ -34,7 +34,9 @@ G_LOWER, G_UPPER, G_SHOULDER, G_WRIST, G_BASE_H, G_CUP = 0, 1, 2, 3, 4, 5
 G_MOUNT_X, G_MOUNT_H, G_MOUNT_YAW = 6, 7, 8
 G_DH = 9  #: base chain: d0, d1, theta0, theta1, a0, a1, cos(alpha0), cos(alpha1),
 #: sin(alpha0), sin(alpha1)
-F_ROBOT_SIZE = 19
+#: cos and sin of the constant angles: mount yaw, DH theta0 and theta1
+G_COS_MY, G_SIN_MY, G_COS_T0, G_SIN_T0, G_COS_T1, G_SIN_T1 = 19, 20, 21, 22, 23, 24
+F_ROBOT_SIZE = 25
 F_HEADER = F_ROBOT + F_ROBOT_SIZE
 #: Per task: gain[4], feedforward[4], then the set-based parameters (joint limit:
 #: lower, upper, alpha, delta; obstacle: cx, cy, cz, r_activation, r_release).
