@@ -43,7 +43,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from taskprio.configuration import Configuration
-from taskprio.revision import bump
+from taskprio.revision import REVISION, bump
 from taskprio.robots.model import RobotModel
 from taskprio.tasks.task import Task
 from taskprio.validation import check_scalar, check_vector, short_repr
@@ -96,6 +96,7 @@ MIN_RANK_TOLERANCE = 1e-150
 #: Jacobian is rescaled by a power of two first (:meth:`TaskPriority._inverses_scaled`).
 _SAFE_LO, _SAFE_HI = 2.0**-300, 2.0**300
 _FLOAT_MAX = sys.float_info.max
+_empty = np.empty
 #: 1 + 8 units in the last place: the margin of the velocity scaling's division.
 _SCALE_MARGIN = 1.0 + 2.0**-50
 
@@ -412,7 +413,19 @@ class TaskPriority:
         """
         compiled = self._compiled
         if compiled is not None:
-            zeta = compiled.step(q)
+            # CompiledStep.step, inlined for its common case (parameters unchanged since
+            # the last step, a float64 q, no activation change): each Python call and
+            # attribute costs a visible share of a step of about a microsecond.
+            if compiled._live == REVISION.value:
+                zeta = _empty(compiled._nv)
+                try:
+                    r = compiled._kernel(q, zeta, compiled._buf)
+                except TypeError:  # not a float64 vector: converted by finish
+                    r = None
+                if r != 0:
+                    zeta = compiled.finish(r, q, zeta)
+            else:
+                zeta = compiled.step(q)
             if zeta is not None:
                 self._last_src = (zeta, compiled)
                 return zeta

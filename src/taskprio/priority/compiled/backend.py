@@ -32,6 +32,8 @@ if TYPE_CHECKING:
 
 __all__ = ["CompiledStep", "Unsupported", "unsupported_reason"]
 
+_empty = np.empty
+
 _TASK_CODES = {
     PositionTask: lay.T_POSITION,
     OrientationTask: lay.T_ORIENTATION,
@@ -167,6 +169,9 @@ class CompiledStep:
         self._controller = controller
         self._strict = strict
         self._revision = -1
+        #: The revision for which the packed arrays are current and runnable (-1: none):
+        #: ``TaskPriority.step`` runs the kernel directly while it is REVISION.value.
+        self._live = -1
         self._ok = False
         self._sc = np.zeros((lay.S_COUNT, 6, 6))
 
@@ -183,6 +188,7 @@ class CompiledStep:
         except Unsupported as exc:
             self._ok = False
             self._revision = REVISION.value
+            self._live = -1
             if self._strict:
                 raise ValueError(f"backend='compiled' cannot run this hierarchy: {exc}") from None
 
@@ -196,8 +202,13 @@ class CompiledStep:
         ip[lay.I_WORK] = fp.shape[0]
         self._ipar = ip
         self._fpar = fp
-        self._buf = np.concatenate([fp, wk])
-        self._work = self._buf[fp.shape[0]:]
+        # The single step's one buffer (kernels.step_one): fpar, work row, ipar's bits,
+        # scratch, and where ipar and the scratch start.
+        io = fp.shape[0] + wk.shape[0]
+        so = io + ip.shape[0]
+        header = np.array([io, ip.shape[0], so], dtype=float)
+        self._buf = np.concatenate([fp, wk, ip.view(np.float64), self._sc.ravel(), header])
+        self._work = self._buf[fp.shape[0]:io]
         self._tasks = list(c.tasks)
         self._names = tuple(t.name for t in self._tasks)
         self._set_based = [(self._tasks[k], k * lay.W_STRIDE + lay.WT_ACT) for k in set_based]
@@ -206,37 +217,48 @@ class CompiledStep:
         self._error_slices = [(k * lay.W_STRIDE + lay.WT_ERR, k * lay.W_STRIDE + lay.WT_ERR + t.dim)
                               for k, t in enumerate(self._tasks)]
         self._act_index = np.arange(nt) * lay.W_STRIDE + lay.WT_ACT
-        self._revision = revision
+        self._revision = self._live = revision
 
     def step(self, q: object) -> np.ndarray | None:
         """``zeta`` for ``q``, or ``None`` when the Python path must run this step (the
         hierarchy changed into one that cannot run compiled, or an extreme input took an
-        intermediate result out of the kernel's range: the reference then decides)."""
+        intermediate result out of the kernel's range: the reference then decides).
+        (``TaskPriority.step`` inlines the common case: same revision, float64 ``q``, no
+        activation change.)"""
         if self._revision != REVISION.value:
             self._refresh()
         if not self._ok:
             return None
-        zeta = np.empty(self._nv)
+        zeta = _empty(self._nv)
         try:
-            r = self._kernel(q, zeta, self._ipar, self._buf, self._sc)
-        except TypeError:  # not a float64 vector: convert (ValueError for bad input)
+            r = self._kernel(q, zeta, self._buf)
+        except TypeError:  # not a float64 vector
+            r = None
+        return zeta if r == 0 else self.finish(r, q, zeta)
+
+    def finish(self, r: int | None, q: object, zeta: np.ndarray) -> np.ndarray | None:
+        """The rest of a step whose kernel returned ``r`` (not 0): ``None`` for a ``q``
+        that is not a float64 vector (converted, then stepped), activation changes passed
+        on to the tasks, or ``None`` when the reference must run the step."""
+        if r is None:  # convert (ValueError for bad input)
             q = np.array(self._controller.robot.check_configuration(q), dtype=float)
-            r = self._kernel(q, zeta, self._ipar, self._buf, self._sc)
-        if r:
-            if r > 0:  # set-based activations changed: the tasks' own state follows
-                work = self._work
-                for task, i in self._set_based:
-                    a = float(work[i])
-                    if task.activation != a:
-                        task.activation = a
-                self._revision = REVISION.value  # (that bumped it; nothing else changed)
+            r = self._kernel(q, zeta, self._buf)
+            if r == 0:
                 return zeta
-            if r == -lay.OUT_OF_RANGE:
-                self._revision = -1  # the kernel's state is discarded: re-read the tasks'
-                return None
-            self._controller.robot.check_configuration(q)  # raises the ValueError
-            raise ValueError(f"configuration q rejected (status {-r})")  # not reached
-        return zeta
+        if r > 0:  # set-based activations changed: the tasks' own state follows
+            work = self._work
+            for task, i in self._set_based:
+                a = float(work[i])
+                if task.activation != a:
+                    task.activation = a
+            # (that bumped the revision; nothing else changed)
+            self._revision = self._live = REVISION.value
+            return zeta
+        if r == -lay.OUT_OF_RANGE:
+            self._revision = self._live = -1  # the kernel's state is discarded: re-read
+            return None
+        self._controller.robot.check_configuration(q)  # raises the ValueError
+        raise ValueError(f"configuration q rejected (status {-r})")  # not reached
 
     def record(self, zeta: np.ndarray) -> StepRecord:
         """The :class:`StepRecord` of the last compiled step (built when read)."""

@@ -665,7 +665,7 @@ def _flush(P, have_p, ppinv, pjbar, pending, nv, row):
             P[i, k] = P[i, k] - row[k]
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)  # (into the single step and the batch loop)
 def _step(q, zeta, ip, fp, wk, wo, sc):
     """One controller step (``TaskPriority.step``): zeta into ``zeta``, the record and the
     new set-based state into the work row ``wk[wo:]``. Returns a status code."""
@@ -828,7 +828,7 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
     return OK
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _step_changes(q, zeta, ip, fp, wk, wo, sc):
     """:func:`_step`, returning ``-status`` on failure and otherwise the number of
     set-based tasks whose activation changed (one number for the caller to test)."""
@@ -840,15 +840,18 @@ def _step_changes(q, zeta, ip, fp, wk, wo, sc):
 
 _VEC = float64[::1]
 _ANY_VEC = Array(float64, 1, "A")
-_IVEC = int64[::1]
-_SCRATCH = float64[:, :, ::1]
-_MAT = float64[:, ::1]
 
 
-@njit(int64(_ANY_VEC, _VEC, _IVEC, _VEC, _SCRATCH), **_JIT)
-def step_one(q, zeta, ip, buf, sc):
-    """One step; ``buf`` is ``fpar`` followed by the work row (at ``ip[I_WORK]``).
-    Returns ``-status`` on failure, else how many activations changed."""
+@njit(int64(_ANY_VEC, _VEC, _VEC), **_JIT)
+def step_one(q, zeta, buf):
+    """One step. ``buf`` holds everything else (three arguments: each one costs a call
+    from Python about 0.1 us): ``fpar``, the work row (at ``ip[I_WORK]``), the bits of
+    ``ipar``, the scratch, then three numbers: where ``ipar`` starts, its length and where
+    the scratch starts. Returns ``-status`` on failure, else how many activations changed."""
+    n = buf.shape[0]
+    io, ni, so = int(buf[n - 3]), int(buf[n - 2]), int(buf[n - 1])
+    ip = buf[io:io + ni].view(np.int64)
+    sc = buf[so:so + S_COUNT * 36].reshape((S_COUNT, 6, 6))
     return _step_changes(q, zeta, ip, buf, buf, ip[I_WORK], sc)
 
 
