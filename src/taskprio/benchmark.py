@@ -18,14 +18,19 @@ Run ``taskprio bench`` or::
 Figures (JSON keys): ``step_us`` (Python reference), ``compiled_step_us``, ``textbook_us``,
 ``mink_step_us`` (``null`` without mink), ``batch_robot_steps_per_s`` (N = 10,000; also
 ``batch_serial_robot_steps_per_s``), and the ratios ``speedup`` (textbook / reference),
-``compiled_speedup`` (reference / compiled) and ``mink_ratio`` (mink / compiled). Each time is
-the median of ``repeat`` batches; ``*_range`` gives the fastest and slowest batch.
+``compiled_speedup`` (reference / compiled) and ``mink_ratio`` (mink / the compiled step
+``compiled_beside_mink_us`` timed in turn with it), ``load_average_before`` / ``_after``. Each
+time is the median of ``repeat`` batches; ``*_range`` gives the fastest and slowest batch.
+The batches of the figures compared (reference, compiled and textbook; parallel and
+one-thread batch; mink and compiled) are taken in turn, so that each sees the same load of
+a shared machine.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import time
@@ -66,6 +71,23 @@ def time_us(fn: Callable[[], object], repeat: int, number: int) -> tuple[float, 
     return statistics.median(samples), min(samples), max(samples)
 
 
+def time_interleaved(
+    fns: dict[str, tuple[Callable[[], object], int]], repeat: int
+) -> dict[str, tuple[float, float, float]]:
+    """:func:`time_us` of several functions (name: (function, calls per batch)), their
+    batches taken in turn so that each sees the same load of a shared machine."""
+    samples: dict[str, list[float]] = {name: [] for name in fns}
+    for fn, _ in fns.values():
+        fn()
+    for _ in range(repeat):
+        for name, (fn, number) in fns.items():
+            t0 = time.perf_counter()
+            for _ in range(number):
+                fn()
+            samples[name].append((time.perf_counter() - t0) / number * 1e6)
+    return {name: (statistics.median(v), min(v), max(v)) for name, v in samples.items()}
+
+
 def _put(out: dict, key: str, figures: tuple[float, float, float]) -> None:
     out[key] = figures[0]
     out[key.removesuffix("_us") + "_range_us" if key.endswith("_us") else key + "_range"] = [
@@ -81,10 +103,11 @@ def controller_figures(repeat: int = 15) -> dict[str, object]:
     if reference.last.activations[0] != 1.0:
         raise RuntimeError("benchmark configuration should activate the obstacle task")
     out: dict[str, object] = {}
-    _put(out, "step_us", time_us(lambda: reference.step(q), repeat, 400))
-    _put(out, "textbook_us", time_us(
-        lambda: textbook_step(robot, tasks, q, 0.05, reference.max_velocity), repeat, 200))
-    out["speedup"] = out["textbook_us"] / out["step_us"]
+    fns: dict[str, tuple[Callable[[], object], int]] = {
+        "step_us": (lambda: reference.step(q), 400),
+        "textbook_us": (lambda: textbook_step(robot, tasks, q, 0.05, reference.max_velocity),
+                        100),
+    }
     from taskprio.priority import compiled
 
     if compiled.available():
@@ -93,7 +116,11 @@ def controller_figures(repeat: int = 15) -> dict[str, object]:
             raise RuntimeError("the compiled backend should run the task-H hierarchy")
         if not np.allclose(fast.step(q), zeta, rtol=1e-9, atol=1e-9):
             raise RuntimeError("compiled and reference steps differ")
-        _put(out, "compiled_step_us", time_us(lambda: fast.step(q), repeat, 20_000))
+        fns["compiled_step_us"] = (lambda: fast.step(q), 20_000)
+    for key, figures in time_interleaved(fns, repeat).items():
+        _put(out, key, figures)
+    out["speedup"] = out["textbook_us"] / out["step_us"]
+    if "compiled_step_us" in out:
         out["compiled_speedup"] = out["step_us"] / out["compiled_step_us"]
     else:
         out["compiled_step_us"] = None
@@ -114,13 +141,16 @@ def batch_figures(n: int = BATCH_N, repeat: int = 7) -> dict[str, object]:
     rng = np.random.default_rng(0)
     Q = q + rng.normal(0.0, 0.05, (n, 7))
     out: dict[str, object] = {"batch_n": n}
+    targets = q[:3] + rng.uniform(-0.5, 0.5, (n, 3)) * [1, 1, 0.1]
+    fns = {}
     for key, parallel_min in (("batch_robot_steps_per_s", compiled.batch.PARALLEL_MIN),
                               ("batch_serial_robot_steps_per_s", 10**12)):
         batch = compiled.TaskPriorityBatch(controller, n, parallel_min=parallel_min)
-        batch.set_target("ee_position", q[:3] + rng.uniform(-0.5, 0.5, (n, 3)) * [1, 1, 0.1])
+        batch.set_target("ee_position", targets)
         Z = np.empty((n, robot.nv))
-        number = max(1, 200_000 // n)
-        med, fast, slow = time_us(lambda b=batch, Z=Z: b.step(Q, out=Z), repeat, number)
+        fns[key] = (lambda b=batch, Z=Z: b.step(Q, out=Z), max(1, 100_000 // n))
+    # parallel and one-thread batches taken in turn: the same load for both
+    for key, (med, fast, slow) in time_interleaved(fns, repeat).items():
         out[key] = n / med * 1e6
         out[key.removesuffix("_per_s") + "_range_per_s"] = [n / slow * 1e6, n / fast * 1e6]
     from numba import get_num_threads, threading_layer
@@ -205,7 +235,18 @@ def mink_figures(repeat: int = 15) -> dict[str, object]:
     if not np.all(np.isfinite(v)):
         raise RuntimeError("mink returned a non-finite velocity")
     out: dict[str, object] = {"mink_version": _version("mink")}
-    _put(out, "mink_step_us", time_us(step, repeat, 200))
+    fns: dict[str, tuple[Callable[[], object], int]] = {"mink_step_us": (step, 200)}
+    from taskprio.priority import compiled
+
+    if compiled.available():  # the compiled step again, its batches between mink's
+        robot = turtlebot_swiftpro()
+        tasks, q_h = task_h_hierarchy()
+        fast = TaskPriority(robot, tasks, damping=0.05)
+        fns["compiled_beside_mink_us"] = (lambda: fast.step(q_h), 20_000)
+    for key, figures in time_interleaved(fns, repeat).items():
+        _put(out, key, figures)
+    if "compiled_beside_mink_us" in out:
+        out["mink_ratio"] = out["mink_step_us"] / out["compiled_beside_mink_us"]
     return out
 
 
@@ -218,15 +259,14 @@ def _version(package: str) -> str:
 def run(repeat: int = 15, sections: tuple[str, ...] = ("controller", "batch", "mink"),
         ) -> dict[str, object]:
     """Every figure of the chosen sections, measured in this one run."""
-    out: dict[str, object] = {}
+    out: dict[str, object] = {"load_average_before": list(os.getloadavg())}
     if "controller" in sections:
         out.update(controller_figures(repeat))
     if "batch" in sections:
         out.update(batch_figures(repeat=max(3, repeat // 2)))
     if "mink" in sections:
         out.update(mink_figures(repeat))
-        if out.get("mink_step_us") and out.get("compiled_step_us"):
-            out["mink_ratio"] = out["mink_step_us"] / out["compiled_step_us"]
+    out["load_average_after"] = list(os.getloadavg())
     return out
 
 
@@ -251,7 +291,8 @@ def report(result: dict[str, object]) -> str:
         version = result.get("mink_version", "not installed: pip install 'taskprio[bench]'")
         lines.append(f"  mink {version} (7-DoF stand-in, daqp) : {us('mink_step_us')}")
         if result.get("mink_ratio"):
-            lines.append(f"  compiled is {result['mink_ratio']:.0f} x faster than mink")
+            lines.append(f"  compiled is {result['mink_ratio']:.0f} x faster than mink (compiled "
+                         f"{result['compiled_beside_mink_us']:.2f} us, timed in turn with mink)")
     if result.get("batch_robot_steps_per_s"):
         lo, hi = result["batch_robot_steps_range_per_s"]
         lines.append(f"batch of {result['batch_n']:,} robots "
@@ -259,6 +300,10 @@ def report(result: dict[str, object]) -> str:
                      f"{result['batch_robot_steps_per_s'] / 1e6:.2f} M robot-steps/s "
                      f"({lo / 1e6:.2f}-{hi / 1e6:.2f}); one thread "
                      f"{result['batch_serial_robot_steps_per_s'] / 1e6:.2f} M")
+    if "load_average_before" in result:
+        before, after = result["load_average_before"], result["load_average_after"]
+        lines.append(f"load average (1, 5, 15 min) before {before[0]:.2f} {before[1]:.2f} "
+                     f"{before[2]:.2f}, after {after[0]:.2f} {after[1]:.2f} {after[2]:.2f}")
     return "\n".join(lines)
 
 

@@ -71,11 +71,10 @@ def hierarchy(kind: str, rng: np.random.Generator, model) -> list:
     raise ValueError(kind)
 
 
-#: Steps compared at a wider tolerance because the reference's own rounding noise is
-#: larger there (an ill-conditioned projected task Jacobian), and all steps compared.
-WIDENED = {"steps": 0, "compared": 0, "max_difference": 0.0}
-#: Projected task Jacobians with a smallest singular value below this are ill-conditioned:
-#: rounding residue of a used-up null space, or a task next to a singularity.
+#: Steps compared, and those among them where some active task's projected Jacobian is
+#: ill-conditioned (smallest singular value below ILL_CONDITIONED: rounding residue of a
+#: used-up null space, or a task next to a singularity), with their largest difference.
+ILL = {"steps": 0, "compared": 0, "max_difference": 0.0}
 ILL_CONDITIONED = 1e-3
 
 
@@ -87,9 +86,9 @@ class WatchedPriority(TaskPriority):
         self.smallest = math.inf
         return super().step(q)
 
-    def _inverses(self, Jt):
+    def _inverses(self, Jt, *args):
         self.smallest = min(self.smallest, float(np.linalg.svd(Jt, compute_uv=False).min()))
-        return super()._inverses(Jt)
+        return super()._inverses(Jt, *args)
 
 
 def pair(model, tasks, **settings):
@@ -100,22 +99,16 @@ def pair(model, tasks, **settings):
 
 
 def assert_same_step(fast, ref, q) -> None:
-    """Same zeta, errors, activations, scale and task state, to 1e-9.
-
-    Where some active task's projected Jacobian is ill-conditioned (smallest singular value
-    below 1e-3: rounding residue of a used-up null space, or a task next to a singularity),
-    the rounding noise of either implementation (LAPACK's eigh against Jacobi rotations, BLAS
-    summation order) is amplified by up to 1/sigma^2 or 1/lambda^2 in the inverses: zeta is
-    compared there to 1e-5, and the strict comparison must still cover most steps.
+    """Same zeta, errors, activations, scale and task state, to 1e-9, ill-conditioned steps
+    included (both implementations form the projector from an orthonormal basis of the
+    task's row space, so their rounding differences grow as eps / sigma, not eps / sigma^2).
     """
     z_fast, z_ref = fast.step(q), ref.step(q)
-    WIDENED["compared"] += 1
+    ILL["compared"] += 1
     atol = TOL
     if ref.smallest < ILL_CONDITIONED:
-        WIDENED["steps"] += 1
-        atol = 1e-5
-        WIDENED["max_difference"] = max(WIDENED["max_difference"],
-                                        float(np.max(np.abs(z_fast - z_ref))))
+        ILL["steps"] += 1
+        ILL["max_difference"] = max(ILL["max_difference"], float(np.max(np.abs(z_fast - z_ref))))
     np.testing.assert_allclose(z_fast, z_ref, rtol=TOL, atol=atol)
     a, b = fast.last, ref.last
     assert a.names == b.names
@@ -164,14 +157,15 @@ def test_closed_loop_runs_agree_with_the_reference(kind, weighted, robot, arm, r
     assert seen_on > 0 and seen_off > 0 and scaled > 0
 
 
-def test_most_steps_are_compared_at_1e_9():
-    """(Runs after the comparisons above.) The strict comparison covers most steps
-    (hierarchies with more rows than DOFs make residue steps by nature)."""
-    if WIDENED["compared"] < 1000:
+def test_ill_conditioned_steps_were_compared():
+    """(Runs after the comparisons above.) They covered many ill-conditioned steps, all
+    compared at 1e-9."""
+    if ILL["compared"] < 1000:
         pytest.skip("run with the comparison tests")
-    print(f"compared {WIDENED['compared']} steps, {WIDENED['steps']} ill-conditioned ones "
-          f"to 1e-5 (largest difference {WIDENED['max_difference']:.2g})")
-    assert WIDENED["steps"] <= 0.7 * WIDENED["compared"], WIDENED
+    print(f"compared {ILL['compared']} steps at 1e-9, {ILL['steps']} of them ill-conditioned "
+          f"(largest difference there {ILL['max_difference']:.2g})")
+    assert ILL["steps"] >= 0.05 * ILL["compared"], ILL
+    assert ILL["max_difference"] <= TOL
 
 
 @pytest.mark.parametrize("kind", ["H", "whole-all", "arm", "arm-config"])
@@ -375,9 +369,7 @@ def test_an_arm_batch_equals_separate_controllers(arm, rng):
         t = copy.deepcopy(tasks)
         t[-1].target = targets[i]
         single = WatchedPriority(arm, t, backend="python")
-        z = single.step(Q[i])
-        atol = 1e-5 if single.smallest < ILL_CONDITIONED else TOL  # as assert_same_step
-        np.testing.assert_allclose(Z[i], z, rtol=TOL, atol=atol)
+        np.testing.assert_allclose(Z[i], single.step(Q[i]), rtol=TOL, atol=TOL)
         assert tuple(batch.activations[i]) == single.last.activations
 
 
@@ -411,6 +403,7 @@ def test_layout_constants_match_the_kernels():
     assert (k.SAFE_LO, k.SAFE_HI) == (solver._SAFE_LO, solver._SAFE_HI)
     assert k.HUGE_VELOCITY == solver.HUGE_VELOCITY
     assert k.SCALE_MARGIN == solver._SCALE_MARGIN
+    assert k.RESIDUE == solver.RESIDUE and k.FLOAT_MAX == solver._FLOAT_MAX
 
 
 def test_cache_goes_to_the_user_cache_dir_when_the_package_is_read_only(monkeypatch, tmp_path):

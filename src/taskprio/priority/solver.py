@@ -89,6 +89,10 @@ HUGE_VELOCITY = 1e100
 #: Accepted range of each weight (their ratio stays within what float64 can resolve
 #: through the weighted projectors).
 WEIGHT_RANGE = (1e-300, 1e300)
+#: Directions of a projected task Jacobian with a singular value up to this fraction of the
+#: task's own Jacobian (Frobenius norm) are rounding residue and are not inverted
+#: (:func:`_residue_floor2`).
+RESIDUE = 1e-9
 #: Smallest accepted ``rank_tolerance``: its square is still a normal float.
 MIN_RANK_TOLERANCE = 1e-150
 #: Range of the trace of ``Jt Jt^T`` in which the unscaled inverses cannot overflow or
@@ -465,7 +469,8 @@ class TaskPriority:
                 huge = True
             Jbar = J if P is None else J @ P
             Jt = Jbar if w_isqrt is None else Jbar * w_isqrt
-            inverses = self._inverses(Jt)
+            floor2 = _residue_floor2(J if w_isqrt is None else J * w_isqrt)
+            inverses = self._inverses(Jt, floor2)
             if inverses is None:
                 raise ValueError(
                     f"task {task.name!r}: its projected, weighted Jacobian is not finite "
@@ -479,8 +484,12 @@ class TaskPriority:
             if not huge:
                 zeta = dls @ xdot if not solved else zeta + dls @ (xdot - J @ zeta)
             solved.append((J, xdot, dls))
-            if pinv is not None:
+            if pinv is not None and Jt.shape[0] == 1:
                 pending = (pinv, Jbar)
+            elif pinv is not None:  # pinv(Jbar) Jbar = W^-1/2 Q Q^T W^1/2 (see _row_basis)
+                Q = self._row_basis(Jt, floor2)
+                pending = (Q, Q.T) if w_isqrt is None else (w_isqrt[:, None] * Q,
+                                                              Q.T / w_isqrt)
         if not huge and math.isfinite(sum(zeta.tolist())):
             zeta, s = _scale(zeta, self._inv_max_velocity, self._max_velocity_list)  # Alg. 3
         else:  # huge task velocities or an overflow on the way: compose normalised
@@ -522,11 +531,33 @@ class TaskPriority:
         s = _FLOAT_MAX if log2_s >= 1023.0 else math.ldexp(s_hat, e)
         return np.array(_clamped(zl, s_hat, self._max_velocity_list)), s
 
+    def _row_basis(self, Jt: np.ndarray, floor2: float) -> np.ndarray:
+        """Orthonormal basis (columns) of the row space of ``Jt`` that its pseudo-inverse
+        keeps (the directions with singular value above ``rank_tolerance``).
+
+        The projector update ``pinv(Jbar) @ Jbar`` equals ``W^-1/2 Q Q^T W^1/2`` for this
+        ``Q`` of ``Jt = Jbar W^-1/2``. Formed as that product, its error grows as
+        ``eps / sigma_min**2`` (the eigenvalues of ``Jt Jt^T`` carry an absolute error of
+        ``eps * sigma_max**2``); from ``Q`` it is ``eps / sigma_min``, as accurate as the
+        subspace itself is. ``Q`` holds the right singular vectors of ``Jt`` kept by the
+        rank test and the residue floor (as :meth:`_inverses_svd`; a Jacobian too large or
+        small to square is first divided by a power of two: the same row space).
+        """
+        tol = self._rank_tolerance
+        if not _SAFE_LO <= float(np.sum(Jt * Jt)) <= _SAFE_HI:
+            e = math.frexp(float(np.max(np.abs(Jt))))[1]
+            Jt = np.ldexp(Jt, -e)
+            tol, floor2 = _pow2_scaled(tol, -e), _pow2_scaled(floor2, -2 * e)
+        _, s, Vt = np.linalg.svd(Jt, full_matrices=False)
+        return Vt[(s > tol) & (s * s > floor2)].T
+
     def _lambda2(self, s_min: float) -> float:
         """Squared damping for a task whose smallest singular value is ``s_min``."""
         return _damping2(s_min, self._damping, self._damping_region)
 
-    def _inverses(self, Jt: np.ndarray) -> tuple[np.ndarray, np.ndarray | None] | None:
+    def _inverses(
+        self, Jt: np.ndarray, floor2: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray | None] | None:
         """DLS inverse ``Jt^T (Jt Jt^T + lambda^2 I)^-1`` and exact pseudo-inverse (``None``
         when ``Jt`` has rank 0) of a (weighted, projected) task Jacobian ``Jt`` (m x n);
         ``None`` when ``Jt`` is not finite.
@@ -535,8 +566,10 @@ class TaskPriority:
         Directions of ``Jt Jt^T`` with eigenvalue ``ev`` are inverted by the pseudo-inverse
         when ``ev > tol**2`` and by DLS when ``ev + lambda**2 > tol**2`` (``tol`` =
         ``rank_tolerance``); others contribute nothing. Both inverses are therefore bounded
-        by ``1 / tol``. A Jacobian whose ``trace(Jt Jt^T)`` lies outside
-        ``[2**-300, 2**300]`` is solved rescaled (:meth:`_inverses_scaled`).
+        by ``1 / tol``. Directions with ``ev <= floor2`` (rounding residue of a used-up null
+        space, :func:`_residue_floor2`) contribute to neither. A Jacobian whose
+        ``trace(Jt Jt^T)`` lies outside ``[2**-300, 2**300]`` is solved rescaled
+        (:meth:`_inverses_scaled`).
         """
         tol = self._rank_tolerance
         tol2 = tol * tol
@@ -545,8 +578,10 @@ class TaskPriority:
             s2 = 0.0
             for v in Jt[0].tolist():
                 s2 += v * v
+            if s2 <= floor2:  # residue: nothing to invert
+                return Jt.T * 0.0, None
             if not _SAFE_LO <= s2 <= _SAFE_HI:  # also for nan
-                return self._inverses_scaled(Jt)
+                return self._inverses_scaled(Jt, floor2)
             col = Jt.T
             den = s2 + self._lambda2(math.sqrt(s2))
             dls = col * (1.0 / den) if den > tol2 else col * 0.0
@@ -555,11 +590,11 @@ class TaskPriority:
         a = A.tolist()
         trace = a[0][0] + a[1][1] + (a[2][2] if m == 3 else sum(a[i][i] for i in range(2, m)))
         if not _SAFE_LO <= trace <= _SAFE_HI:  # also for inf, nan
-            return self._inverses_scaled(Jt)
+            return self._inverses_scaled(Jt, floor2)
         if m == 3:
             # Closed form for the common 3-row task (EE position): no LAPACK call.
             ev_min = _min_eigenvalue3(a)
-            if ev_min > 1e-9 * trace and ev_min > tol2:
+            if ev_min > 1e-9 * trace and ev_min > tol2 and ev_min > floor2:
                 inv = _inverse3(a, 0.0)
                 lam2 = self._lambda2(math.sqrt(ev_min))
                 inv_dls = inv if lam2 == 0.0 else _inverse3(a, lam2)
@@ -567,9 +602,11 @@ class TaskPriority:
                     pinv = Jt.T @ np.array(inv)
                     dls = pinv if inv_dls is inv else Jt.T @ np.array(inv_dls)
                     return dls, pinv
-        return self._inverses_eigh(Jt, A, self._damping, self._damping_region, tol)
+        return self._inverses_svd(Jt, self._damping, self._damping_region, tol, floor2)
 
-    def _inverses_scaled(self, Jt: np.ndarray) -> tuple[np.ndarray, np.ndarray | None] | None:
+    def _inverses_scaled(
+        self, Jt: np.ndarray, floor2: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray | None] | None:
         """:meth:`_inverses` of a Jacobian too large or too small to square: it is divided
         by ``c = 2**e`` (exact) so that its largest entry is in ``[0.5, 1)``; then
         ``dls(Jt) = dls_c(Jt / c) / c`` with the damping ``lambda / c`` and the rank
@@ -583,33 +620,36 @@ class TaskPriority:
         region = self._damping_region
         with np.errstate(over="ignore", under="ignore"):  # scaled tolerances may leave range
             Jn = np.ldexp(Jt, -e)
-            dls, pinv = self._inverses_eigh(
-                Jn, Jn @ Jn.T, _pow2_scaled(self._damping, -e),
+            dls, pinv = self._inverses_svd(
+                Jn, _pow2_scaled(self._damping, -e),
                 None if region is None else _pow2_scaled(region, -e),
-                _pow2_scaled(self._rank_tolerance, -e),
+                _pow2_scaled(self._rank_tolerance, -e), _pow2_scaled(floor2, -2 * e),
             )
             return np.ldexp(dls, -e), (None if pinv is None else np.ldexp(pinv, -e))
 
     @staticmethod
-    def _inverses_eigh(
-        Jt: np.ndarray, A: np.ndarray, damping: float, region: float | None, tol: float
+    def _inverses_svd(
+        Jt: np.ndarray, damping: float, region: float | None, tol: float, floor2: float = 0.0,
     ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Both inverses of ``Jt`` from the eigen-decomposition of ``A = Jt Jt^T``, with the
-        damping, damping region and rank tolerance given in the units of this ``Jt``.
+        """Both inverses of ``Jt`` from its singular value decomposition, with the damping,
+        damping region, rank tolerance and residue floor given in the units of this ``Jt``.
+        (The SVD, not the eigenvalues of ``Jt Jt^T``: those carry an absolute error of
+        ``eps * sigma_max**2``, so a small singular value taken from them is only good to
+        ``eps * sigma_max**2 / sigma``.)
 
-        Thresholds compare square roots (``sqrt(ev + lambda**2) > tol``, ``sqrt(ev) > tol``)
+        Thresholds compare square roots (``sqrt(s**2 + lambda**2) > tol``, ``s > tol``)
         so that no square of a tolerance can overflow or underflow."""
-        m = A.shape[0]
-        evals, U = np.linalg.eigh(A)
-        evals = np.maximum(evals, 0.0)
-        lam2 = _damping2(math.sqrt(float(evals[0])), damping, region)
-        den = evals + lam2
-        d_dls = np.divide(1.0, den, out=np.zeros(m), where=np.sqrt(den) > tol)
-        keep = np.sqrt(evals) > tol
-        d_pinv = np.divide(1.0, evals, out=np.zeros(m), where=keep)
-        JtU = Jt.T @ U
-        dls = (JtU * d_dls) @ U.T
-        pinv = (JtU * d_pinv) @ U.T if np.any(keep) else None
+        U, s, Vt = np.linalg.svd(Jt, full_matrices=False)
+        lam2 = _damping2(float(s[-1]), damping, region)
+        s2 = s * s
+        den = s2 + lam2
+        real = s2 > floor2  # (not residue)
+        d_dls = np.divide(1.0, den, out=np.zeros(s.shape), where=(np.sqrt(den) > tol) & real)
+        keep = (s > tol) & real
+        d_pinv = np.divide(1.0, s2, out=np.zeros(s.shape), where=keep)
+        V = Vt.T * s  # sum_i v_i s_i d_i u_i^T
+        dls = (V * d_dls) @ U.T
+        pinv = (V * d_pinv) @ U.T if np.any(keep) else None
         return dls, pinv
 
 
@@ -619,6 +659,16 @@ def _velocity_error(task: Task, err: np.ndarray, xdot: np.ndarray) -> ValueError
         f"{short_repr(task.gain)} * error {short_repr(err)} + feedforward "
         f"{short_repr(task.feedforward)} is not finite: values too large to compute with"
     )
+
+
+def _residue_floor2(Jw: np.ndarray) -> float:
+    """``(RESIDUE * |Jw|_F)**2`` for a task's own (weighted, unprojected) Jacobian ``Jw``:
+    eigenvalues of a projected ``Jt Jt^T`` up to this are rounding residue of a null space
+    that earlier tasks used up (0 in exact arithmetic; their size and direction are noise
+    that DLS would amplify by ``1 / lambda**2``), and neither inverse uses them. 0 when the
+    square leaves the float range (no floor)."""
+    f2 = RESIDUE * RESIDUE * float(np.vdot(Jw, Jw))
+    return f2 if f2 < _FLOAT_MAX else 0.0
 
 
 def _damping2(s_min: float, damping: float, region: float | None) -> float:

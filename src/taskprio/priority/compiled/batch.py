@@ -168,7 +168,15 @@ class TaskPriorityBatch:
             kernel = self._parallel
             if not kernel.signatures:
                 compiled.compile_note("step_batch_parallel", "the parallel batch kernel")
-            bad = kernel(Q, out, ip, fp, self._W, _threads())
+            # Blocks handed out one at a time (dynamic schedule): a thread that shares its
+            # core with another process takes fewer of them instead of holding up the step.
+            from numba import set_parallel_chunksize
+
+            before = set_parallel_chunksize(1)
+            try:
+                bad = kernel(Q, out, ip, fp, self._W, _blocks())
+            finally:
+                set_parallel_chunksize(before)
         if bad:
             self._raise_bad(Q)
         return out
@@ -194,8 +202,8 @@ class TaskPriorityBatch:
                          f"{len(bad)} robot(s) failed")
 
 
-def _threads() -> int:
-    """How many blocks a parallel step splits the robots into: one per numba thread."""
+def _blocks() -> int:
+    """How many blocks a parallel step splits the robots into: eight per numba thread."""
     from numba import get_num_threads
 
-    return max(1, get_num_threads())
+    return 8 * max(1, get_num_threads())

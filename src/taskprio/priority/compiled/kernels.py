@@ -85,6 +85,8 @@ RANGE_J = 1e50  #: (task Jacobians: their squares must stay far from overflow)
 SAFE_LO, SAFE_HI = 2.0**-300, 2.0**300
 HUGE_VELOCITY = 1e100
 SCALE_MARGIN = 1.0 + 2.0**-50
+RESIDUE = 1e-9
+FLOAT_MAX = 1.7976931348623157e308
 
 #: Scratch matrices (each 6 x 6) used by one step.
 S_JEE, S_JBASE, S_JARMB, S_P, S_J, S_JBAR, S_JT, S_DLS, S_PINV = 0, 1, 2, 3, 4, 5, 6, 7, 8
@@ -469,53 +471,52 @@ def _inverse3(A, shift, out):
 
 
 @njit(**_JIT)
-def _jacobi_eigh(A, m, U, ev):
-    """Eigen-decomposition of the symmetric m x m ``A`` (destroyed) by cyclic Jacobi
-    rotations: ascending eigenvalues into ``ev``, eigenvectors into the columns of ``U``."""
+def _svd_rows(Jt, m, nv, R, G, sv):
+    """SVD of the m x nv ``Jt`` by one-sided Jacobi rotations of its rows (Hestenes):
+    ``R = G @ Jt`` with ``G`` orthogonal and the rows of ``R`` orthogonal, so that
+    ``Jt = sum_i G[i]^T R[i]``; ``sv[i] = |R[i]|`` are the singular values (unsorted), the
+    rows ``R[i] / sv[i]`` the right and the rows of ``G`` the left singular vectors."""
     for i in range(m):
-        for k in range(m):
-            U[i, k] = 1.0 if i == k else 0.0
+        for c in range(nv):
+            R[i, c] = Jt[i, c]
+        for j in range(m):
+            G[i, j] = 1.0 if i == j else 0.0
     for _sweep in range(60):
-        off = 0.0
-        diag = 0.0
-        for i in range(m):
-            diag += A[i, i] * A[i, i]
-            for k in range(i + 1, m):
-                off += A[i, k] * A[i, k]
-        if off <= 1e-36 * diag or off == 0.0:
-            break
+        rotated = False
         for p in range(m - 1):
             for r in range(p + 1, m):
-                apr = A[p, r]
-                if apr == 0.0:
+                a = 0.0
+                b = 0.0
+                g = 0.0
+                for c in range(nv):
+                    a += R[p, c] * R[p, c]
+                    b += R[r, c] * R[r, c]
+                    g += R[p, c] * R[r, c]
+                if g == 0.0 or abs(g) <= 1e-15 * math.sqrt(a) * math.sqrt(b):
                     continue
-                theta = (A[r, r] - A[p, p]) / (2.0 * apr)
-                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta
-                                                                               + 1.0))
-                c = 1.0 / math.sqrt(t * t + 1.0)
-                s = t * c
-                for k in range(m):
-                    akp, akr = A[k, p], A[k, r]
-                    A[k, p] = c * akp - s * akr
-                    A[k, r] = s * akp + c * akr
-                for k in range(m):
-                    apk, ark = A[p, k], A[r, k]
-                    A[p, k] = c * apk - s * ark
-                    A[r, k] = s * apk + c * ark
-                for k in range(m):
-                    ukp, ukr = U[k, p], U[k, r]
-                    U[k, p] = c * ukp - s * ukr
-                    U[k, r] = s * ukp + c * ukr
+                rotated = True
+                zeta = (b - a) / (2.0 * g)
+                if abs(zeta) > 1e150:
+                    t = 0.5 / zeta
+                else:
+                    t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                cs = 1.0 / math.sqrt(1.0 + t * t)
+                sn = cs * t
+                for c in range(nv):
+                    x, y = R[p, c], R[r, c]
+                    R[p, c] = cs * x - sn * y
+                    R[r, c] = sn * x + cs * y
+                for j in range(m):
+                    x, y = G[p, j], G[r, j]
+                    G[p, j] = cs * x - sn * y
+                    G[r, j] = sn * x + cs * y
+        if not rotated:
+            break
     for i in range(m):
-        ev[i] = A[i, i]
-    # insertion sort, ascending, columns of U along
-    for i in range(1, m):
-        j = i
-        while j > 0 and ev[j - 1] > ev[j]:
-            ev[j - 1], ev[j] = ev[j], ev[j - 1]
-            for k in range(m):
-                U[k, j - 1], U[k, j] = U[k, j], U[k, j - 1]
-            j -= 1
+        acc = 0.0
+        for c in range(nv):
+            acc += R[i, c] * R[i, c]
+        sv[i] = math.sqrt(acc)
 
 
 @njit(**_JIT_INLINE)
@@ -527,11 +528,14 @@ def _jt_times(Jt, M, nv, out):
 
 
 @njit(**_JIT_INLINE)
-def _inverses(m, nv, fp, region_none, sc, need_pinv):
+def _inverses(m, nv, fp, region_none, sc, need_pinv, floor2):
     """``TaskPriority._inverses`` of sc[S_JT] (m x nv) into sc[S_DLS] and sc[S_PINV]
     (nv x m; the pseudo-inverse is only formed when ``need_pinv``: a later task needs the
-    projector). Returns 1 when the pseudo-inverse exists (rank > 0), 0 when not, and -1
-    when the reference rescales (a trace outside [2**-300, 2**300] that is not 0)."""
+    projector; directions with eigenvalue up to ``floor2`` are residue, as in the reference).
+    Returns 1 when the pseudo-inverse exists (rank > 0), 0 when not, and -1
+    when the reference rescales (a trace outside [2**-300, 2**300] that is not 0). For
+    m > 1 the pseudo-inverse is not used (the projector is formed by :func:`_row_basis`),
+    and 2 says that the closed form ran (full rank; no eigenvectors in sc[S_U])."""
     Jt = sc[S_JT]
     dls = sc[S_DLS]
     pinv = sc[S_PINV]
@@ -542,6 +546,10 @@ def _inverses(m, nv, fp, region_none, sc, need_pinv):
         s2 = 0.0
         for k in range(nv):
             s2 += Jt[0, k] * Jt[0, k]
+        if s2 <= floor2:  # residue: nothing to invert
+            for k in range(nv):
+                dls[k, 0] = 0.0
+            return 0
         if not (SAFE_LO <= s2 <= SAFE_HI):
             if s2 != 0.0:
                 return -1
@@ -585,7 +593,7 @@ def _inverses(m, nv, fp, region_none, sc, need_pinv):
         # The reference takes the smallest eigenvalue (acos and cos) for the closed form's
         # test and the damping. Where A - c I is positive definite for a c that settles
         # both (no damping above the region, or a constant one), that test is enough.
-        thr = max(1e-9 * trace, tol2)
+        thr = max(1e-9 * trace, tol2, floor2)
         if region_none or damping == 0.0:
             known = _positive_definite3(A, thr)
             lam2 = damping * damping
@@ -597,52 +605,91 @@ def _inverses(m, nv, fp, region_none, sc, need_pinv):
         else:
             ev_min = _min_eigenvalue3(A)
             lam2 = _damping2(math.sqrt(ev_min), damping, region_none, region)
-        if ev_min > 1e-9 * trace and ev_min > tol2:
+        if ev_min > 1e-9 * trace and ev_min > tol2 and ev_min > floor2:
             inv = sc[S_U]
             inv_dls = sc[S_TMP]
             ok = _inverse3(A, 0.0, inv)
             ok_dls = ok if lam2 == 0.0 else _inverse3(A, lam2, inv_dls)
             if ok and ok_dls:
                 _jt_times(Jt, inv if lam2 == 0.0 else inv_dls, nv, dls)
-                if need_pinv:
-                    _jt_times(Jt, inv, nv, pinv)
-                return 1
-    U = sc[S_U]
-    ev = sc[S_VEC, V_EVAL]
-    _jacobi_eigh(A, m, U, ev)
-    for i in range(m):
-        if ev[i] < 0.0:
-            ev[i] = 0.0
-    lam2 = _damping2(math.sqrt(ev[0]), damping, region_none, region)
+                return 2  # full rank: the projector's basis comes from the rows of Jt
+    # The SVD of Jt (one-sided Jacobi, as the reference's LAPACK SVD): singular values
+    # accurate to eps * |Jt| (those from the eigenvalues of Jt Jt^T only to eps * |Jt|**2 /
+    # sigma), so the residue floor and the rank test see the same values in both.
+    R = sc[S_A]  # rows: G @ Jt = sigma_i v_i^T
+    G = sc[S_U]  # rows: u_i^T
+    sv = sc[S_VEC, V_EVAL]
+    _svd_rows(Jt, m, nv, R, G, sv)
+    s_min = sv[0]
+    for i in range(1, m):
+        s_min = min(s_min, sv[i])
+    lam2 = _damping2(s_min, damping, region_none, region)
     d_dls = sc[S_TMP, 0]
     d_pinv = sc[S_TMP, 1]
     any_keep = False
     for i in range(m):
-        den = ev[i] + lam2
-        d_dls[i] = 1.0 / den if math.sqrt(den) > tol else 0.0
-        if math.sqrt(ev[i]) > tol:
-            d_pinv[i] = 1.0 / ev[i]
+        s2 = sv[i] * sv[i]
+        den = s2 + lam2
+        real = s2 > floor2  # (not residue)
+        d_dls[i] = 1.0 / den if math.sqrt(den) > tol and real else 0.0
+        if sv[i] > tol and real:
+            d_pinv[i] = 1.0 / s2
             any_keep = True
         else:
             d_pinv[i] = 0.0
-    JtU = sc[S_TMP]  # rows 2.. hold Jt^T U (nv x m) transposed: JtU[2 + j, k]
-    for j in range(m):
-        for k in range(nv):
-            acc = 0.0
-            for i in range(m):
-                acc += Jt[i, k] * U[i, j]
-            JtU[2 + j, k] = acc
+    # dls = sum_i v_i sigma_i / (sigma_i**2 + lambda**2) u_i^T = sum_i R_i^T d_i G_i
     for k in range(nv):
-        for i in range(m):
+        for j in range(m):
             a_d = 0.0
             a_p = 0.0
-            for j in range(m):
-                v = JtU[2 + j, k]
-                a_d += v * d_dls[j] * U[i, j]
-                a_p += v * d_pinv[j] * U[i, j]
-            dls[k, i] = a_d
-            pinv[k, i] = a_p
+            for i in range(m):
+                v = R[i, k] * G[i, j]
+                a_d += v * d_dls[i]
+                a_p += v * d_pinv[i]
+            dls[k, j] = a_d
+            pinv[k, j] = a_p
     return 1 if any_keep else 0
+
+
+@njit(**_JIT_INLINE)
+def _row_basis(full, m, nv, sc, out, o, tol, floor2):
+    """``solver.TaskPriority._row_basis``: an orthonormal basis of the row space of sc[S_JT]
+    (m x nv) that its pseudo-inverse keeps, into the rows ``out[o:o + kept]``; returns
+    ``kept``. From the rows of Jt when ``full`` (the closed form ran), else from the right
+    singular vectors of :func:`_svd_rows` (rows of sc[S_A], singular values in
+    sc[S_VEC, V_EVAL]) kept by the rank test and the residue floor; Gram-Schmidt twice (the
+    projector is then accurate as the subspace is: ``pinv(Jt) @ Jt`` loses ``1/sigma**2``)."""
+    Jt = sc[S_JT]
+    R = sc[S_A]
+    sv = sc[S_VEC, V_EVAL]
+    kept = 0
+    for jj in range(m):
+        g = out[o + kept]
+        if full:
+            for c in range(nv):
+                g[c] = Jt[jj, c]
+        else:  # the kept right singular vectors (rows of R, sigma_i v_i^T)
+            if not (sv[jj] > tol and sv[jj] * sv[jj] > floor2):
+                continue
+            for c in range(nv):
+                g[c] = R[jj, c]
+        for _ in range(2):
+            for b in range(kept):
+                qb = out[o + b]
+                dot = 0.0
+                for c in range(nv):
+                    dot += qb[c] * g[c]
+                for c in range(nv):
+                    g[c] -= dot * qb[c]
+        norm2 = 0.0
+        for c in range(nv):
+            norm2 += g[c] * g[c]
+        if norm2 > 0.0:
+            inv = 1.0 / math.sqrt(norm2)
+            for c in range(nv):
+                g[c] *= inv
+            kept += 1
+    return kept
 
 
 @njit(**_JIT_INLINE)
@@ -764,7 +811,16 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
                     return OUT_OF_RANGE
         if not sum_abs <= HUGE_VELOCITY:  # the reference composes normalised (or raises)
             return OUT_OF_RANGE
-        rank = _inverses(m, nv, fp, region_none, sc, t < nt - 1)
+        # the reference's _residue_floor2 of the task's own (weighted) Jacobian
+        ref2 = 0.0
+        for i in range(m):
+            for k in range(nv):
+                v = J[i, k] * w_isqrt[k] if weighted else J[i, k]
+                ref2 += v * v
+        floor2 = RESIDUE * RESIDUE * ref2
+        if not floor2 < FLOAT_MAX:
+            floor2 = 0.0
+        rank = _inverses(m, nv, fp, region_none, sc, t < nt - 1, floor2)
         if rank < 0:  # the reference rescales this Jacobian
             return OUT_OF_RANGE
         has_pinv = rank > 0 and t < nt - 1  # (the last task's is not formed)
@@ -772,7 +828,7 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
             for k in range(nv):
                 for i in range(m):
                     dls[k, i] = w_isqrt[k] * dls[k, i]
-                    if has_pinv:
+                    if has_pinv and m == 1:
                         pinv[k, i] = w_isqrt[k] * pinv[k, i]
         if solved:
             for i in range(m):
@@ -792,14 +848,22 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
                     acc += dls[k, i] * xdot[i]
                 zeta[k] = acc
         solved = True
-        if has_pinv:  # the projector's new factors, for the later tasks
+        if has_pinv and m == 1:  # the projector's new factors, for the later tasks
             for k in range(nv):
-                for i in range(m):
-                    ppinv[k, pending + i] = pinv[k, i]
-            for i in range(m):
+                ppinv[k, pending] = pinv[k, 0]
+                pjbar[pending, k] = Jbar[0, k]
+            pending += 1
+        elif has_pinv:  # W^-1/2 Q Q^T W^1/2 from an orthonormal basis Q (as the reference)
+            kept = _row_basis(rank == 2, m, nv, sc, pjbar, pending, fp[F_RANK_TOL], floor2)
+            for j in range(pending, pending + kept):
                 for k in range(nv):
-                    pjbar[pending + i, k] = Jbar[i, k]
-            pending += m
+                    v = pjbar[j, k]
+                    if weighted:
+                        ppinv[k, j] = w_isqrt[k] * v
+                        pjbar[j, k] = v / w_isqrt[k]
+                    else:
+                        ppinv[k, j] = v
+            pending += kept
     total = 0.0
     for k in range(nv):
         total += zeta[k]

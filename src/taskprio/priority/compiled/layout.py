@@ -64,6 +64,8 @@ RANGE_J = 1e50  #: (task Jacobians: their squares must stay far from overflow)
 SAFE_LO, SAFE_HI = 2.0**-300, 2.0**300
 HUGE_VELOCITY = 1e100
 SCALE_MARGIN = 1.0 + 2.0**-50
+RESIDUE = 1e-9
+FLOAT_MAX = 1.7976931348623157e308
 
 #: Scratch matrices (each 6 x 6) used by one step.
 S_JEE, S_JBASE, S_JARMB, S_P, S_J, S_JBAR, S_JT, S_DLS, S_PINV = 0, 1, 2, 3, 4, 5, 6, 7, 8
