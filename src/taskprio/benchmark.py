@@ -17,7 +17,9 @@ Run ``taskprio bench`` or::
 
 Figures (JSON keys): ``step_us`` (Python reference), ``compiled_step_us``, ``textbook_us``,
 ``mink_step_us`` (``null`` without mink), ``batch_robot_steps_per_s`` (N = 10,000; also
-``batch_serial_robot_steps_per_s``), and the ratios ``speedup`` (textbook / reference),
+``batch_serial_robot_steps_per_s``; ``batch_serial_cpu_robot_steps_per_s`` counts CPU
+time instead of wall time: what one core does, whatever else the machine runs), and the
+ratios ``speedup`` (textbook / reference),
 ``compiled_speedup`` (reference / compiled) and ``mink_ratio`` (mink / the compiled step
 ``compiled_beside_mink_us`` timed in turn with it), ``load_average_before`` / ``_after``. Each
 time is the median of ``repeat`` batches; ``*_range`` gives the fastest and slowest batch.
@@ -72,19 +74,26 @@ def time_us(fn: Callable[[], object], repeat: int, number: int) -> tuple[float, 
 
 
 def time_interleaved(
-    fns: dict[str, tuple[Callable[[], object], int]], repeat: int
+    fns: dict[str, tuple[Callable[[], object], int]], repeat: int,
+    cpu_us: dict[str, float] | None = None,
 ) -> dict[str, tuple[float, float, float]]:
     """:func:`time_us` of several functions (name: (function, calls per batch)), their
-    batches taken in turn so that each sees the same load of a shared machine."""
+    batches taken in turn so that each sees the same load of a shared machine. ``cpu_us``,
+    if given, receives the median CPU time of this process per call (all its threads)."""
     samples: dict[str, list[float]] = {name: [] for name in fns}
+    cpu: dict[str, list[float]] = {name: [] for name in fns}
     for fn, _ in fns.values():
         fn()
     for _ in range(repeat):
         for name, (fn, number) in fns.items():
+            c0 = time.process_time()
             t0 = time.perf_counter()
             for _ in range(number):
                 fn()
             samples[name].append((time.perf_counter() - t0) / number * 1e6)
+            cpu[name].append((time.process_time() - c0) / number * 1e6)
+    if cpu_us is not None:
+        cpu_us.update({name: statistics.median(v) for name, v in cpu.items()})
     return {name: (statistics.median(v), min(v), max(v)) for name, v in samples.items()}
 
 
@@ -150,9 +159,13 @@ def batch_figures(n: int = BATCH_N, repeat: int = 7) -> dict[str, object]:
         Z = np.empty((n, robot.nv))
         fns[key] = (lambda b=batch, Z=Z: b.step(Q, out=Z), max(1, 100_000 // n))
     # parallel and one-thread batches taken in turn: the same load for both
-    for key, (med, fast, slow) in time_interleaved(fns, repeat).items():
+    cpu: dict[str, float] = {}
+    for key, (med, fast, slow) in time_interleaved(fns, repeat, cpu).items():
         out[key] = n / med * 1e6
         out[key.removesuffix("_per_s") + "_range_per_s"] = [n / slow * 1e6, n / fast * 1e6]
+    # what one core does when it runs only this (CPU time, not wall time: the figure a
+    # busy machine's other processes do not change)
+    out["batch_serial_cpu_robot_steps_per_s"] = n / cpu["batch_serial_robot_steps_per_s"] * 1e6
     from numba import get_num_threads, threading_layer
 
     out["batch_threads"] = get_num_threads()
@@ -299,7 +312,8 @@ def report(result: dict[str, object]) -> str:
                      f"({result['batch_threads']} threads, {result['batch_threading_layer']}): "
                      f"{result['batch_robot_steps_per_s'] / 1e6:.2f} M robot-steps/s "
                      f"({lo / 1e6:.2f}-{hi / 1e6:.2f}); one thread "
-                     f"{result['batch_serial_robot_steps_per_s'] / 1e6:.2f} M")
+                     f"{result['batch_serial_robot_steps_per_s'] / 1e6:.2f} M, "
+                     f"{result['batch_serial_cpu_robot_steps_per_s'] / 1e6:.2f} M per CPU second")
     if "load_average_before" in result:
         before, after = result["load_average_before"], result["load_average_after"]
         lines.append(f"load average (1, 5, 15 min) before {before[0]:.2f} {before[1]:.2f} "

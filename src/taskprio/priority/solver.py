@@ -13,11 +13,17 @@ Numerical guards (the step returns a finite ``zeta`` within ``max_velocity`` or 
   > 0 or None, ``rank_tolerance`` finite >= ``MIN_RANK_TOLERANCE`` (1e-150), ``weights``
   in ``WEIGHT_RANGE`` ([1e-300, 1e300]), ``max_velocity`` finite >= ``MIN_MAX_VELOCITY``
   (1e-300).
-* Rank: a direction of ``Jt Jt^T`` (eigenvalue ``ev``) is inverted by the pseudo-inverse when
-  ``ev > tol**2`` and by DLS when ``ev + lambda**2 > tol**2``; otherwise it contributes
-  nothing, so both inverses are bounded by ``1 / tol``. The 3 x 3 closed forms are used only
-  when the smallest eigenvalue exceeds ``1e-9 * trace`` and ``tol**2`` and the cofactor
-  determinant exceeds ``1e-30 * trace**3``; otherwise ``eigh``.
+* Rank: a singular direction of ``Jt`` (singular value ``s``) is inverted by the
+  pseudo-inverse when ``s > tol`` and by DLS when ``s**2 + lambda**2 > tol**2``; otherwise it
+  contributes nothing, so both inverses are bounded by ``1 / tol``. Directions with
+  ``s <= RESIDUE * |J W^-1/2|_F`` (1e-9 of the task's own Jacobian) are rounding residue of
+  a null space used up by earlier tasks and contribute nothing either. The 3 x 3 closed
+  forms are used only when the smallest eigenvalue of ``Jt Jt^T`` exceeds ``1e-9 * trace``,
+  ``tol**2`` and the residue floor and the cofactor determinant exceeds
+  ``1e-30 * trace**3``; otherwise the SVD of ``Jt``.
+* Projector: ``pinv(Jbar) Jbar`` of a task with more than one row is formed from an
+  orthonormal basis of its kept row space (:meth:`TaskPriority._row_basis`), accurate to
+  ``eps / s_min`` where the product of the two would lose ``eps / s_min**2``.
 * Scale: a task Jacobian with ``trace(Jt Jt^T)`` outside ``[2**-300, 2**300]`` (or not
   finite) is divided by the power of two ``c`` of its largest entry first
   (``dls(Jt) = dls(Jt / c) / c`` with ``lambda / c``, ``region / c``, ``tol / c``); a
