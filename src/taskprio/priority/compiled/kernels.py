@@ -55,7 +55,9 @@ G_LOWER, G_UPPER, G_SHOULDER, G_WRIST, G_BASE_H, G_CUP = 0, 1, 2, 3, 4, 5
 G_MOUNT_X, G_MOUNT_H, G_MOUNT_YAW = 6, 7, 8
 G_DH = 9  #: base chain: d0, d1, theta0, theta1, a0, a1, cos(alpha0), cos(alpha1),
 #: sin(alpha0), sin(alpha1)
-F_ROBOT_SIZE = 19
+#: cos and sin of the constant angles: mount yaw, DH theta0 and theta1
+G_COS_MY, G_SIN_MY, G_COS_T0, G_SIN_T0, G_COS_T1, G_SIN_T1 = 19, 20, 21, 22, 23, 24
+F_ROBOT_SIZE = 25
 F_HEADER = F_ROBOT + F_ROBOT_SIZE
 #: Per task: gain[4], feedforward[4], then the set-based parameters (joint limit:
 #: lower, upper, alpha, delta; obstacle: cx, cy, cz, r_activation, r_release).
@@ -83,6 +85,8 @@ RANGE_J = 1e50  #: (task Jacobians: their squares must stay far from overflow)
 SAFE_LO, SAFE_HI = 2.0**-300, 2.0**300
 HUGE_VELOCITY = 1e100
 SCALE_MARGIN = 1.0 + 2.0**-50
+RESIDUE = 1e-9
+FLOAT_MAX = 1.7976931348623157e308
 
 #: Scratch matrices (each 6 x 6) used by one step.
 S_JEE, S_JBASE, S_JARMB, S_P, S_J, S_JBAR, S_JT, S_DLS, S_PINV = 0, 1, 2, 3, 4, 5, 6, 7, 8
@@ -93,12 +97,13 @@ V_EE, V_BASE, V_ARMB, V_XDOT, V_EVAL, V_TMP = 0, 1, 2, 3, 4, 5
 I_WORK = 7  #: offset of the work row in the single-step buffer
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy", "_nrt": False}
+_JIT_INLINE = {**_JIT, "inline": "always"}  #: helpers: inlined into the step
 _JIT_ALLOC = {"cache": True, "nogil": True, "error_model": "numpy"}
 _TWO_PI = 2.0 * math.pi
 
 
 # ============================================================== kinematics
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def wrap_angle(angle: float) -> float:
     """:func:`taskprio.kinematics.unicycle.wrap_angle`."""
     a = np.fmod(angle + math.pi, _TWO_PI)
@@ -107,8 +112,19 @@ def wrap_angle(angle: float) -> float:
     return a - math.pi
 
 
-@njit(**_JIT)
-def _base_frames(x, y, th, fp, fr):
+@njit(**_JIT_INLINE)
+def _dh_angle(i, c_th, s_th, fp):
+    """(cos, sin) of the DH angle of base link ``i``: ``theta0 + th`` (revolute, from
+    cos/sin of ``th`` by the sum formulas), ``theta1`` (prismatic joint: constant)."""
+    g = F_ROBOT
+    if i == 0:
+        c0, s0 = fp[g + G_COS_T0], fp[g + G_SIN_T0]
+        return c0 * c_th - s0 * s_th, s0 * c_th + c0 * s_th
+    return fp[g + G_COS_T1], fp[g + G_SIN_T1]
+
+
+@njit(**_JIT_INLINE)
+def _base_frames(x, y, c_th, s_th, fp, fr):
     """DH frames of the base chain (``DHChain.joint_frames`` with a floor translation):
     fr[0] = z0, fr[1] = O0, fr[2] = z1, fr[3] = O1 (rows of a 6 x 6 scratch)."""
     g = F_ROBOT + G_DH
@@ -119,11 +135,8 @@ def _base_frames(x, y, th, fp, fr):
     for i in range(2):
         fr[2 * i, 0], fr[2 * i, 1], fr[2 * i, 2] = r02, r12, r22
         fr[2 * i + 1, 0], fr[2 * i + 1, 1], fr[2 * i + 1, 2] = ox, oy, oz
-        if i == 0:  # revolute: the yaw
-            theta, d = fp[g + 2] + th, fp[g + 0]
-        else:  # prismatic: forward translation (joint value 0)
-            theta, d = fp[g + 3], fp[g + 1] + 0.0
-        ct, st = math.cos(theta), math.sin(theta)
+        d = fp[g + 0] if i == 0 else fp[g + 1] + 0.0  # (prismatic: joint value 0)
+        ct, st = _dh_angle(i, c_th, s_th, fp)
         ca, sa = fp[g + 6 + i], fp[g + 8 + i]
         a = fp[g + 4 + i]
         tx, ty = a * ct, a * st
@@ -142,7 +155,7 @@ def _base_frames(x, y, th, fp, fr):
                          r20 * c0 + r21 * c1 + r22 * ca)
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _base_columns(fr, px, py, pz, J, rows):
     """Columns ``v`` (0) and ``w`` (1) of Algorithm 1 at point p into the first ``rows``
     rows of J."""
@@ -156,7 +169,7 @@ def _base_columns(fr, px, py, pz, J, rows):
         J[k, 1] = w[k]
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _whole_kinematics(q, fp, sc, points):
     """Cup position, yaw, Jacobian (and the base / arm-base points when ``points`` asks) of
     the Turtlebot + Swift Pro, as ``TurtlebotSwiftPro``. Returns the cup yaw."""
@@ -167,28 +180,28 @@ def _whole_kinematics(q, fp, sc, points):
     mx, mh, myaw = fp[g + G_MOUNT_X], fp[g + G_MOUNT_H], fp[g + G_MOUNT_YAW]
     x, y, th, q1, q2, q3, q4 = q[0], q[1], q[2], q[3], q[4], q[5], q[6]
     vec = sc[S_VEC]
-    # ee_position
-    reach = upper * math.cos(q3) - lower * math.sin(q2) + wrist + shoulder
-    phi = th + myaw + q1
-    vec[V_EE, 0] = x + mx * math.cos(th) + reach * math.cos(phi)
-    vec[V_EE, 1] = y + mx * math.sin(th) + reach * math.sin(phi)
-    vec[V_EE, 2] = -mh + cup - base_h - lower * math.cos(q2) - upper * math.sin(q3)
-    yaw_ee = th + myaw + q1 + q4
-    # jacobian
+    # Four sines and cosines; those of sums of angles by the sum formulas (they differ
+    # from the reference's direct ones by rounding only).
+    c_th, s_th = math.cos(th), math.sin(th)
     c1, s1 = math.cos(q1), math.sin(q1)
-    dr2 = -lower * math.cos(q2)
-    dr3 = -upper * math.sin(q3)
-    yaw = th + myaw
-    c, s = math.cos(yaw), math.sin(yaw)
-    u_x, u_y = c * c1 - s * s1, s * c1 + c * s1
-    px = x + mx * math.cos(th) + reach * u_x
-    py = y + mx * math.sin(th) + reach * u_y
-    pz = -mh + cup - base_h + dr2 - upper * math.sin(q3)
+    c2, s2 = math.cos(q2), math.sin(q2)
+    c3, s3 = math.cos(q3), math.sin(q3)
+    c_my, s_my = fp[g + G_COS_MY], fp[g + G_SIN_MY]
+    c, s = c_th * c_my - s_th * s_my, s_th * c_my + c_th * s_my  # of yaw = th + mount yaw
+    u_x, u_y = c * c1 - s * s1, s * c1 + c * s1  # of phi = yaw + q1
+    reach = upper * c3 - lower * s2 + wrist + shoulder
+    dr2 = -lower * c2
+    dr3 = -upper * s3
+    px = x + mx * c_th + reach * u_x
+    py = y + mx * s_th + reach * u_y
+    pz = -mh + cup - base_h + dr2 - upper * s3
+    vec[V_EE, 0], vec[V_EE, 1], vec[V_EE, 2] = px, py, pz
+    yaw_ee = th + myaw + q1 + q4
     fr = sc[S_TMP]
-    _base_frames(x, y, th, fp, fr)
+    _base_frames(x, y, c_th, s_th, fp, fr)
     J = sc[S_JEE]
     _base_columns(fr, px, py, pz, J, 6)
-    sq2, cq3 = lower * math.sin(q2), -upper * math.cos(q3)
+    sq2, cq3 = lower * s2, -upper * c3
     J[0, 2], J[0, 3], J[0, 4], J[0, 5] = -reach * u_y, dr2 * u_x, dr3 * u_x, 0.0
     J[1, 2], J[1, 3], J[1, 4], J[1, 5] = reach * u_x, dr2 * u_y, dr3 * u_y, 0.0
     J[2, 2], J[2, 3], J[2, 4], J[2, 5] = 0.0, sq2, cq3, 0.0
@@ -202,7 +215,7 @@ def _whole_kinematics(q, fp, sc, points):
         for r in range(3):
             for k in range(6):
                 Jb[r, k] = 0.0
-        Jb[0, 0], Jb[1, 0] = math.cos(th), math.sin(th)
+        Jb[0, 0], Jb[1, 0] = c_th, s_th
     if points & (1 << POINT_ARM_BASE):
         # arm_frame(q)[:3, 3]: base translation @ DH link 0 @ DH link 1, as 4 x 4 products
         gd = F_ROBOT + G_DH
@@ -214,11 +227,8 @@ def _whole_kinematics(q, fp, sc, points):
         T[0, 3], T[1, 3] = x, y
         tmp = sc[S_PINV]
         for i in range(2):
-            if i == 0:
-                theta, d = fp[gd + 2] + th, fp[gd + 0]
-            else:
-                theta, d = fp[gd + 3], fp[gd + 1] + 0.0
-            ct, st = math.cos(theta), math.sin(theta)
+            d = fp[gd + 0] if i == 0 else fp[gd + 1] + 0.0
+            ct, st = _dh_angle(i, c_th, s_th, fp)
             ca, sa = fp[gd + 6 + i], fp[gd + 8 + i]
             a = fp[gd + 4 + i]
             L[0, 0], L[0, 1], L[0, 2], L[0, 3] = ct, -st * ca, st * sa, a * ct
@@ -244,7 +254,7 @@ def _whole_kinematics(q, fp, sc, points):
     return yaw_ee
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _arm_kinematics(q, fp, sc, points):
     """Cup position, yaw and Jacobian of the Swift Pro alone (``kinematics.swiftpro``)."""
     g = F_ROBOT
@@ -279,7 +289,7 @@ def _arm_kinematics(q, fp, sc, points):
 
 
 # ============================================================== tasks
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _point(sc, point):
     """(position row, Jacobian matrix) of a named point."""
     if point == POINT_EE:
@@ -289,7 +299,7 @@ def _point(sc, point):
     return sc[S_VEC, V_ARMB], sc[S_JARMB]
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _obstacle_offset(sc, fp, fo, point, shape):
     p, _ = _point(sc, point)
     dx = p[0] - fp[fo + FT_EXTRA]
@@ -298,7 +308,7 @@ def _obstacle_offset(sc, fp, fo, point, shape):
     return dx, dy, dz
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _activation(kind, q, ip, io, fp, fo, a, sc):
     """The task's activation for this step (set-based tasks: with hysteresis from ``a``)."""
     if kind == T_JOINT_LIMIT:
@@ -324,7 +334,7 @@ def _activation(kind, q, ip, io, fp, fo, a, sc):
     return 1.0
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _error(kind, q, ip, io, wk, wt, yaw, sc):
     """The task's error into wk[wt + WT_ERR ...]."""
     e = wt + WT_ERR
@@ -345,7 +355,7 @@ def _error(kind, q, ip, io, wk, wt, yaw, sc):
         wk[e] = 1.0
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _jacobian(kind, nv, ip, io, fp, fo, sc):
     """The task's Jacobian into the rows of sc[S_J]."""
     J = sc[S_J]
@@ -381,7 +391,7 @@ def _jacobian(kind, nv, ip, io, fp, fo, sc):
 
 
 # ============================================================== solve
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _damping2(s_min, damping, region_none, region):
     """``solver._damping2``: the squared damping of a task whose smallest singular value is
     ``s_min``."""
@@ -394,7 +404,7 @@ def _damping2(s_min, damping, region_none, region):
     return lam2 * (1.0 - t * t)
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _min_eigenvalue3(A):
     """``solver._min_eigenvalue3``."""
     a00, a01, a02 = A[0, 0], A[0, 1], A[0, 2]
@@ -416,7 +426,19 @@ def _min_eigenvalue3(A):
     return q + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
+def _positive_definite3(A, c):
+    """Whether the symmetric 3 x 3 ``A - c I`` is positive definite (leading minors > 0),
+    i.e. its smallest eigenvalue exceeds ``c``."""
+    b00, b11, b22 = A[0, 0] - c, A[1, 1] - c, A[2, 2] - c
+    a01, a02, a12 = A[0, 1], A[0, 2], A[1, 2]
+    m2 = b00 * b11 - a01 * a01
+    det = b00 * (b11 * b22 - a12 * a12) - a01 * (a01 * b22 - a12 * a02) + a02 * (
+        a01 * a12 - b11 * a02)
+    return b00 > 0.0 and m2 > 0.0 and det > 0.0
+
+
+@njit(**_JIT_INLINE)
 def _inverse3(A, shift, out):
     """``solver._inverse3``: inverse of ``A + shift I`` into ``out``; False where the
     reference returns None (not positive definite to working precision)."""
@@ -449,56 +471,55 @@ def _inverse3(A, shift, out):
 
 
 @njit(**_JIT)
-def _jacobi_eigh(A, m, U, ev):
-    """Eigen-decomposition of the symmetric m x m ``A`` (destroyed) by cyclic Jacobi
-    rotations: ascending eigenvalues into ``ev``, eigenvectors into the columns of ``U``."""
+def _svd_rows(Jt, m, nv, R, G, sv):
+    """SVD of the m x nv ``Jt`` by one-sided Jacobi rotations of its rows (Hestenes):
+    ``R = G @ Jt`` with ``G`` orthogonal and the rows of ``R`` orthogonal, so that
+    ``Jt = sum_i G[i]^T R[i]``; ``sv[i] = |R[i]|`` are the singular values (unsorted), the
+    rows ``R[i] / sv[i]`` the right and the rows of ``G`` the left singular vectors."""
     for i in range(m):
-        for k in range(m):
-            U[i, k] = 1.0 if i == k else 0.0
+        for c in range(nv):
+            R[i, c] = Jt[i, c]
+        for j in range(m):
+            G[i, j] = 1.0 if i == j else 0.0
     for _sweep in range(60):
-        off = 0.0
-        diag = 0.0
-        for i in range(m):
-            diag += A[i, i] * A[i, i]
-            for k in range(i + 1, m):
-                off += A[i, k] * A[i, k]
-        if off <= 1e-36 * diag or off == 0.0:
-            break
+        rotated = False
         for p in range(m - 1):
             for r in range(p + 1, m):
-                apr = A[p, r]
-                if apr == 0.0:
+                a = 0.0
+                b = 0.0
+                g = 0.0
+                for c in range(nv):
+                    a += R[p, c] * R[p, c]
+                    b += R[r, c] * R[r, c]
+                    g += R[p, c] * R[r, c]
+                if g == 0.0 or abs(g) <= 1e-15 * math.sqrt(a) * math.sqrt(b):
                     continue
-                theta = (A[r, r] - A[p, p]) / (2.0 * apr)
-                t = (1.0 if theta >= 0.0 else -1.0) / (abs(theta) + math.sqrt(theta * theta
-                                                                               + 1.0))
-                c = 1.0 / math.sqrt(t * t + 1.0)
-                s = t * c
-                for k in range(m):
-                    akp, akr = A[k, p], A[k, r]
-                    A[k, p] = c * akp - s * akr
-                    A[k, r] = s * akp + c * akr
-                for k in range(m):
-                    apk, ark = A[p, k], A[r, k]
-                    A[p, k] = c * apk - s * ark
-                    A[r, k] = s * apk + c * ark
-                for k in range(m):
-                    ukp, ukr = U[k, p], U[k, r]
-                    U[k, p] = c * ukp - s * ukr
-                    U[k, r] = s * ukp + c * ukr
+                rotated = True
+                zeta = (b - a) / (2.0 * g)
+                if abs(zeta) > 1e150:
+                    t = 0.5 / zeta
+                else:
+                    t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                cs = 1.0 / math.sqrt(1.0 + t * t)
+                sn = cs * t
+                for c in range(nv):
+                    x, y = R[p, c], R[r, c]
+                    R[p, c] = cs * x - sn * y
+                    R[r, c] = sn * x + cs * y
+                for j in range(m):
+                    x, y = G[p, j], G[r, j]
+                    G[p, j] = cs * x - sn * y
+                    G[r, j] = sn * x + cs * y
+        if not rotated:
+            break
     for i in range(m):
-        ev[i] = A[i, i]
-    # insertion sort, ascending, columns of U along
-    for i in range(1, m):
-        j = i
-        while j > 0 and ev[j - 1] > ev[j]:
-            ev[j - 1], ev[j] = ev[j], ev[j - 1]
-            for k in range(m):
-                U[k, j - 1], U[k, j] = U[k, j], U[k, j - 1]
-            j -= 1
+        acc = 0.0
+        for c in range(nv):
+            acc += R[i, c] * R[i, c]
+        sv[i] = math.sqrt(acc)
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _jt_times(Jt, M, nv, out):
     """``out = Jt^T @ M`` for a 3 x nv ``Jt`` and a 3 x 3 ``M``."""
     for k in range(nv):
@@ -506,11 +527,15 @@ def _jt_times(Jt, M, nv, out):
             out[k, j] = Jt[0, k] * M[0, j] + Jt[1, k] * M[1, j] + Jt[2, k] * M[2, j]
 
 
-@njit(**_JIT)
-def _inverses(m, nv, fp, region_none, sc):
+@njit(**_JIT_INLINE)
+def _inverses(m, nv, fp, region_none, sc, need_pinv, floor2):
     """``TaskPriority._inverses`` of sc[S_JT] (m x nv) into sc[S_DLS] and sc[S_PINV]
-    (nv x m). Returns 1 when the pseudo-inverse exists (rank > 0), 0 when not, and -1 when
-    the reference rescales (a trace outside [2**-300, 2**300] that is not 0)."""
+    (nv x m; the pseudo-inverse is only formed when ``need_pinv``: a later task needs the
+    projector; directions with eigenvalue up to ``floor2`` are residue, as in the reference).
+    Returns 1 when the pseudo-inverse exists (rank > 0), 0 when not, and -1
+    when the reference rescales (a trace outside [2**-300, 2**300] that is not 0). For
+    m > 1 the pseudo-inverse is not used (the projector is formed by :func:`_row_basis`),
+    and 2 says that the closed form ran (full rank; no eigenvectors in sc[S_U])."""
     Jt = sc[S_JT]
     dls = sc[S_DLS]
     pinv = sc[S_PINV]
@@ -521,6 +546,10 @@ def _inverses(m, nv, fp, region_none, sc):
         s2 = 0.0
         for k in range(nv):
             s2 += Jt[0, k] * Jt[0, k]
+        if s2 <= floor2:  # residue: nothing to invert
+            for k in range(nv):
+                dls[k, 0] = 0.0
+            return 0
         if not (SAFE_LO <= s2 <= SAFE_HI):
             if s2 != 0.0:
                 return -1
@@ -532,18 +561,20 @@ def _inverses(m, nv, fp, region_none, sc):
         for k in range(nv):
             dls[k, 0] = Jt[0, k] * f
         if s2 > tol2:
-            g = 1.0 / s2
-            for k in range(nv):
-                pinv[k, 0] = Jt[0, k] * g
+            if need_pinv:
+                g = 1.0 / s2
+                for k in range(nv):
+                    pinv[k, 0] = Jt[0, k] * g
             return 1
         return 0
     A = sc[S_A]
-    for i in range(m):
-        for j in range(m):
+    for i in range(m):  # symmetric: the upper triangle, mirrored (the same sums)
+        for j in range(i, m):
             acc = 0.0
             for k in range(nv):
                 acc += Jt[i, k] * Jt[j, k]
             A[i, j] = acc
+            A[j, i] = acc
     if m == 3:
         trace = A[0, 0] + A[1, 1] + A[2, 2]
     else:
@@ -559,61 +590,129 @@ def _inverses(m, nv, fp, region_none, sc):
                 dls[k, i] = 0.0
         return 0
     if m == 3:
-        ev_min = _min_eigenvalue3(A)
-        if ev_min > 1e-9 * trace and ev_min > tol2:
+        # The reference takes the smallest eigenvalue (acos and cos) for the closed form's
+        # test and the damping. Where A - c I is positive definite for a c that settles
+        # both (no damping above the region, or a constant one), that test is enough.
+        thr = max(1e-9 * trace, tol2, floor2)
+        if region_none or damping == 0.0:
+            known = _positive_definite3(A, thr)
+            lam2 = damping * damping
+        else:
+            known = region * region > thr and _positive_definite3(A, region * region)
+            lam2 = 0.0
+        if known:
+            ev_min = thr + 1.0  # (stands for: above thr)
+        else:
+            ev_min = _min_eigenvalue3(A)
+            lam2 = _damping2(math.sqrt(ev_min), damping, region_none, region)
+        if ev_min > 1e-9 * trace and ev_min > tol2 and ev_min > floor2:
             inv = sc[S_U]
             inv_dls = sc[S_TMP]
             ok = _inverse3(A, 0.0, inv)
-            lam2 = _damping2(math.sqrt(ev_min), damping, region_none, region)
             ok_dls = ok if lam2 == 0.0 else _inverse3(A, lam2, inv_dls)
             if ok and ok_dls:
-                _jt_times(Jt, inv, nv, pinv)
-                if lam2 == 0.0:
-                    for k in range(nv):
-                        for j in range(3):
-                            dls[k, j] = pinv[k, j]
-                else:
-                    _jt_times(Jt, inv_dls, nv, dls)
-                return 1
-    U = sc[S_U]
-    ev = sc[S_VEC, V_EVAL]
-    _jacobi_eigh(A, m, U, ev)
-    for i in range(m):
-        if ev[i] < 0.0:
-            ev[i] = 0.0
-    lam2 = _damping2(math.sqrt(ev[0]), damping, region_none, region)
+                _jt_times(Jt, inv if lam2 == 0.0 else inv_dls, nv, dls)
+                return 2  # full rank: the projector's basis comes from the rows of Jt
+    # The SVD of Jt (one-sided Jacobi, as the reference's LAPACK SVD): singular values
+    # accurate to eps * |Jt| (those from the eigenvalues of Jt Jt^T only to eps * |Jt|**2 /
+    # sigma), so the residue floor and the rank test see the same values in both.
+    R = sc[S_A]  # rows: G @ Jt = sigma_i v_i^T
+    G = sc[S_U]  # rows: u_i^T
+    sv = sc[S_VEC, V_EVAL]
+    _svd_rows(Jt, m, nv, R, G, sv)
+    s_min = sv[0]
+    for i in range(1, m):
+        s_min = min(s_min, sv[i])
+    lam2 = _damping2(s_min, damping, region_none, region)
     d_dls = sc[S_TMP, 0]
     d_pinv = sc[S_TMP, 1]
     any_keep = False
     for i in range(m):
-        den = ev[i] + lam2
-        d_dls[i] = 1.0 / den if math.sqrt(den) > tol else 0.0
-        if math.sqrt(ev[i]) > tol:
-            d_pinv[i] = 1.0 / ev[i]
+        s2 = sv[i] * sv[i]
+        den = s2 + lam2
+        real = s2 > floor2  # (not residue)
+        d_dls[i] = 1.0 / den if math.sqrt(den) > tol and real else 0.0
+        if sv[i] > tol and real:
+            d_pinv[i] = 1.0 / s2
             any_keep = True
         else:
             d_pinv[i] = 0.0
-    JtU = sc[S_TMP]  # rows 2.. hold Jt^T U (nv x m) transposed: JtU[2 + j, k]
-    for j in range(m):
-        for k in range(nv):
-            acc = 0.0
-            for i in range(m):
-                acc += Jt[i, k] * U[i, j]
-            JtU[2 + j, k] = acc
+    # dls = sum_i v_i sigma_i / (sigma_i**2 + lambda**2) u_i^T = sum_i R_i^T d_i G_i
     for k in range(nv):
-        for i in range(m):
+        for j in range(m):
             a_d = 0.0
             a_p = 0.0
-            for j in range(m):
-                v = JtU[2 + j, k]
-                a_d += v * d_dls[j] * U[i, j]
-                a_p += v * d_pinv[j] * U[i, j]
-            dls[k, i] = a_d
-            pinv[k, i] = a_p
+            for i in range(m):
+                v = R[i, k] * G[i, j]
+                a_d += v * d_dls[i]
+                a_p += v * d_pinv[i]
+            dls[k, j] = a_d
+            pinv[k, j] = a_p
     return 1 if any_keep else 0
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
+def _row_basis(full, m, nv, sc, out, o, tol, floor2):
+    """``solver.TaskPriority._row_basis``: an orthonormal basis of the row space of sc[S_JT]
+    (m x nv) that its pseudo-inverse keeps, into the rows ``out[o:o + kept]``; returns
+    ``kept``. From the rows of Jt when ``full`` (the closed form ran), else from the right
+    singular vectors of :func:`_svd_rows` (rows of sc[S_A], singular values in
+    sc[S_VEC, V_EVAL]) kept by the rank test and the residue floor; Gram-Schmidt twice (the
+    projector is then accurate as the subspace is: ``pinv(Jt) @ Jt`` loses ``1/sigma**2``)."""
+    Jt = sc[S_JT]
+    R = sc[S_A]
+    sv = sc[S_VEC, V_EVAL]
+    kept = 0
+    for jj in range(m):
+        g = out[o + kept]
+        if full:
+            for c in range(nv):
+                g[c] = Jt[jj, c]
+        else:  # the kept right singular vectors (rows of R, sigma_i v_i^T)
+            if not (sv[jj] > tol and sv[jj] * sv[jj] > floor2):
+                continue
+            for c in range(nv):
+                g[c] = R[jj, c]
+        for _ in range(2):
+            for b in range(kept):
+                qb = out[o + b]
+                dot = 0.0
+                for c in range(nv):
+                    dot += qb[c] * g[c]
+                for c in range(nv):
+                    g[c] -= dot * qb[c]
+        norm2 = 0.0
+        for c in range(nv):
+            norm2 += g[c] * g[c]
+        if norm2 > 0.0:
+            inv = 1.0 / math.sqrt(norm2)
+            for c in range(nv):
+                g[c] *= inv
+            kept += 1
+    return kept
+
+
+@njit(**_JIT_INLINE)
+def _flush(P, have_p, ppinv, pjbar, pending, nv, row):
+    """``P -= ppinv @ pjbar`` (``P = I`` first unless ``have_p``), row by row: the inner
+    loops run over contiguous columns (independent sums, each in the order j = 0, 1, ...)."""
+    if not have_p:
+        for i in range(nv):
+            for k in range(nv):
+                P[i, k] = 1.0 if i == k else 0.0
+    for i in range(nv):
+        a0 = ppinv[i, 0]
+        for k in range(nv):
+            row[k] = a0 * pjbar[0, k]
+        for j in range(1, pending):
+            a_j = ppinv[i, j]
+            for k in range(nv):
+                row[k] += a_j * pjbar[j, k]
+        for k in range(nv):
+            P[i, k] = P[i, k] - row[k]
+
+
+@njit(**_JIT_INLINE)  # (into the single step and the batch loop)
 def _step(q, zeta, ip, fp, wk, wo, sc):
     """One controller step (``TaskPriority.step``): zeta into ``zeta``, the record and the
     new set-based state into the work row ``wk[wo:]``. Returns a status code."""
@@ -644,7 +743,7 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
     w_isqrt = fp[F_W_ISQRT:F_W_ISQRT + nv]
     have_p = False
     solved = False  # a task has been solved (its zeta composed) in this step
-    pending = 0  # rows of the pending projector update (0: none)
+    pending = 0  # rows of the projector's low-rank factors ppinv (nv x pending), pjbar
     changes = 0
     for t in range(nt):
         io = I_HEADER + t * I_STRIDE
@@ -662,17 +761,8 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
                 return OUT_OF_RANGE
         if a == 0.0:
             continue
-        if pending:
-            if not have_p:
-                for i in range(nv):
-                    for k in range(nv):
-                        P[i, k] = 1.0 if i == k else 0.0
-            for i in range(nv):
-                for k in range(nv):
-                    acc = 0.0
-                    for j in range(pending):
-                        acc += ppinv[i, j] * pjbar[j, k]
-                    P[i, k] = P[i, k] - acc
+        if pending + m > 6:  # the factors' room is used up: into P (materialised)
+            _flush(P, have_p, ppinv, pjbar, pending, nv, tmp)
             have_p = True
             pending = 0
         _jacobian(kind, nv, ip, io, fp, fo, sc)
@@ -683,17 +773,33 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
             if a != 1.0:
                 v = a * v
             xdot[i] = v
-        if have_p:
+        # Jbar = J @ P_eff with P_eff = P - ppinv @ pjbar (P = I until materialised): the
+        # projector is kept as its low-rank factors while they fit (``pending`` rows)
+        if have_p:  # J @ P, row by row (independent sums over contiguous columns)
             for i in range(m):
+                a0 = J[i, 0]
                 for k in range(nv):
-                    acc = 0.0
-                    for j in range(nv):
-                        acc += J[i, j] * P[j, k]
-                    Jbar[i, k] = acc
+                    Jbar[i, k] = a0 * P[0, k]
+                for j in range(1, nv):
+                    a_j = J[i, j]
+                    for k in range(nv):
+                        Jbar[i, k] += a_j * P[j, k]
         else:
             for i in range(m):
                 for k in range(nv):
                     Jbar[i, k] = J[i, k]
+        if pending:  # - (J @ ppinv) @ pjbar
+            for i in range(m):
+                for j in range(pending):
+                    acc = 0.0
+                    for k in range(nv):
+                        acc += J[i, k] * ppinv[k, j]
+                    tmp[j] = acc
+                for k in range(nv):
+                    acc = 0.0
+                    for j in range(pending):
+                        acc += tmp[j] * pjbar[j, k]
+                    Jbar[i, k] = Jbar[i, k] - acc
         for i in range(m):
             for k in range(nv):
                 Jt[i, k] = Jbar[i, k] * w_isqrt[k] if weighted else Jbar[i, k]
@@ -705,15 +811,24 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
                     return OUT_OF_RANGE
         if not sum_abs <= HUGE_VELOCITY:  # the reference composes normalised (or raises)
             return OUT_OF_RANGE
-        rank = _inverses(m, nv, fp, region_none, sc)
+        # the reference's _residue_floor2 of the task's own (weighted) Jacobian
+        ref2 = 0.0
+        for i in range(m):
+            for k in range(nv):
+                v = J[i, k] * w_isqrt[k] if weighted else J[i, k]
+                ref2 += v * v
+        floor2 = RESIDUE * RESIDUE * ref2
+        if not floor2 < FLOAT_MAX:
+            floor2 = 0.0
+        rank = _inverses(m, nv, fp, region_none, sc, t < nt - 1, floor2)
         if rank < 0:  # the reference rescales this Jacobian
             return OUT_OF_RANGE
-        has_pinv = rank > 0
+        has_pinv = rank > 0 and t < nt - 1  # (the last task's is not formed)
         if weighted:
             for k in range(nv):
                 for i in range(m):
                     dls[k, i] = w_isqrt[k] * dls[k, i]
-                    if has_pinv:
+                    if has_pinv and m == 1:
                         pinv[k, i] = w_isqrt[k] * pinv[k, i]
         if solved:
             for i in range(m):
@@ -733,14 +848,22 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
                     acc += dls[k, i] * xdot[i]
                 zeta[k] = acc
         solved = True
-        if has_pinv:
+        if has_pinv and m == 1:  # the projector's new factors, for the later tasks
             for k in range(nv):
-                for i in range(m):
-                    ppinv[k, i] = pinv[k, i]
-            for i in range(m):
+                ppinv[k, pending] = pinv[k, 0]
+                pjbar[pending, k] = Jbar[0, k]
+            pending += 1
+        elif has_pinv:  # W^-1/2 Q Q^T W^1/2 from an orthonormal basis Q (as the reference)
+            kept = _row_basis(rank == 2, m, nv, sc, pjbar, pending, fp[F_RANK_TOL], floor2)
+            for j in range(pending, pending + kept):
                 for k in range(nv):
-                    pjbar[i, k] = Jbar[i, k]
-            pending = m
+                    v = pjbar[j, k]
+                    if weighted:
+                        ppinv[k, j] = w_isqrt[k] * v
+                        pjbar[j, k] = v / w_isqrt[k]
+                    else:
+                        ppinv[k, j] = v
+            pending += kept
     total = 0.0
     for k in range(nv):
         total += zeta[k]
@@ -769,7 +892,7 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
     return OK
 
 
-@njit(**_JIT)
+@njit(**_JIT_INLINE)
 def _step_changes(q, zeta, ip, fp, wk, wo, sc):
     """:func:`_step`, returning ``-status`` on failure and otherwise the number of
     set-based tasks whose activation changed (one number for the caller to test)."""
@@ -781,26 +904,29 @@ def _step_changes(q, zeta, ip, fp, wk, wo, sc):
 
 _VEC = float64[::1]
 _ANY_VEC = Array(float64, 1, "A")
-_IVEC = int64[::1]
-_SCRATCH = float64[:, :, ::1]
-_MAT = float64[:, ::1]
 
 
-@njit(int64(_ANY_VEC, _VEC, _IVEC, _VEC, _SCRATCH), **_JIT)
-def step_one(q, zeta, ip, buf, sc):
-    """One step; ``buf`` is ``fpar`` followed by the work row (at ``ip[I_WORK]``).
-    Returns ``-status`` on failure, else how many activations changed."""
+@njit(int64(_ANY_VEC, _VEC, _VEC), **_JIT)
+def step_one(q, zeta, buf):
+    """One step. ``buf`` holds everything else (three arguments: each one costs a call
+    from Python about 0.1 us): ``fpar``, the work row (at ``ip[I_WORK]``), the bits of
+    ``ipar``, the scratch, then three numbers: where ``ipar`` starts, its length and where
+    the scratch starts. Returns ``-status`` on failure, else how many activations changed."""
+    n = buf.shape[0]
+    io, ni, so = int(buf[n - 3]), int(buf[n - 2]), int(buf[n - 1])
+    ip = buf[io:io + ni].view(np.int64)
+    sc = buf[so:so + S_COUNT * 36].reshape((S_COUNT, 6, 6))
     return _step_changes(q, zeta, ip, buf, buf, ip[I_WORK], sc)
 
 
-@njit(**_JIT_ALLOC)  # compiled (or loaded from the cache) at its first call
-def step_batch_serial(Q, Z, ip, fp, W):
-    """Step robot i with ``Q[i]`` and work row ``W[i]`` into ``Z[i]``, one after the other.
-    Per-robot status in ``W[i, tail + 2]``; returns how many robots failed."""
-    sc = np.zeros((S_COUNT, 6, 6))
+@njit(**_JIT)
+def _run_block(Q, Z, ip, fp, W, sc, lo, hi):
+    """Step robots ``lo .. hi-1`` (robot i: ``Q[i]``, work row ``W[i]``, into ``Z[i]``);
+    per-robot status in ``W[i, tail + 2]``. Returns how many failed. (No reference counting
+    here: the row views cost nothing.)"""
     tail = ip[I_NTASKS] * W_STRIDE + W_STATUS
     bad = 0
-    for i in range(Q.shape[0]):
+    for i in range(lo, hi):
         st = _step(Q[i], Z[i], ip, fp, W[i], 0, sc)
         W[i, tail] = st
         if st != OK:
@@ -808,19 +934,20 @@ def step_batch_serial(Q, Z, ip, fp, W):
     return bad
 
 
+@njit(**_JIT)  # compiled (or loaded from the cache) at its first call
+def step_batch_serial(Q, Z, ip, fp, W, sc):
+    """Step robot i with ``Q[i]`` and work row ``W[i]`` into ``Z[i]``, one after the other,
+    with the scratch ``sc``. Per-robot status in ``W[i, tail + 2]``; returns how many robots
+    failed."""
+    return _run_block(Q, Z, ip, fp, W, sc, 0, Q.shape[0])
+
+
 @njit(parallel=True, **_JIT_ALLOC)  # compiled (or loaded from the cache) at its first call
 def step_batch_parallel(Q, Z, ip, fp, W, chunks):
     """:func:`step_batch_serial` over ``chunks`` contiguous blocks of robots in threads."""
     n = Q.shape[0]
-    tail = ip[I_NTASKS] * W_STRIDE + W_STATUS
     bad = np.zeros(chunks, dtype=np.int64)
     for c in prange(chunks):
-        sc = np.zeros((S_COUNT, 6, 6))
-        lo = c * n // chunks
-        hi = (c + 1) * n // chunks
-        for i in range(lo, hi):
-            st = _step(Q[i], Z[i], ip, fp, W[i], 0, sc)
-            W[i, tail] = st
-            if st != OK:
-                bad[c] += 1
+        sc = np.empty((S_COUNT, 6, 6))
+        bad[c] = _run_block(Q, Z, ip, fp, W, sc, c * n // chunks, (c + 1) * n // chunks)
     return bad.sum()
