@@ -174,3 +174,18 @@ def test_dwa_turns_in_place_the_way_that_keeps_the_platform_clear():
     dwa.set_path(np.array([[0.0, 0.0]]), goal_yaw=math.pi / 2)
     cmd = dwa.step(np.zeros(3), ring)
     assert cmd.status is DwaStatus.STUCK and "turn" in cmd.message
+
+
+def test_path_distance_goes_round_walls_not_through_them():
+    # A wall from x = 0 to 4.5 at y = 3: from (1, 2) to (1, 4) the straight line is 2 m,
+    # the way round the wall's open east end about 8 m.
+    w = World(walls=(Wall((0, 0), (6, 0)), Wall((6, 0), (6, 6)), Wall((6, 6), (0, 6)),
+                     Wall((0, 6), (0, 0)), Wall((0, 3), (4.5, 3))))
+    cm = CostMap(true_grid(w))
+    d = cm.path_distance(np.array([1.0, 2.0]))
+    at = lambda xy: float(d[tuple(cm.cells(np.array(xy))[0])])  # noqa: E731
+    assert at((1.0, 2.0)) == 0.0
+    assert at((3.0, 2.0)) == pytest.approx(2.0, abs=0.06)
+    assert 7.0 < at((1.0, 4.0)) < 8.5
+    assert math.isinf(at((1.0, 3.0)))  # inside the wall
+    assert np.isinf(cm.path_distance(np.array([1.0, 3.0]))).all()  # source not traversable

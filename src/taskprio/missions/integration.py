@@ -896,6 +896,13 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
                 raise ValueError(f"no reachable free space towards {np.round(xy, 2).tolist()}")
             centres = cm.origin + (cells + 0.5) * cm.resolution
             gap = np.linalg.norm(centres - xy, axis=1)
+            # Closest by the way there over the optimistic map (unknown space free), not
+            # in a straight line: a target behind a wall is reached round its end.
+            seed = optimistic.nearest_traversable(xy, 0.6)
+            if seed is not None:
+                way = optimistic.path_distance(seed)[cells[:, 0], cells[:, 1]]
+                if np.isfinite(way).any():
+                    gap = np.where(np.isfinite(way), np.maximum(way, gap), np.inf)
             best = centres[int(np.argmin(np.where(gap >= distance, gap, np.inf)))]
             if np.linalg.norm(best - here) < 0.2:
                 raise ValueError(f"no free spot within 1.4 m of {np.round(xy, 2).tolist()} "

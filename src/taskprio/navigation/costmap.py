@@ -120,6 +120,41 @@ class CostMap:
         la, lb = self._lookup(self.components, np.vstack([a, b]), 0)
         return bool(la != 0 and la == lb)
 
+    def path_distance(self, source: np.ndarray) -> np.ndarray:
+        """Length of the shortest 8-connected path over traversable cells from the cell of
+        map point ``source`` to every cell, m (``inf``: not reachable, or ``source`` not
+        traversable). Unlike the straight-line distance it does not see through walls: a
+        goal behind a wall is far unless the map leads round it."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import dijkstra
+
+        out = np.full(self.shape, np.inf)
+        c = self.cells(source)[0]
+        if not (0 <= c[0] < self.shape[0] and 0 <= c[1] < self.shape[1]
+                and self.traversable[c[0], c[1]]):
+            return out
+        label = self.components[c[0], c[1]]
+        region = self.components == label
+        index = np.full(self.shape, -1, dtype=np.int64)
+        cells = np.argwhere(region)
+        index[region] = np.arange(len(cells))
+        rows, cols, weights = [], [], []
+        for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
+            a = index[max(0, -dr):self.shape[0] - max(0, dr),
+                      max(0, -dc):self.shape[1] - max(0, dc)]
+            b = index[max(0, dr):self.shape[0] - max(0, -dr) or None,
+                      max(0, dc):self.shape[1] - max(0, -dc) or None]
+            ok = (a >= 0) & (b >= 0)
+            rows.append(a[ok])
+            cols.append(b[ok])
+            weights.append(np.full(int(ok.sum()), math.hypot(dr, dc) * self.resolution))
+        n = len(cells)
+        graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows),
+                                                      np.concatenate(cols))), shape=(n, n))
+        d = dijkstra(graph.tocsr(), directed=False, indices=int(index[c[0], c[1]]))
+        out[region] = d
+        return out
+
     def nearest_traversable(self, point: np.ndarray, radius: float) -> np.ndarray | None:
         """The traversable cell centre nearest to ``point`` within ``radius`` m, or ``None``."""
         c = self.cells(point)[0]
