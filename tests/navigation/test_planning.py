@@ -189,3 +189,19 @@ def test_path_distance_goes_round_walls_not_through_them():
     assert 7.0 < at((1.0, 4.0)) < 8.5
     assert math.isinf(at((1.0, 3.0)))  # inside the wall
     assert np.isinf(cm.path_distance(np.array([1.0, 3.0]))).all()  # source not traversable
+
+
+def test_dwa_turn_clearance_sees_the_platform_sweep_into_a_post():
+    # A post 0.23 m ahead-left of the base centre: the body clears it by 5 cm, but the
+    # platform behind the body swings out to about 0.25 m as the base turns in place.
+    dwa = DynamicWindow(TURTLEBOT)
+    a = math.radians(15.0)
+    post = 0.23 * np.array([[math.cos(a), math.sin(a)]])
+    pose = np.array([0.0, 0.0, 0.0])
+    now = dwa.turn_clearance(pose, post, 0.0)
+    assert now == pytest.approx(0.23 - TURTLEBOT.body_radius, abs=1e-9)
+    assert dwa.turn_clearance(pose, post, 2 * math.pi) < 0.0
+    assert dwa.turn_clearance(pose, post, 0.3) == pytest.approx(now, abs=1e-9)
+    assert math.isinf(dwa.turn_clearance(pose, None, 1.0))
+    with pytest.raises(ValueError, match="sweep"):
+        dwa.turn_clearance(pose, post, math.nan)

@@ -155,8 +155,14 @@ class Navigator:
         #: Clearance of planned paths from walls beyond the body, m (8 cm left the body
         #: 2-4 cm from a block's corner, 12 cm made the robot drive 60 % farther).
         self.margin = 0.10
+        #: The margin of the second try, where no path keeps ``margin`` (a gap between
+        #: furniture and a wall or a post that the base fits through with the DWA's 5 cm),
+        #: m; the explorer's second pass and the approach to a target use it too.
+        self.narrow_margin = 0.05
+        #: Margin of the current path (its blocked check uses the same cost map).
+        self.path_margin = self.margin
         self.objects: dict[str, np.ndarray] = {}
-        self._cache: tuple[tuple[int, int], CostMap] | None = None
+        self._cache: dict[float, tuple[tuple[int, int], CostMap]] = {}
         self._objects_version = 0
         self._last_dwa = -math.inf
         self._command = (0.0, 0.0)
@@ -179,11 +185,14 @@ class Navigator:
             self.objects[key] = np.asarray(xy, dtype=float)[:2].copy()
         self._objects_version += 1
 
-    def costmap(self, unknown_is_free: bool = False) -> CostMap:
-        """The inflated cost map of the current SLAM map (cached per map version)."""
+    def costmap(self, unknown_is_free: bool = False, margin: float | None = None) -> CostMap:
+        """The inflated cost map of the current SLAM map with ``margin`` (default
+        :attr:`margin`; cached per map version)."""
+        margin = self.margin if margin is None else float(margin)
         key = (self.estimator.map_version, self._objects_version)
-        if self._cache is not None and self._cache[0] == key and not unknown_is_free:
-            return self._cache[1]
+        cached = self._cache.get(margin)
+        if cached is not None and cached[0] == key and not unknown_is_free:
+            return cached[1]
         grid = self.estimator.grid
         if self.objects:
             grid = copy.copy(grid)
@@ -193,17 +202,28 @@ class Navigator:
             for xy in self.objects.values():
                 inside = np.linalg.norm(centres - xy, axis=-1) <= self.object_radius
                 grid.log_odds[inside] = grid.clamp
-        cm = CostMap(grid, self.ctx.robot.params.body_radius, safety_margin=self.margin,
+        cm = CostMap(grid, self.ctx.robot.params.body_radius, safety_margin=margin,
                      unknown_is_free=unknown_is_free)
         if not unknown_is_free:
-            self._cache = (key, cm)
+            self._cache[margin] = (key, cm)
         return cm
 
     def plan(self, goal_xy: np.ndarray, goal_yaw: float | None,
              search_radius: float = 0.0) -> tuple[bool, str]:
         """Plan from the SLAM pose to ``goal_xy`` (or the nearest traversable point within
-        ``search_radius``); on success the DWA follows the new path."""
-        cm = self.costmap()
+        ``search_radius``); on success the DWA follows the new path. Where no path keeps
+        :attr:`margin` from the map, a path that keeps :attr:`narrow_margin` will do."""
+        first = ""
+        for margin in (self.margin, self.narrow_margin):
+            ok, why = self._plan(margin, goal_xy, goal_yaw, search_radius)
+            if ok:
+                return True, ""
+            first = first or why
+        return False, first
+
+    def _plan(self, margin: float, goal_xy: np.ndarray, goal_yaw: float | None,
+              search_radius: float) -> tuple[bool, str]:
+        cm = self.costmap(margin=margin)
         here = self.ctx.base_pose
         goal = np.asarray(goal_xy, dtype=float)[:2]
         if search_radius > 0 and not cm.is_traversable(goal)[0]:
@@ -223,6 +243,7 @@ class Navigator:
             return False, f"{plan.status.value}: {plan.message}"
         path = plan.path if prefix is None else np.vstack([prefix, plan.path])
         self.path = path
+        self.path_margin = margin
         self.path_map_version = self.estimator.map_version
         self.dwa.set_path(path, goal_yaw)
         self.dwa.reset_velocity(*self.estimator.velocity)
@@ -234,7 +255,8 @@ class Navigator:
         if self.estimator.map_version == self.path_map_version or len(self.path) == 0:
             return False
         self.path_map_version = self.estimator.map_version
-        return path_blocked(self.costmap(), self.path, self.dwa.path_index) is not None
+        return path_blocked(self.costmap(margin=self.path_margin), self.path,
+                            self.dwa.path_index) is not None
 
     def drive(self) -> DwaStatus:
         """One control tick: a new DWA command every ``dwa_period``, held in between."""
@@ -368,6 +390,7 @@ class Explore(MissionBehaviour):
         self.goal: np.ndarray | None = None
         self.viewpoints: list[np.ndarray] | None = None
         self.spinning: float | None = None
+        self._spin_check = -math.inf
         self.last_progress = -math.inf
         self.timeout = ctx.scenario.timeout_s
         self.goal_time = 0.0
@@ -408,6 +431,7 @@ class Explore(MissionBehaviour):
                 self.goal = None
                 if self.viewpoints is not None:
                     self.spinning = 0.0
+                    self._spin_check = -math.inf
             elif status is DwaStatus.STUCK:
                 self._drop_goal(f"stuck: {nav.last_message}")
                 nav.tight(True)  # the next goal with the tight tuning
@@ -415,18 +439,22 @@ class Explore(MissionBehaviour):
         # Choose the next goal: a frontier, else a viewpoint of the sweep.
         pose = ctx.base_pose
         if self.viewpoints is None:
-            cm = nav.costmap()
+            # The second pass also goes through gaps that only the narrow margin leaves.
+            cm = nav.costmap(margin=nav.narrow_margin if self.second_pass else None)
             frontier = self.explorer.select_goal(nav.estimator.grid, cm, pose[:2])
             if frontier is not None:
                 self._go(frontier.goal, "frontier")
                 return Status.RUNNING
-            if self.explorer.blacklisted and not self.second_pass:
-                # Once, at the end: the map has grown since those goals failed.
+            if not self.second_pass:
+                # Once, at the end: the map has grown since those goals failed, and
+                # frontiers beyond a narrow gap count now.
                 self.second_pass = True
                 n = len(self.explorer.blacklisted)
                 self.explorer = FrontierExplorer(min_cluster_size=6, reach=0.6)
                 self.strikes = {}
-                ctx.say(f"{self.name}: retrying {n} blacklisted frontier goal(s) once")
+                ctx.say(f"{self.name}: second pass with the narrow margin "
+                        f"({nav.narrow_margin:.2f} m), retrying {n} blacklisted frontier "
+                        "goal(s)")
                 return Status.RUNNING
             ctx.say("frontier exploration complete"
                     + (f"; missing markers {self.state.missing()}" if self.state.missing()
@@ -474,7 +502,20 @@ class Explore(MissionBehaviour):
         ctx = self.ctx
         assert self.spinning is not None
         self.spinning += self.spin_rate * ctx.dt
-        if self.spinning >= 2 * math.pi or not self.state.missing():
+        done = self.spinning >= 2 * math.pi or not self.state.missing()
+        if not done and ctx.time - self._spin_check >= self.nav.dwa_period - 1e-9:
+            # The platform sweeps round behind the body: stop the sweep before the next
+            # half second of turning would bring the footprint within the DWA's margin.
+            self._spin_check = ctx.time
+            ahead = self.nav.dwa.turn_clearance(ctx.base_pose,
+                                                self.nav.estimator.scan_obstacles(),
+                                                0.5 * self.spin_rate)
+            if ahead < self.nav.dwa.config.safety_margin:
+                ctx.say(f"{self.name}: camera sweep cut short after "
+                        f"{math.degrees(self.spinning):.0f} deg (the turn would come "
+                        f"{ahead:.3f} m from an obstacle)")
+                done = True
+        if done:
             self.spinning = None
             ctx.halt()
             return Status.RUNNING
@@ -865,28 +906,30 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         clear straight line to it (the whole-robot controller drives that last stretch)."""
         def make() -> tuple[np.ndarray, float]:
             xy = np.asarray(target(), dtype=float)[:2]
-            here = ctx.base_pose[:2]
-            cm = nav.costmap()
-            if not cm.is_traversable(here)[0]:  # pressed to an obstacle: where it can go
-                near = cm.nearest_traversable(here, 0.3)
-                here = here if near is None else near
             optimistic = nav.costmap(unknown_is_free=True)
-            base_angle = math.atan2(here[1] - xy[1], here[0] - xy[0])
-            for dist in np.arange(distance, 1.41, 0.2):
-                for k in range(12):
-                    a = base_angle + (k + 1) // 2 * (1 if k % 2 else -1) * math.pi / 6
-                    cand = xy + dist * np.array([math.cos(a), math.sin(a)])
-                    if not (cm.is_traversable(cand)[0] and cm.connected(here, cand)):
-                        continue
-                    # Clear line to within 0.35 m of the target.
-                    n = max(int((dist - 0.35) / 0.05), 1)
-                    line = cand + (xy - cand) * (np.arange(n + 1)[:, None] / n) * (
-                        (dist - 0.35) / dist)
-                    # Unknown cells around the object (its lidar shadow) do not count.
-                    clear = optimistic.clearance(line) >= p.body_radius + 0.04
-                    if clear.all():
-                        d = xy - cand
-                        return cand, math.atan2(d[1], d[0]), True
+            # The normal margin first; the narrow one where only it leaves a way.
+            for margin in (nav.margin, nav.narrow_margin):
+                here = ctx.base_pose[:2]
+                cm = nav.costmap(margin=margin)
+                if not cm.is_traversable(here)[0]:  # pressed to an obstacle: where it can go
+                    near = cm.nearest_traversable(here, 0.3)
+                    here = here if near is None else near
+                base_angle = math.atan2(here[1] - xy[1], here[0] - xy[0])
+                for dist in np.arange(distance, 1.41, 0.2):
+                    for k in range(12):
+                        a = base_angle + (k + 1) // 2 * (1 if k % 2 else -1) * math.pi / 6
+                        cand = xy + dist * np.array([math.cos(a), math.sin(a)])
+                        if not (cm.is_traversable(cand)[0] and cm.connected(here, cand)):
+                            continue
+                        # Clear line to within 0.35 m of the target.
+                        n = max(int((dist - 0.35) / 0.05), 1)
+                        line = cand + (xy - cand) * (np.arange(n + 1)[:, None] / n) * (
+                            (dist - 0.35) / dist)
+                        # Unknown cells around the object (its lidar shadow) do not count.
+                        clear = optimistic.clearance(line) >= p.body_radius + 0.04
+                        if clear.all():
+                            d = xy - cand
+                            return cand, math.atan2(d[1], d[0]), True
             # Not enough of the map known near the target yet: get as close as the map
             # allows (the lidar then fills it in) and try again from there.
             reachable = cm.traversable & (cm.components == cm.components[

@@ -273,6 +273,24 @@ class DynamicWindow:
         self._velocity = np.array([v, w])
         return DwaCommand(v, w, DwaStatus.MOVING, float(clear[best]))
 
+    def turn_clearance(self, pose: object, scan: LaserScan | np.ndarray | None,
+                       sweep: float, step: float = 0.05) -> float:
+        """Smallest distance of the footprint to the scan (a :class:`LaserScan` taken at
+        ``pose`` or map points ``n x 2``) while the base turns in place from ``pose`` by
+        ``sweep`` rad (positive: theta increasing), m; ``inf`` without obstacles. The
+        platform sticks out behind the body, so a turn in place can hit what the body
+        clears: check before turning (e.g. a camera sweep)."""
+        x = check_vector("pose", pose, 3, ("x", "y", "theta"))
+        if not math.isfinite(sweep):
+            raise ValueError(f"sweep must be finite, got {sweep!r}")
+        obstacles = self._obstacles(x, scan)
+        if len(obstacles) == 0:
+            return math.inf
+        n = max(1, math.ceil(abs(sweep) / step))
+        th = x[2] + sweep * np.arange(n + 1) / n
+        poses = np.column_stack([np.full(n + 1, x[0]), np.full(n + 1, x[1]), th])
+        return float(self._clearance(cKDTree(obstacles), poses[None])[0].min())
+
     # ------------------------------------------------------------------ helpers
     def _clearance(self, tree: cKDTree, poses: np.ndarray) -> np.ndarray:
         """Distance of the footprint at each pose (``m x k x 3``) to the nearest obstacle
