@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from taskprio.navigation.costmap import CostMap
-from taskprio.navigation.dwa import DwaStatus, DynamicWindow
+from taskprio.navigation.dwa import DwaConfig, DwaStatus, DynamicWindow
 from taskprio.navigation.planner import PathPlanner, PlanStatus, path_blocked
 from taskprio.robots.params import TURTLEBOT
 from taskprio.sim.kinematic import KinematicSim
@@ -205,3 +205,20 @@ def test_dwa_turn_clearance_sees_the_platform_sweep_into_a_post():
     assert math.isinf(dwa.turn_clearance(pose, None, 1.0))
     with pytest.raises(ValueError, match="sweep"):
         dwa.turn_clearance(pose, post, math.nan)
+
+
+def test_dwa_turning_round_to_a_path_behind_is_not_stuck():
+    # A path straight behind the robot, a slow yaw rate: turning round takes longer than
+    # the stuck time, and the way left does not shrink meanwhile.
+    dwa = DynamicWindow(TURTLEBOT, DwaConfig(stuck_time=2.0), max_angular_velocity=0.4)
+    dwa.set_path(np.array([[-0.1 * k, 0.0] for k in range(31)]))
+    pose, statuses = np.array([0.0, 0.0, 0.0]), []
+    for _ in range(400):
+        cmd = dwa.step(pose, None)
+        statuses.append(cmd.status)
+        if cmd.status is not DwaStatus.MOVING:
+            break
+        pose = pose + dwa.config.dt * np.array([cmd.v * math.cos(pose[2]),
+                                                 cmd.v * math.sin(pose[2]), cmd.w])
+    assert DwaStatus.STUCK not in statuses
+    assert statuses[-1] is DwaStatus.GOAL_REACHED

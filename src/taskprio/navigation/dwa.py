@@ -19,7 +19,9 @@ point of the latest scan, and scores the rest:
 At the end of the path it stops within ``goal_tolerance`` and, if a goal heading was given,
 turns in place to it. It reports :attr:`DwaStatus.STUCK` (and commands zero) when no arc is
 admissible or when the remaining path length has not shrunk by ``min_progress`` in
-``stuck_time`` seconds; the caller then replans or gives up.
+``stuck_time`` seconds (nor the heading error to the carrot by ``min_turn_progress``,
+which a turn in place towards a path behind the robot reduces); the caller then replans
+or gives up.
 
 Frames: poses ``(x, y, theta)`` in the map frame (m, rad; theta about the map z axis, so
 a positive yaw rate turns from x towards y), velocities ``(v, w)`` in m/s and rad/s.
@@ -96,6 +98,9 @@ class DwaConfig:
     weight_velocity: float = 0.3
     stuck_time: float = 6.0
     min_progress: float = 0.05
+    #: Turning in place counts as progress when the heading error to the carrot shrinks
+    #: by this much, rad.
+    min_turn_progress: float = 0.15
 
 
 class DynamicWindow:
@@ -145,6 +150,7 @@ class DynamicWindow:
         self._index = 0
         self._cum = np.zeros(1)
         self._best_remaining = math.inf
+        self._best_facing = math.inf
         self._best_time = 0.0
         self._time = 0.0
         self._turn_sign = 0
@@ -164,6 +170,7 @@ class DynamicWindow:
         self._cum = np.concatenate([[0.0], np.cumsum(seg)])
         self._index = 0
         self._best_remaining = math.inf
+        self._best_facing = math.inf
         self._best_time = self._time
         self._turn_sign = 0
 
@@ -201,8 +208,15 @@ class DynamicWindow:
                                                and self._velocity[0] < 0.05):
             return self._finish(x, tree)
 
-        if remaining < self._best_remaining - cfg.min_progress:
-            self._best_remaining, self._best_time = remaining, self._time
+        # Progress is a shorter way left or, turning in place towards the path (after a
+        # replan behind the robot), a smaller heading error to the carrot.
+        ahead = self._carrot(x[:2]) - x[:2]
+        facing = (abs(float(_wrap(math.atan2(ahead[1], ahead[0]) - x[2])))
+                  if float(np.hypot(*ahead)) > cfg.goal_tolerance else 0.0)
+        if (remaining < self._best_remaining - cfg.min_progress
+                or facing < self._best_facing - cfg.min_turn_progress):
+            self._best_remaining, self._best_time = min(remaining, self._best_remaining), self._time
+            self._best_facing = facing
         elif self._time - self._best_time > cfg.stuck_time:
             return self._stuck(f"no progress along the path for {cfg.stuck_time} s "
                                f"({remaining:.2f} m left)")
