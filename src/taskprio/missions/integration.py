@@ -255,8 +255,15 @@ class Navigator:
         if self.estimator.map_version == self.path_map_version or len(self.path) == 0:
             return False
         self.path_map_version = self.estimator.map_version
-        return path_blocked(self.costmap(margin=self.path_margin), self.path,
-                            self.dwa.path_index) is not None
+        cm = self.costmap(margin=self.path_margin)
+        # Where the robot stands pressed to an obstacle (a path from there begins with a
+        # step out to free space) the path's first cells are not traversable: that is
+        # not a blocked path, the DWA keeps the scan's clearance there.
+        start, here = self.dwa.path_index, self.ctx.base_pose[:2]
+        while (start < len(self.path) - 1 and not cm.is_traversable(self.path[start])[0]
+               and np.linalg.norm(self.path[start] - here) < 0.3):
+            start += 1
+        return path_blocked(cm, self.path, start) is not None
 
     def drive(self) -> DwaStatus:
         """One control tick: a new DWA command every ``dwa_period``, held in between."""
