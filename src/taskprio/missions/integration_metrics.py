@@ -188,8 +188,7 @@ def draw_map(path: Any, ctx: Any, estimator: Any, state: Any) -> None:
     ax.set_title("Mission I: SLAM map and trajectories")
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=3,
               framealpha=0.8)
-    fig.tight_layout()
-    fig.savefig(path)
+    fig.savefig(path, bbox_inches="tight")  # the legend sits below the axes
 
 
 def _circle(centre: Any, radius: float, color: str) -> Any:
