@@ -57,9 +57,10 @@ $(STAMP): pyproject.toml Makefile
 
 setup: system-deps ros-deps $(STAMP)
 
-# The main job, headless: mission H in MuJoCo, with a video; the run folder is printed.
+# The main job, headless: mission I (explore, map, fetch and place every marked object) in
+# MuJoCo, with a video; about two minutes on two cores. The run folder is printed.
 demo: setup
-	$(VENV)/bin/taskprio mission H --sim mujoco --out runs/demo --video
+	$(VENV)/bin/taskprio mission I --sim mujoco --out runs/demo --video
 
 lint: setup
 	$(VENV)/bin/ruff check src tests benchmarks
