@@ -244,6 +244,10 @@ class Navigator:
         path = plan.path if prefix is None else np.vstack([prefix, plan.path])
         self.path = path
         self.path_margin = margin
+        if margin < self.margin:
+            # A path through a gap that only the narrow margin leaves: the DWA's comfort
+            # term would stop the robot at its mouth.
+            self.tight(True)
         self.path_map_version = self.estimator.map_version
         self.dwa.set_path(path, goal_yaw)
         self.dwa.reset_velocity(*self.estimator.velocity)
