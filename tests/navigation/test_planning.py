@@ -222,3 +222,19 @@ def test_dwa_turning_round_to_a_path_behind_is_not_stuck():
                                                  cmd.v * math.sin(pose[2]), cmd.w])
     assert DwaStatus.STUCK not in statuses
     assert statuses[-1] is DwaStatus.GOAL_REACHED
+
+
+def test_dwa_straight_clearance_backwards_sees_the_platform():
+    # A wall 0.40 m behind the base centre: the platform's back edge (0.22 m behind) is
+    # about 0.17 m from it (the discs that cover the platform), so backing 0.1 m leaves
+    # 7 cm and backing 0.2 m overlaps.
+    dwa = DynamicWindow(TURTLEBOT)
+    wall = np.column_stack([np.full(41, -0.40), np.linspace(-1.0, 1.0, 41)])
+    pose = np.array([0.0, 0.0, 0.0])
+    now = dwa.straight_clearance(pose, wall, 0.0)
+    assert 0.15 < now < 0.19
+    assert dwa.straight_clearance(pose, wall, -0.1) == pytest.approx(now - 0.1, abs=2e-3)
+    assert dwa.straight_clearance(pose, wall, -0.2) < 0.0
+    assert dwa.straight_clearance(pose, wall, 0.5) == pytest.approx(now, abs=1e-9)
+    with pytest.raises(ValueError, match="distance"):
+        dwa.straight_clearance(pose, wall, math.inf)

@@ -172,6 +172,11 @@ class Navigator:
         self.distance = 0.0
         self._last_pose: np.ndarray | None = None
         self.last_message = ""
+        self.goal_yaw: float | None = None
+        #: Backing out when the DWA is stuck: speed (m/s), distance (m), times per path.
+        self.backoff_speed, self.backoff_distance, self.max_backoffs = 0.1, 0.4, 2
+        self._backoffs = 0
+        self._backing: np.ndarray | None = None
 
     def tight(self, on: bool) -> None:
         """Drive with the tight DWA tuning (after getting stuck) or the normal one."""
@@ -243,6 +248,9 @@ class Navigator:
             return False, f"{plan.status.value}: {plan.message}"
         path = plan.path if prefix is None else np.vstack([prefix, plan.path])
         self.path = path
+        self.goal_yaw = goal_yaw
+        self._backoffs = 0
+        self._backing = None
         self.path_margin = margin
         if margin < self.margin:
             # A path through a gap that only the narrow margin leaves: the DWA's comfort
@@ -284,14 +292,52 @@ class Navigator:
                      for xy in self.objects.values() for a in np.linspace(0, 2 * np.pi, 12)]
             if extra:
                 obstacles = np.vstack([obstacles, np.array(extra)])
-            cmd = self.dwa.step(pose, obstacles)
-            self._command = (cmd.v, cmd.w)
-            status = cmd.status
-            self.last_message = cmd.message
+            if self._backing is not None:
+                self._back_step(pose, obstacles)
+            else:
+                cmd = self.dwa.step(pose, obstacles)
+                self._command = (cmd.v, cmd.w)
+                status = cmd.status
+                self.last_message = cmd.message
+                if status is DwaStatus.STUCK and self._start_backing(pose, obstacles):
+                    status = DwaStatus.MOVING
         ctx.command_whole(np.array([self._command[0], self._command[1], 0.0, 0.0, 0.0, 0.0]))
         return status
 
+    def _start_backing(self, pose: np.ndarray, obstacles: np.ndarray) -> bool:
+        """The DWA (forwards only) is stuck: back straight out, up to
+        :attr:`backoff_distance`, if the way behind keeps the footprint clear (a dead end
+        with a box placed in front, a spot too tight to turn in). At most
+        :attr:`max_backoffs` times per path; then the stuck stands."""
+        if self._backoffs >= self.max_backoffs:
+            return False
+        now = self.dwa.straight_clearance(pose, obstacles, 0.0)
+        floor = min(self.dwa.config.safety_margin, now) - 1e-3
+        if self.dwa.straight_clearance(pose, obstacles, -0.15) < floor:
+            return False
+        self._backoffs += 1
+        self._backing = pose[:2].copy()
+        self._command = (-self.backoff_speed, 0.0)
+        self.ctx.say(f"stuck ({self.last_message}): backing out, up to "
+                     f"{self.backoff_distance:.2f} m")
+        return True
+
+    def _back_step(self, pose: np.ndarray, obstacles: np.ndarray) -> None:
+        assert self._backing is not None
+        now = self.dwa.straight_clearance(pose, obstacles, 0.0)
+        floor = min(self.dwa.config.safety_margin, now) - 1e-3
+        if (np.linalg.norm(pose[:2] - self._backing) >= self.backoff_distance
+                or self.dwa.straight_clearance(pose, obstacles, -0.1) < floor):
+            # Out (or the way behind closes): follow the path again, stuck timer reset.
+            self._backing = None
+            self._command = (0.0, 0.0)
+            self.dwa.set_path(self.path, self.goal_yaw)
+            self.dwa.reset_velocity()
+            return
+        self._command = (-self.backoff_speed, 0.0)
+
     def stop(self) -> None:
+        self._backing = None
         self._command = (0.0, 0.0)
         self.dwa.reset_velocity()
         self.ctx.halt()

@@ -297,12 +297,31 @@ class DynamicWindow:
         x = check_vector("pose", pose, 3, ("x", "y", "theta"))
         if not math.isfinite(sweep):
             raise ValueError(f"sweep must be finite, got {sweep!r}")
-        obstacles = self._obstacles(x, scan)
-        if len(obstacles) == 0:
-            return math.inf
         n = max(1, math.ceil(abs(sweep) / step))
         th = x[2] + sweep * np.arange(n + 1) / n
         poses = np.column_stack([np.full(n + 1, x[0]), np.full(n + 1, x[1]), th])
+        return self._poses_clearance(x, scan, poses)
+
+    def straight_clearance(self, pose: object, scan: LaserScan | np.ndarray | None,
+                           distance: float, step: float = 0.02) -> float:
+        """Smallest distance of the footprint to the scan (as in :meth:`turn_clearance`)
+        while the base drives straight from ``pose`` by ``distance`` m (negative:
+        backwards), m; ``inf`` without obstacles. The controller itself only drives
+        forwards; a caller backing out of a dead end checks the way with this."""
+        x = check_vector("pose", pose, 3, ("x", "y", "theta"))
+        if not math.isfinite(distance):
+            raise ValueError(f"distance must be finite, got {distance!r}")
+        n = max(1, math.ceil(abs(distance) / step))
+        d = distance * np.arange(n + 1) / n
+        poses = np.column_stack([x[0] + d * math.cos(x[2]), x[1] + d * math.sin(x[2]),
+                                 np.full(n + 1, x[2])])
+        return self._poses_clearance(x, scan, poses)
+
+    def _poses_clearance(self, x: np.ndarray, scan: LaserScan | np.ndarray | None,
+                         poses: np.ndarray) -> float:
+        obstacles = self._obstacles(x, scan)
+        if len(obstacles) == 0:
+            return math.inf
         return float(self._clearance(cKDTree(obstacles), poses[None])[0].min())
 
     # ------------------------------------------------------------------ helpers
