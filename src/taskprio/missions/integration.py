@@ -313,7 +313,7 @@ class Navigator:
             return False
         now = self.dwa.straight_clearance(pose, obstacles, 0.0)
         floor = min(self.dwa.config.safety_margin, now) - 1e-3
-        if self.dwa.straight_clearance(pose, obstacles, -0.15) < floor:
+        if self.dwa.straight_clearance(pose, obstacles, -0.05) < floor:
             return False
         self._backoffs += 1
         self._backing = pose[:2].copy()
@@ -327,7 +327,7 @@ class Navigator:
         now = self.dwa.straight_clearance(pose, obstacles, 0.0)
         floor = min(self.dwa.config.safety_margin, now) - 1e-3
         if (np.linalg.norm(pose[:2] - self._backing) >= self.backoff_distance
-                or self.dwa.straight_clearance(pose, obstacles, -0.1) < floor):
+                or self.dwa.straight_clearance(pose, obstacles, -0.05) < floor):
             # Out (or the way behind closes): follow the path again, stuck timer reset.
             self._backing = None
             self._command = (0.0, 0.0)
