@@ -80,7 +80,7 @@ def _check_writable_file(path: Path) -> str | None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    from taskprio.missions.scenario import MISSIONS
+    from taskprio.missions.registry import describe_names
 
     parser = _ArgumentParser(
         prog="taskprio",
@@ -90,7 +90,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     m = sub.add_parser("mission", help="run a mission in simulation")
-    m.add_argument("name", help=f"mission: {', '.join(MISSIONS)}")
+    m.add_argument("name", help=f"mission: {describe_names()}")
     m.add_argument("--scenario", type=Path, help="scenario TOML file (default: the report's)")
     m.add_argument("--sim", choices=("mujoco", "kinematic"), default="mujoco",
                    help="simulator (default mujoco)")
@@ -105,18 +105,18 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, help="where to write the PNGs (default: the run folder)")
 
     s = sub.add_parser("scenario", help="print the default scenario file of a mission")
-    s.add_argument("name", help=f"mission: {', '.join(MISSIONS)}")
+    s.add_argument("name", help=f"mission: {describe_names()}")
 
     x = sub.add_parser("mjcf", help="write the MuJoCo model (MJCF + textures) of a mission's "
                                     "world, to open in MuJoCo's viewer")
-    x.add_argument("name", nargs="?", help=f"mission: {', '.join(MISSIONS)}")
+    x.add_argument("name", nargs="?", help=f"mission: {describe_names()}")
     x.add_argument("--scenario", type=Path, help="scenario TOML file (default: the report's)")
     x.add_argument("--empty", action="store_true", help="the robot alone in an empty world")
     x.add_argument("--out", type=Path, required=True, help="folder to write into")
 
     w = sub.add_parser("sweep", help="run a mission on many random layouts and tabulate the "
                                      "outcomes")
-    w.add_argument("name", help=f"mission: {', '.join(MISSIONS)}")
+    w.add_argument("name", help=f"mission: {describe_names()}")
     w.add_argument("--n", type=int, default=20, help="number of layouts (default 20)")
     w.add_argument("--seed", type=int, default=0, help="generator seed (default 0)")
     w.add_argument("--sim", choices=("mujoco", "kinematic"), default="kinematic",

@@ -187,12 +187,26 @@ def _object_yaw(robot: RobotInterface, name: str) -> float | None:
 
 
 def placed_targets(scenario, params: TurtlebotParams) -> list[PlacedTarget]:  # type: ignore[no-untyped-def]
-    """Where ``scenario``'s mission puts objects: G and H on the floor at ``targets.place``,
-    F on the robot's platform; tolerance ``targets.place_tolerance`` (default 0.02 m)."""
+    """Where ``scenario``'s mission puts objects: its registry record's ``placed_targets``
+    (F: on the robot's platform) or, by default, on the floor at ``targets.place`` (G, H);
+    tolerance ``targets.place_tolerance`` (default 0.02 m)."""
+    from .registry import UnknownMissionError, get_mission
+
+    try:
+        custom = get_mission(scenario.name).placed_targets
+    except UnknownMissionError:  # a scenario built in code for a mission since removed
+        custom = None
+    if custom is not None:
+        return custom(scenario, params)
+    t = scenario.targets
+    if "place" in t and "object" in t:
+        return [PlacedTarget(t["object"], tuple(t["place"]),
+                             float(t.get("place_tolerance", 0.02)))]
+    return []
+
+
+def platform_targets(scenario, params: TurtlebotParams) -> list[PlacedTarget]:  # type: ignore[no-untyped-def]
+    """``targets.object`` on the robot's platform (mission F)."""
     t = scenario.targets
     tol = float(t.get("place_tolerance", 0.02))
-    if "place" in t:
-        return [PlacedTarget(t["object"], tuple(t["place"]), tol)]
-    if scenario.name == "F":
-        return [PlacedTarget(t["object"], (params.platform_x, params.platform_y), tol, "base")]
-    return []
+    return [PlacedTarget(t["object"], (params.platform_x, params.platform_y), tol, "base")]

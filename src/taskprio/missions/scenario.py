@@ -22,8 +22,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,8 @@ from taskprio.robots.params import TURTLEBOT
 from taskprio.sim.world import Box, CylinderObstacle, Wall, World
 from taskprio.validation import short_repr
 
+from . import targets as _targets
+from .registry import MissionAliases, MissionFiles, UnknownMissionError, get_mission
 from .scenario_checks import check_scenario
 
 __all__ = [
@@ -43,27 +45,15 @@ __all__ = [
     "load_scenario",
 ]
 
-#: Mission names and the default scenario file of each.
-MISSIONS: dict[str, str] = {
-    "D*": "task_d_star.toml",
-    "D": "task_d.toml",
-    "E": "task_e.toml",
-    "F": "task_f.toml",
-    "G": "task_g.toml",
-    "H": "task_h.toml",
-    "I": "task_i.toml",
-}
+#: Mission names and the default scenario file of each, read live from the
+#: :mod:`~taskprio.missions.registry` (where missions are registered).
+MISSIONS: Mapping[str, str] = MissionFiles()
 
-#: Other names of missions (``taskprio mission integration``).
-ALIASES: dict[str, str] = {"integration": "I"}
+#: Other names of missions (``taskprio mission integration``), from the registry.
+ALIASES: Mapping[str, str] = MissionAliases()
 
-
-#: Targets keys of the honest outcome and of the approach (pick and place missions).
-_OUTCOME_KEYS = ("place_tolerance", "push_tolerance", "approach_distance", "approach_side",
-                 "known_objects")
-#: ``targets.approach_side``: from the robot's side of the target, the free side nearest
-#: the robot, or a fixed world direction.
-APPROACH_SIDES = ("robot", "free", "+x", "-x", "+y", "-y")
+#: ``targets.approach_side`` values (see :mod:`~taskprio.missions.targets`).
+APPROACH_SIDES = _targets.APPROACH_SIDES
 
 
 class ScenarioError(ValueError):
@@ -111,7 +101,8 @@ class Scenario:
     """A parsed scenario.
 
     Attributes:
-        name: mission name (``"D*"``, ``"D"``, ``"E"``, ``"F"``, ``"G"``, ``"H"``).
+        name: mission name (``"D*"``, ``"D"``, ... ``"I"``, or a user-registered one; see
+            :mod:`~taskprio.missions.registry`).
         description: free text.
         world: the simulated world (start pose, boxes, walls, obstacles, noise, seed).
         controller: controller settings.
@@ -119,7 +110,8 @@ class Scenario:
         timeout_s: simulated seconds the whole mission may take.
         log_rate_hz: rate of the logged state topics.
         camera_rate_hz: rate of the logged camera images (0: none).
-        targets: mission-specific values (``locations``, ``object``, ``place``, ...).
+        targets: the mission's typed targets (:mod:`~taskprio.missions.targets`; any
+            mapping of the same keys works too).
         source: the file it was read from (``None`` if built in code).
     """
 
@@ -131,7 +123,7 @@ class Scenario:
     timeout_s: float = 900.0
     log_rate_hz: float = 20.0
     camera_rate_hz: float = 2.0
-    targets: dict[str, Any] = field(default_factory=dict)
+    targets: Mapping[str, Any] = field(default_factory=dict)
     source: Path | None = None
 
     def with_seed(self, seed: int) -> Scenario:
@@ -143,12 +135,12 @@ class Scenario:
 
 
 def default_scenario_path(mission: str) -> Path:
-    """Path of the shipped scenario file of ``mission`` (or one of its :data:`ALIASES`)."""
-    mission = ALIASES.get(mission, mission)
-    if mission not in MISSIONS:
-        raise ScenarioError(f"unknown mission {short_repr(mission)}; missions: "
-                            f"{', '.join(MISSIONS)}")
-    return Path(str(resources.files("taskprio.missions") / "scenarios" / MISSIONS[mission]))
+    """Path of the shipped scenario file of ``mission`` (a name or an alias, see
+    :mod:`~taskprio.missions.registry`)."""
+    try:
+        return get_mission(mission).default_scenario_path()
+    except UnknownMissionError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def load_scenario(path: str | Path | None = None, mission: str | None = None) -> Scenario:
@@ -159,7 +151,10 @@ def load_scenario(path: str | Path | None = None, mission: str | None = None) ->
             message names the file, the key and the value).
     """
     if mission is not None:
-        mission = ALIASES.get(mission, mission)
+        try:
+            mission = get_mission(mission).name
+        except UnknownMissionError as exc:
+            raise ScenarioError(str(exc)) from None
     if path is None:
         if mission is None:
             raise ScenarioError("give a scenario file or a mission name")
@@ -280,8 +275,14 @@ class _Parser:
         self.unknown(m, "mission", {"name", "description", "timeout_s", "log_rate_hz",
                                     "camera_rate_hz"})
         name = m.get("name", mission)
-        if name not in MISSIONS:
-            raise self.fail("mission.name", name, f"must be one of {', '.join(MISSIONS)}")
+        try:
+            record = get_mission(name)
+        except UnknownMissionError:
+            from .registry import describe_names
+
+            raise self.fail("mission.name", name,
+                            f"must be one of {describe_names()}") from None
+        name = record.name
         if mission is not None and name != mission:
             raise self.fail("mission.name", name, f"this file is for mission {name}, "
                             f"not {mission}")
@@ -343,6 +344,8 @@ class _Parser:
                             log_rate_hz=log_rate, camera_rate_hz=camera_rate, targets=targets,
                             source=self.path)
         check_scenario(scenario, self.fail)
+        if record.check is not None:
+            record.check(scenario, self.fail)
         return scenario
 
     def controller(self, t: dict) -> ControllerSettings:
@@ -471,77 +474,6 @@ class _Parser:
                 height=self.number(o, s, "height", 0.5, positive=True)))
         return out
 
-    def targets(self, mission: str, t: dict, world: World) -> dict[str, Any]:
-        s = "targets"
-        out: dict[str, Any] = {}
-        if mission == "I":
-            from .integration import parse_targets
-
-            return parse_targets(self, t, world)
-        if mission in ("D*", "D"):
-            self.unknown(t, s, {"locations", "approach_distance"})
-            out["approach_distance"] = self.number(t, s, "approach_distance", 0.1, minimum=0.0)
-            locs = t.get("locations")
-            size = 3 if mission == "D*" else 4
-            sizes = (3, 4) if mission == "D*" else (4,)
-            if not isinstance(locs, list) or not locs:
-                raise self.fail("targets.locations", locs,
-                                f"must be a non-empty list of [x, y, z{', yaw' * (size == 4)}]")
-            out["locations"] = [
-                self.as_vector(f"targets.locations[{i}]", loc, sizes)[:size]
-                for i, loc in enumerate(locs)
-            ]
-            return out
-        known = {"object", "clearance", "approach_offset", "place", "place_clearance",
-                 "known_object_position", "marker_ids", "search_turn_rate",
-                 "search_timeout_s", "detection_range", *_OUTCOME_KEYS}
-        self.unknown(t, s, known)
-        # Honest outcomes and approach (issue 11): see taskprio.missions.outcome.
-        out["place_tolerance"] = self.number(t, s, "place_tolerance", 0.02, positive=True)
-        out["push_tolerance"] = self.number(t, s, "push_tolerance", 0.01, positive=True)
-        out["approach_distance"] = self.number(t, s, "approach_distance", 0.35, positive=True)
-        side = t.get("approach_side", "robot")
-        if side not in APPROACH_SIDES:
-            raise self.fail("targets.approach_side", side,
-                            f"must be one of {', '.join(APPROACH_SIDES)}")
-        out["approach_side"] = side
-        known_objects = t.get("known_objects", {})
-        if not isinstance(known_objects, dict):
-            raise self.fail("targets.known_objects", known_objects,
-                            "must be a table of box name = [x, y]")
-        out["known_objects"] = {}
-        for name, xy in known_objects.items():
-            if name not in [b.name for b in world.boxes]:
-                raise self.fail(f"targets.known_objects.{name}", xy,
-                                f"must name one of the boxes {[b.name for b in world.boxes]}")
-            out["known_objects"][name] = self.as_vector(f"targets.known_objects.{name}", xy, 2)
-        obj = t.get("object")
-        names = [b.name for b in world.boxes]
-        if obj not in names:
-            raise self.fail("targets.object", obj, f"must name one of the boxes {names}")
-        out["object"] = obj
-        out["clearance"] = self.number(t, s, "clearance", 0.06, positive=True)
-        out["place_clearance"] = self.number(t, s, "place_clearance", 0.01, minimum=0.0)
-        box = world.box(obj)
-        if mission in ("G", "H"):
-            out["place"] = self.vector(t, s, "place", 2, None)
-            default_known = (box.position[0], box.position[1])
-            out["known_object_position"] = self.vector(t, s, "known_object_position", 2,
-                                                       default_known)
-        if mission == "H":
-            ids = t.get("marker_ids", [box.marker_id] if box.marker_id is not None else [])
-            if (not isinstance(ids, list) or not ids
-                    or not all(isinstance(i, int) and not isinstance(i, bool) for i in ids)):
-                raise self.fail("targets.marker_ids", ids, "must be a non-empty list of ids")
-            out["marker_ids"] = ids
-            out["search_turn_rate"] = self.number(t, s, "search_turn_rate", 0.4, positive=True)
-            out["search_timeout_s"] = self.number(t, s, "search_timeout_s", 30.0,
-                                                  positive=True)
-            out["detection_range"] = self.number(t, s, "detection_range", 2.0, positive=True)
-            if box.marker_id is None:
-                raise self.fail(f"boxes ({obj})", obj, "task H needs a marker_id on the object")
-            if abs(box.size[0] - box.size[1]) > 1e-9:
-                raise self.fail(f"boxes ({obj}).size", list(box.size),
-                                "task H needs a square footprint (ArUco_Offset)")
-            out["marker_size"] = box.marker_size
-        return out
+    def targets(self, mission: str, t: dict, world: World) -> Mapping[str, Any]:
+        """The mission's typed ``[targets]``, parsed by its registered parser."""
+        return get_mission(mission).parse_targets(self, t, world, mission)

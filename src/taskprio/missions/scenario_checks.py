@@ -27,6 +27,7 @@ __all__ = [
     "REACH_TOLERANCE",
     "TOUCH_TOLERANCE",
     "arm_reach_problem",
+    "check_arm_only_reach",
     "check_scenario",
     "cup_height_range",
 ]
@@ -257,17 +258,6 @@ def check_scenario(scenario: object, fail: Fail) -> None:
             raise fail("targets.object", name,
                        f"the top of box {label} is {top:.3f} m above the floor, outside the "
                        f"heights the cup reaches ({low:.3f} to {high:.3f} m)")
-    if name is not None and scenario.name in ("E", "F"):  # type: ignore[attr-defined]
-        box = world.box(name)
-        top = box.top_centre
-        above = top - np.array([0.0, 0.0, targets["clearance"]])
-        for what, point in (("the top of", top), ("the approach point above", above)):
-            problem = arm_reach_problem(world.start_pose, point)
-            if problem:
-                raise fail("targets.object", name,
-                           f"{what} box {label} at {_xy(point)} is out of the arm's reach "
-                           f"from robot.start_pose (mission {scenario.name} moves the arm "
-                           f"only): {problem}")  # type: ignore[attr-defined]
     for key in ("place", "known_object_position"):
         if key in targets:
             near(f"targets.{key}", list(targets[key]), targets[key], f"targets.{key}")
@@ -290,3 +280,24 @@ def check_scenario(scenario: object, fail: Fail) -> None:
                 raise fail("targets.place", value,
                            f"box {label} placed there would overlap boxes[{j}] "
                            f"({short_repr(other.name)})")
+
+
+def check_arm_only_reach(scenario: object, fail: Fail) -> None:
+    """Missions that move the arm alone (E, F; their registry records run this check):
+    the top of ``targets.object`` and the approach point ``clearance`` above it must be
+    within the arm's reach from ``robot.start_pose``."""
+    world = scenario.world  # type: ignore[attr-defined]
+    targets = scenario.targets  # type: ignore[attr-defined]
+    name = targets.get("object")
+    if name is None:
+        return
+    label = short_repr(name)
+    top = world.box(name).top_centre
+    above = top - np.array([0.0, 0.0, targets["clearance"]])
+    for what, point in (("the top of", top), ("the approach point above", above)):
+        problem = arm_reach_problem(world.start_pose, point)
+        if problem:
+            raise fail("targets.object", name,
+                       f"{what} box {label} at {_xy(point)} is out of the arm's reach "
+                       f"from robot.start_pose (mission {scenario.name} moves the arm "  # type: ignore[attr-defined]
+                       f"only): {problem}")

@@ -73,82 +73,113 @@ def _ring(rng: np.random.Generator, centre: np.ndarray, r0: float, r1: float) ->
 
 def generate_layout(mission: str, seed: int, index: int) -> dict[str, Any]:
     """One random, sensible layout of ``mission`` as a scenario table (see the module
-    docstring for the distributions); deterministic in ``(seed, index)``."""
+    docstring for the distributions); deterministic in ``(seed, index)``. The mission's
+    part comes from its registry record's ``sweep_layout``.
+
+    Raises:
+        ValueError: unknown mission, or one without a layout generator.
+    """
+    from .registry import get_mission
+
+    record = get_mission(mission)
+    if record.sweep_layout is None:
+        raise ValueError(f"mission {record.name} has no random layout generator; missions "
+                         "that sweep: " + ", ".join(m.name for m in _sweepable()))
     rng = np.random.default_rng([seed, index])
     start = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)])
     theta = rng.uniform(-math.pi, math.pi)
     data: dict[str, Any] = {
-        "mission": {"name": mission, "description": f"sweep layout {index} of seed {seed}"},
+        "mission": {"name": record.name,
+                    "description": f"sweep layout {index} of seed {seed}"},
         "robot": {"start_pose": [*start.tolist(), theta]},
         "world": {"seed": int(rng.integers(0, 2**31 - 1)),
                   "lidar_noise": float(rng.uniform(0.0, 0.01)),
                   "wheel_slip": float(rng.uniform(0.0, 0.003))},
     }
-    if mission in ("D", "D*"):
-        locs: list[list[float]] = []
-        prev = start
-        while len(locs) < 4:
-            p = _ring(rng, start, 0.5, 2.5)
-            if float(np.hypot(*(p - prev))) < 0.3:
-                continue
-            z = -rng.uniform(0.13, 0.28)
-            loc = [*p.tolist(), z]
-            if mission == "D":
-                loc.append(rng.uniform(-math.pi, math.pi))
-            locs.append(loc)
-            prev = p
-        data["targets"] = {"locations": locs}
-        data["mission"]["timeout_s"] = 600.0
-        return data
-    boxes: list[dict[str, Any]] = []
+    record.sweep_layout(rng, data, start, theta)
+    return data
+
+
+def _sweepable() -> list[Any]:
+    from .registry import missions
+
+    return [m for m in missions() if m.sweep_layout is not None]
+
+
+def layout_locations(rng: np.random.Generator, data: dict[str, Any], start: np.ndarray,
+                     theta: float, with_yaw: bool) -> None:
+    """D, D*: four locations 0.5-2.5 m from the start, cup heights 0.13-0.28 m, a yaw
+    (``with_yaw``, D) uniform in [-pi, pi]; consecutive locations 0.3 m apart or more."""
+    locs: list[list[float]] = []
+    prev = start
+    while len(locs) < 4:
+        p = _ring(rng, start, 0.5, 2.5)
+        if float(np.hypot(*(p - prev))) < 0.3:
+            continue
+        z = -rng.uniform(0.13, 0.28)
+        loc = [*p.tolist(), z]
+        if with_yaw:
+            loc.append(rng.uniform(-math.pi, math.pi))
+        locs.append(loc)
+        prev = p
+    data["targets"] = {"locations": locs}
+    data["mission"]["timeout_s"] = 600.0
+
+
+def layout_in_reach(rng: np.random.Generator, data: dict[str, Any], start: np.ndarray,
+                    theta: float) -> None:
+    """E, F: the object within the arm's reach in front or to the left of the base."""
+    c, s = math.cos(theta), math.sin(theta)
+    while True:
+        # Straight ahead is q1's upper limit (pi/2), which the joint-limit task keeps
+        # 0.05-0.10 rad away from: stay 10 degrees inside it.
+        r, a = rng.uniform(0.18, 0.27), rng.uniform(-80.0, -10.0) * math.pi / 180
+        local = np.array([0.0507 + r * math.cos(a), r * math.sin(a)])
+        if float(np.hypot(*local)) >= 0.177 + 0.5 * math.hypot(*BOX[:2]) + 0.02:
+            break
+    obj = start + np.array([c * local[0] - s * local[1], s * local[0] + c * local[1]])
+    data["boxes"] = [{"name": "box", "position": obj.tolist(), "size": list(BOX),
+                      "yaw": rng.uniform(-0.3, 0.3) + theta, "marker_id": 3,
+                      "marker_size": 0.075}]
+    data["targets"] = {"object": "box"}
+
+
+def layout_transport(rng: np.random.Generator, data: dict[str, Any], start: np.ndarray,
+                     theta: float, prior_sigma: float, marker_ids: bool = False) -> None:
+    """G, H: the object 0.8-2.0 m from the start, the place 0.8-2.2 m from the start and
+    0.8 m from the object, a prior of the object within N(0, ``prior_sigma``) per axis,
+    0-2 distractors; ``marker_ids``: the targets name the object's marker (H)."""
     targets: dict[str, Any] = {"object": "box"}
     taken = [start]
-    c, s = math.cos(theta), math.sin(theta)
-    if mission in ("E", "F"):
-        while True:
-            # Straight ahead is q1's upper limit (pi/2), which the joint-limit task keeps
-            # 0.05-0.10 rad away from: stay 10 degrees inside it.
-            r, a = rng.uniform(0.18, 0.27), rng.uniform(-80.0, -10.0) * math.pi / 180
-            local = np.array([0.0507 + r * math.cos(a), r * math.sin(a)])
-            if float(np.hypot(*local)) >= 0.177 + 0.5 * math.hypot(*BOX[:2]) + 0.02:
+    while True:
+        obj = _ring(rng, start, 0.8, 2.0)
+        place = _ring(rng, start, 0.8, 2.2)
+        if float(np.hypot(*(place - obj))) >= 0.8:
+            break
+    boxes: list[dict[str, Any]] = [{"name": "box", "position": obj.tolist(),
+                                    "size": list(BOX), "yaw": rng.uniform(-math.pi, math.pi),
+                                    "marker_id": 3, "marker_size": 0.075}]
+    targets["place"] = place.tolist()
+    targets["known_object_position"] = (obj + rng.normal(0, prior_sigma, 2)).tolist()
+    if marker_ids:
+        targets["marker_ids"] = [3]
+    taken += [obj, place]
+    known: dict[str, list[float]] = {}
+    for k in range(int(rng.integers(0, 3))):
+        for _ in range(100):
+            p = _ring(rng, start, 0.7, 2.4)
+            if _far_enough(p, taken, MIN_GAP):
+                name = f"distractor{k + 1}"
+                boxes.append({"name": name, "position": p.tolist(), "size": list(BOX),
+                              "yaw": rng.uniform(-math.pi, math.pi),
+                              "marker_id": 10 + k, "marker_size": 0.075})
+                known[name] = (p + rng.normal(0, 0.01, 2)).tolist()
+                taken.append(p)
                 break
-        obj = start + np.array([c * local[0] - s * local[1], s * local[0] + c * local[1]])
-        boxes.append({"name": "box", "position": obj.tolist(), "size": list(BOX),
-                      "yaw": rng.uniform(-0.3, 0.3) + theta, "marker_id": 3,
-                      "marker_size": 0.075})
-        taken.append(obj)
-    else:
-        while True:
-            obj = _ring(rng, start, 0.8, 2.0)
-            place = _ring(rng, start, 0.8, 2.2)
-            if float(np.hypot(*(place - obj))) >= 0.8:
-                break
-        boxes.append({"name": "box", "position": obj.tolist(), "size": list(BOX),
-                      "yaw": rng.uniform(-math.pi, math.pi), "marker_id": 3,
-                      "marker_size": 0.075})
-        targets["place"] = place.tolist()
-        sigma = 0.004 if mission == "G" else 0.08
-        targets["known_object_position"] = (obj + rng.normal(0, sigma, 2)).tolist()
-        if mission == "H":
-            targets["marker_ids"] = [3]
-        taken += [obj, place]
-        known: dict[str, list[float]] = {}
-        for k in range(int(rng.integers(0, 3))):
-            for _ in range(100):
-                p = _ring(rng, start, 0.7, 2.4)
-                if _far_enough(p, taken, MIN_GAP):
-                    name = f"distractor{k + 1}"
-                    boxes.append({"name": name, "position": p.tolist(), "size": list(BOX),
-                                  "yaw": rng.uniform(-math.pi, math.pi),
-                                  "marker_id": 10 + k, "marker_size": 0.075})
-                    known[name] = (p + rng.normal(0, 0.01, 2)).tolist()
-                    taken.append(p)
-                    break
-        if known:
-            targets["known_objects"] = known
+    if known:
+        targets["known_objects"] = known
     data["boxes"] = boxes
     data["targets"] = targets
-    return data
 
 
 def _toml_value(v: Any) -> str:
@@ -292,7 +323,7 @@ def _layout_features(mission: str, data: dict[str, Any]) -> dict[str, float]:
         return round(c * dx + s * dy, 4), round(-s * dx + c * dy, 4)
 
     t = data["targets"]
-    if mission in ("D", "D*"):
+    if "locations" in t:
         worst = t["locations"][-1]
         fx, fy = rel(worst)
         return {"target_fwd_m": fx, "target_right_m": fy}
@@ -320,16 +351,19 @@ def run_sweep(mission: str, n: int, seed: int = 0, sim: str = "kinematic",
         keep_failed_runs: copy the run folders (log, summary) of failed runs into
             ``runs/`` of the sweep folder.
     """
-    from .scenario import MISSIONS
+    from .registry import get_mission
 
-    if mission not in MISSIONS:
-        raise ValueError(f"unknown mission {mission!r}; missions: {', '.join(MISSIONS)}")
+    record = get_mission(mission)  # a name or an alias; unknown: the known ones listed
+    mission = record.name
+    if record.sweep_layout is None:
+        raise ValueError(f"mission {mission} has no random layout generator; missions that "
+                         "sweep: " + ", ".join(m.name for m in _sweepable()))
     if n < 1:
         raise ValueError(f"--n must be >= 1, got {n}")
     if sim not in ("kinematic", "mujoco"):
         raise ValueError(f"sim must be 'kinematic' or 'mujoco', got {sim!r}")
-    if mission == "H" and sim != "mujoco":
-        raise ValueError("mission H needs a camera: sweep it with --sim mujoco")
+    if record.needs_camera and sim != "mujoco":
+        raise ValueError(f"mission {mission} needs a camera: sweep it with --sim mujoco")
     workers = workers or os.cpu_count() or 1
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
@@ -463,7 +497,7 @@ def _plot_failures(path: Path, mission: str, sim: str, records: list[dict[str, A
     fig, ax = plt.subplots(figsize=(6.4, 6.0))
     ok = [r for r in records if r["success"]]
     bad = [r for r in records if not r["success"]]
-    what = "last location" if mission in ("D", "D*") else "object"
+    what = "object" if any("distractors" in r for r in records) else "last location"
     # Plotted with x to the right = the robot's right, up = forward.
     ax.scatter([r["target_right_m"] for r in ok], [r["target_fwd_m"] for r in ok], s=10,
                c="tab:green", alpha=0.5, label=f"{what}, success")

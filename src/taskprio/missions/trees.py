@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 
 import numpy as np
 import py_trees
@@ -26,6 +26,7 @@ from .behaviours import (
 )
 from .context import Goal, MissionContext
 from .navigate import DriveBase, approach_pose, configuration_base_pose, home_ee_offset
+from .registry import MissionTrees, get_mission
 
 __all__ = ["TREES", "build_tree"]
 
@@ -33,13 +34,17 @@ Seq = py_trees.composites.Sequence
 
 
 def build_tree(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
-    """The root of the behaviour tree of ``ctx.scenario.name``."""
-    try:
-        make = TREES[ctx.scenario.name]
-    except KeyError:
-        raise ValueError(f"no behaviour tree for mission {ctx.scenario.name!r}; "
-                         f"missions: {', '.join(TREES)}") from None
-    return make(ctx)
+    """The root of the behaviour tree of ``ctx.scenario.name`` (its registry record's
+    builder, see :mod:`~taskprio.missions.registry`).
+
+    Raises:
+        UnknownMissionError: (a ``ValueError``) no such mission; the known ones listed.
+    """
+    return get_mission(ctx.scenario.name).build_tree(ctx)
+
+
+#: ``{mission name: tree builder}``, read live from the registry.
+TREES: Mapping[str, Callable[[MissionContext], py_trees.behaviour.Behaviour]] = MissionTrees()
 
 
 # ----------------------------------------------------------------------------- D*, D
@@ -268,13 +273,6 @@ def task_g(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     ])
 
 
-TREES: dict[str, Callable[[MissionContext], py_trees.behaviour.Behaviour]] = {
-    "D*": locations_tree,
-    "D": locations_tree,
-    "E": task_e,
-    "F": task_f,
-    "G": task_g,
-}
 
 
 # ----------------------------------------------------------------------------- H
@@ -391,14 +389,3 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         *move(ctx, "Return to start", lambda: home_ee, "whole"),
     ])
 
-
-TREES["H"] = task_h
-
-
-def _task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
-    from .integration import task_i
-
-    return task_i(ctx)
-
-
-TREES["I"] = _task_i

@@ -24,7 +24,7 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_NO_ROBOT, EXIT_INTERRUPTED = 0, 1, 2,
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``ros sim`` and ``ros mission`` to the ``taskprio`` parser."""
-    from taskprio.missions.scenario import MISSIONS
+    from taskprio.missions.registry import describe_names
 
     ros = sub.add_parser("ros", help="run on ROS 1: a mission on a robot, or a simulator node")
     rsub = ros.add_subparsers(dest="ros_command", required=True)
@@ -48,7 +48,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "what the real robot offers")
 
     m = rsub.add_parser("mission", help="run a mission on whatever serves the robot's topics")
-    m.add_argument("name", help=f"mission: {', '.join(MISSIONS)}")
+    m.add_argument("name", help=f"mission: {describe_names()}")
     m.add_argument("--scenario", type=Path, help="scenario TOML file (default: the report's)")
     m.add_argument("--out", type=Path, help="run folder (default runs/<mission>-<time>)")
     m.add_argument("--quiet", action="store_true", help="no progress display")
@@ -86,7 +86,7 @@ def main(args: argparse.Namespace) -> int:
 
 def _sim(args: argparse.Namespace) -> int:
     from taskprio.missions import ScenarioError, load_scenario
-    from taskprio.missions.scenario import MISSIONS
+    from taskprio.missions.registry import mission_names, resolve_name
     from taskprio.sim import World, make_sim
 
     from .robot import RosTopicError, require_master
@@ -96,7 +96,8 @@ def _sim(args: argparse.Namespace) -> int:
     world, source = World(), None
     if args.world:
         try:
-            if args.world in MISSIONS and not Path(args.world).exists():
+            if (resolve_name(args.world) in mission_names()
+                    and not Path(args.world).exists()):
                 scenario = load_scenario(mission=args.world)
             else:
                 scenario = load_scenario(args.world)
