@@ -1,8 +1,12 @@
-"""The behaviour trees of the report's missions (its figs. 4, 6 and 9)."""
+"""The behaviour trees of the report's missions D*, D, E, F, G and H (its figs. 4, 6 and 9).
+
+Each tree is built from the named subtrees of :mod:`~taskprio.missions.subtrees` and the
+scoped switches of :mod:`~taskprio.missions.switches`; each mission's record in
+:mod:`~taskprio.missions.registry` names its builder here.
+"""
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 
 import numpy as np
@@ -11,24 +15,35 @@ from py_trees.behaviours import SetBlackboardVariable
 
 from taskprio.navigation.footprint import Disc
 
-from .behaviours import (
-    AdjustEE,
-    AtLocation,
-    GetLocation,
-    GoToLocation,
-    ObstacleAvoidance,
-    PickObject,
-    PlaceObject,
-    SendFlag,
-    SetGoal,
-    TurnArm,
-    find_location,
-)
+from .behaviours import AdjustEE, AtLocation, GetLocation, GoToLocation
 from .context import Goal, MissionContext
-from .navigate import DriveBase, approach_pose, configuration_base_pose, home_ee_offset
+from .navigate import DriveBase, configuration_base_pose, home_ee_offset
 from .registry import MissionTrees, get_mission
+from .subtrees import (
+    approach_point,
+    drive_home,
+    drive_to_approach,
+    facing_goal,
+    floor_heights,
+    go_to_vicinity,
+    goal_at,
+    locate_object,
+    move,
+    move_to_goal,
+    pick,
+    place_on_floor,
+    platform_heights,
+    platform_q1,
+    put_on_platform,
+    return_to_start,
+    take_from_platform,
+)
 
-__all__ = ["TREES", "build_tree"]
+__all__ = ["TREES", "build_tree", "locations_tree", "task_e", "task_f", "task_g", "task_h"]
+
+# Names older code imports from here (the subtrees now live in .subtrees).
+__all__ += ["approach_point", "drive_home", "drive_to_approach", "move", "pick_sequence",
+            "place_points", "platform_q1", "platform_steps"]
 
 Seq = py_trees.composites.Sequence
 
@@ -95,44 +110,24 @@ def _box(ctx: MissionContext):  # type: ignore[no-untyped-def]
     return ctx.scenario.world.box(ctx.scenario.targets["object"])
 
 
-def _goal_at(label: str, point: Callable[[], np.ndarray],
-             controller: str) -> Callable[[], Goal]:
-    return lambda: Goal(tuple(point()), controller=controller, label=label)
-
-
-def move(ctx: MissionContext, name: str, point: Callable[[], np.ndarray],
-         controller: str = "arm") -> list[py_trees.behaviour.Behaviour]:
-    """SetGoal + GoToLocation, the building block of the pick and place trees."""
-    return [SetGoal(f"Set goal: {name}", ctx, _goal_at(name, point, controller)),
-            GoToLocation(name, ctx)]
+def place_points(ctx: MissionContext, surface_z: float) -> tuple[float, float]:
+    """Cup heights (world z) to hold ``targets.object`` ``place_clearance`` above a
+    surface at ``surface_z``, and ``clearance`` higher."""
+    t = ctx.scenario.targets
+    return floor_heights(_box(ctx).size[2], t["clearance"], t["place_clearance"], surface_z)
 
 
 def pick_sequence(ctx: MissionContext, controller: str, known_top: np.ndarray,
                   lift_weighting: bool = False) -> list[py_trees.behaviour.Behaviour]:
-    """Go to offset, move down, pick, move up (fig. 6)."""
-    clearance = ctx.scenario.targets["clearance"]
-    above = known_top - np.array([0.0, 0.0, clearance])
-    steps = [
-        *move(ctx, "Go To Offset", lambda: above, controller),
-        *move(ctx, "Move Down to Pick", lambda: known_top, controller),
-        PickObject("Pick_Object", ctx),
-    ]
-    lift = move(ctx, "Move Up with Object", lambda: above, controller)
-    if lift_weighting:
-        steps += [lift[0], SendFlag("SendFlag: weighting on", ctx, True), lift[1],
-                  SendFlag("SendFlag: weighting off", ctx, False)]
-    else:
-        steps += lift
-    return steps
+    """Go to offset, move down, pick, move up (fig. 6): :func:`subtrees.pick
+    <taskprio.missions.subtrees.pick.pick>` at a fixed top centre."""
+    top = np.asarray(known_top, dtype=float)
+    return pick(ctx, lambda: top, controller, lift_weighting=lift_weighting)
 
 
-def place_points(ctx: MissionContext, surface_z: float) -> tuple[float, float]:
-    """Cup heights (world z) to hold the object ``place_clearance`` above a surface at
-    ``surface_z``, and ``clearance`` higher."""
-    box = _box(ctx)
-    t = ctx.scenario.targets
-    down = surface_z - box.size[2] - t["place_clearance"]
-    return down, down - t["clearance"]
+def platform_steps(ctx: MissionContext) -> list[py_trees.behaviour.Behaviour]:
+    """Turn to the platform, lower the object on it, release, move up (fig. 7)."""
+    return put_on_platform(ctx, platform_heights(ctx))
 
 
 # ----------------------------------------------------------------------------- E, F
@@ -140,107 +135,18 @@ def task_e(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     """Fig. 6: pick an object with the arm alone."""
     top = _box(ctx).top_centre
     return Seq("Task E", memory=True, children=[
-        AdjustEE("Adjust_EE", ctx), *pick_sequence(ctx, "arm", top)])
-
-
-def platform_q1(ctx: MissionContext) -> float:
-    """q1 that points the arm at the platform (q1 = -pi/2 is straight back)."""
-    p = ctx.robot.params
-    dx, dy = p.platform_x - p.arm_mount_x, p.platform_y
-    # The arm frame is the base frame yawed by arm_mount_yaw.
-    return math.atan2(dy, dx) - p.arm_mount_yaw
-
-
-def platform_steps(ctx: MissionContext) -> list[py_trees.behaviour.Behaviour]:
-    """Turn to the platform, lower the object on it, release, move up (fig. 7)."""
-    p = ctx.robot.params
-    down, up = place_points(ctx, -p.platform_height)
-
-    def on_platform(z: float) -> Callable[[], np.ndarray]:
-        return lambda: ctx.base_to_world([p.platform_x, p.platform_y, z])
-
-    # Carry the object high enough to pass over the base and the platform.
-    transfer = -p.platform_height - _box(ctx).size[2] - 0.07
-    return [
-        *move(ctx, "Lift for transfer",
-              lambda: np.array([*ctx.ee_position()[:2], transfer]), "arm"),
-        TurnArm("Turn to platform", ctx, platform_q1(ctx)),
-        *move(ctx, "Above platform", on_platform(up), "arm"),
-        *move(ctx, "Move down to platform", on_platform(down), "arm"),
-        PlaceObject("Place_Object on platform", ctx),
-        *move(ctx, "Move up from platform", on_platform(up), "arm"),
-    ]
+        AdjustEE("Adjust_EE", ctx), *pick(ctx, lambda: top, "arm")])
 
 
 def task_f(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     """Fig. 9a: pick an object in front and place it on the robot's platform."""
     top = _box(ctx).top_centre
     return Seq("Task F", memory=True, children=[
-        AdjustEE("Adjust_EE", ctx), *pick_sequence(ctx, "arm", top), *platform_steps(ctx)])
+        AdjustEE("Adjust_EE", ctx), *pick(ctx, lambda: top, "arm"),
+        *put_on_platform(ctx, platform_heights(ctx))])
 
 
 # ----------------------------------------------------------------------------- G
-def drive_to_approach(ctx: MissionContext, name: str, target: Callable[[], np.ndarray],
-                      exclude: tuple[str, ...] = ()) -> DriveBase:
-    """Drive the base (turn, drive, turn, around known objects) to where it faces
-    ``target()`` with the cup ``approach_distance`` short of it, from ``approach_side``."""
-    t = ctx.scenario.targets
-
-    def goal() -> tuple[np.ndarray, float]:
-        base, heading, _ = approach_pose(ctx, target(), t["approach_distance"],
-                                         t["approach_side"], exclude)
-        return base, heading
-
-    return DriveBase(name, ctx, goal, exclude=exclude)
-
-
-def drive_home(ctx: MissionContext) -> DriveBase:
-    """Drive the base back to its start pose around the known objects (placed ones too)."""
-    start = ctx.scenario.world.start_pose
-    return DriveBase("Drive back to start", ctx,
-                     lambda: (np.array(start[:2]), float(start[2])))
-
-
-def approach_point(ctx: MissionContext, target: np.ndarray, height: float) -> np.ndarray:
-    """Cup point ``approach_distance`` short of ``target`` (x-y) on the line from the base,
-    at ``height`` (world z)."""
-    d = np.asarray(target[:2], dtype=float) - ctx.base_pose[:2]
-    n = float(np.hypot(*d))
-    u = d / n if n > 1e-6 else np.array([math.cos(ctx.base_pose[2]),
-                                         math.sin(ctx.base_pose[2])])
-    p = np.asarray(target[:2]) - u * ctx.scenario.targets["approach_distance"]
-    return np.array([p[0], p[1], height])
-
-
-def guard(ctx: MissionContext, name: str, centre: Callable[[], np.ndarray] | None
-          ) -> ObstacleAvoidance:
-    """The set-based obstacle task on the base around ``centre()`` (``None``: off)."""
-    return ObstacleAvoidance(name, ctx, centre)
-
-
-def transport_and_return(ctx: MissionContext) -> list[py_trees.behaviour.Behaviour]:
-    """Drive to the place vicinity, place on the floor, move up, return to the start."""
-    t = ctx.scenario.targets
-    place = np.array(t["place"])
-    down, up = place_points(ctx, 0.0)
-    # The cup where Adjust_EE put it with the base at its start pose.
-    w = ctx.scenario.world
-    start_ee = ctx.whole.ee_position(np.array([*w.start_pose, *ctx.scenario.home_arm]))
-    return [
-        drive_to_approach(ctx, "Drive to place vicinity", lambda: place),
-        *move(ctx, "Go to place vicinity", lambda: approach_point(ctx, place, up), "whole"),
-        guard(ctx, "Obstacle avoidance on (place)", lambda: place),
-        *move(ctx, "Move to place offset", lambda: np.array([*place, up]), "whole"),
-        *move(ctx, "Move down to place", lambda: np.array([*place, down]), "whole"),
-        PlaceObject("Place_Object", ctx),
-        *move(ctx, "Move up from place", lambda: np.array([*place, up]), "whole"),
-        guard(ctx, "Obstacle avoidance off (place)", None),
-        AdjustEE("Arm home for driving", ctx),
-        drive_home(ctx),
-        *move(ctx, "Return to start", lambda: start_ee, "whole"),
-    ]
-
-
 def task_g(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     """Fig. 9b: pick, transport and place with dead reckoning and solution weighting.
 
@@ -254,25 +160,21 @@ def task_g(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     known = np.array(t["known_object_position"])
     top = np.array([known[0], known[1], box.top_centre[2]])
     up = top[2] - t["clearance"]
+    place = np.array(t["place"])
+    floor = place_points(ctx, 0.0)
     return Seq("Task G", memory=True, children=[
         AdjustEE("Adjust_EE", ctx),
-        drive_to_approach(ctx, "Drive to pick vicinity", lambda: known),
-        *move(ctx, "Go to pick vicinity", lambda: approach_point(ctx, known, up), "whole"),
-        guard(ctx, "Obstacle avoidance on (object)", lambda: known),
-        SetGoal("Set precise pick location", ctx,
-                lambda: Goal(tuple(top - [0, 0, t["clearance"]]), label="above object")),
-        find_location("Go To Offset", ctx),
-        *move(ctx, "Move Down to Pick", lambda: top, "whole"),
-        PickObject("Pick_Object", ctx),
-        SetGoal("Set lift offset", ctx, lambda: Goal(tuple(top - [0, 0, t["clearance"]]))),
-        SendFlag("SendFlag: weighting on", ctx, True),
-        GoToLocation("Lift object", ctx),
-        SendFlag("SendFlag: weighting off", ctx, False),
-        guard(ctx, "Obstacle avoidance off (object)", None),
-        *transport_and_return(ctx),
+        *go_to_vicinity(ctx, "Drive to pick vicinity", "Go to pick vicinity", lambda: known,
+                        goal_at("Go to pick vicinity",
+                                lambda: approach_point(ctx, known, up), "whole")),
+        *pick(ctx, lambda: top, "whole", obstacle=lambda: known, lift_weighting=True,
+              skip_offset_if_there=True, lift_name="Lift object"),
+        *go_to_vicinity(ctx, "Drive to place vicinity", "Go to place vicinity", lambda: place,
+                        goal_at("Go to place vicinity",
+                                lambda: approach_point(ctx, place, floor[1]), "whole")),
+        *place_on_floor(ctx, lambda: place, floor),
+        *return_to_start(ctx, "Arm home for driving"),
     ])
-
-
 
 
 # ----------------------------------------------------------------------------- H
@@ -284,108 +186,40 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     put the object on the platform, drive to the place location, take the object from
     the platform, place it (obstacle task around the place point), return to the start.
     """
-    from .perception import ArUcoOffset, DetectArUco, SearchTurn
-
     t = ctx.scenario.targets
     box = _box(ctx)
     known = np.array(t["known_object_position"])
-    ids = list(t["marker_ids"])
-    clearance = t["clearance"]
     bb = py_trees.blackboard.Client(name="task H")
     bb.register_key("object_top", access=py_trees.common.Access.READ)
 
-    def facing(target_xy: np.ndarray, distance: float, height: float) -> Callable[[], Goal]:
-        """EE goal ``distance`` short of ``target_xy`` on the line from the robot, base
-        facing the target."""
-        def make() -> Goal:
-            here = ctx.base_pose[:2]
-            d = np.asarray(target_xy) - here
-            n = float(np.linalg.norm(d))
-            u = d / n if n > 1e-6 else np.array([1.0, 0.0])
-            p = np.asarray(target_xy) - u * distance
-            return Goal((p[0], p[1], height), heading=math.atan2(u[1], u[0]),
-                        label="vicinity", tolerance=0.03)
-        return make
-
-    def detect(name: str) -> py_trees.behaviour.Behaviour:
-        return py_trees.composites.Selector(f"Find marker: {name}", memory=False, children=[
-            DetectArUco(f"Detect_ArUco: {name}", ctx, ids, t["marker_size"],
-                        max_range=t["detection_range"]),
-            SearchTurn(f"Search: {name}", ctx, t["search_turn_rate"], t["search_timeout_s"],
-                       ids),
-        ])
+    def object_top() -> np.ndarray:
+        return np.asarray(bb.object_top)
 
     def object_xy() -> np.ndarray:
-        xy = np.asarray(bb.object_top)[:2]
+        xy = object_top()[:2]
         if box.name in ctx.known_objects:  # the detection replaces the prior
             ctx.known_objects[box.name] = Disc.around_box(xy[0], xy[1], box.size, box.name)
         return xy
 
-    def obstacle_on(centre: Callable[[], np.ndarray], name: str) -> ObstacleAvoidance:
-        return ObstacleAvoidance(name, ctx, centre)
-
-    def obstacle_off(name: str) -> ObstacleAvoidance:
-        return ObstacleAvoidance(name, ctx, None)
-
     view_height = -0.28
     place = np.array(t["place"])
-    down, up = place_points(ctx, 0.0)
-    p = ctx.robot.params
-    _, plat_up = place_points(ctx, -p.platform_height)
-    plat_top = -p.platform_height - box.size[2]
-    w = ctx.scenario.world
-    home_ee = ctx.whole.ee_position(np.array([*w.start_pose, *ctx.scenario.home_arm]))
-
-    def on_platform(z: float) -> Callable[[], np.ndarray]:
-        return lambda: ctx.base_to_world([p.platform_x, p.platform_y, z])
-
-    transfer = -p.platform_height - box.size[2] - 0.07
-    front_q1 = float(ctx.scenario.home_arm[0])
+    platform = platform_heights(ctx)
     return Seq("Task H", memory=True, children=[
         AdjustEE("Adjust_EE", ctx),
-        DriveBase("Drive near approximate location", ctx,
-                  lambda: approach_pose(ctx, known, 1.0, t["approach_side"])[:2]),
-        SetGoal("Set approximate location", ctx, facing(known, 1.0, view_height)),
-        GoToLocation("Go near approximate location", ctx),
-        AdjustEE("Arm out of camera view", ctx),
-        detect("approximate"),
-        ArUcoOffset("ArUco_Offset", ctx, box.size, clearance),
-        SetGoal("Set pick vicinity", ctx, lambda: facing(object_xy(), 0.6, view_height)()),
-        GoToLocation("Go to pick vicinity", ctx),
-        AdjustEE("Arm out of camera view (2)", ctx),
-        detect("precise"),
-        ArUcoOffset("ArUco_Offset (precise)", ctx, box.size, clearance),
-        obstacle_on(object_xy, "Obstacle avoidance on (object)"),
-        SetGoal("Set pick offset", ctx,
-                lambda: Goal(tuple(np.asarray(bb.object_top) - [0, 0, clearance]))),
-        GoToLocation("Go To Offset", ctx),
-        SetGoal("Set pick location", ctx, lambda: Goal(tuple(np.asarray(bb.object_top)))),
-        GoToLocation("Move Down to Pick", ctx),
-        PickObject("Pick_Object", ctx),
-        SetGoal("Set lift offset", ctx,
-                lambda: Goal(tuple(np.asarray(bb.object_top) - [0, 0, clearance]))),
-        GoToLocation("Move Up with Object", ctx),
-        obstacle_off("Obstacle avoidance off"),
-        *platform_steps(ctx),
+        *go_to_vicinity(ctx, "Drive near approximate location", "Go near approximate location",
+                        lambda: known, facing_goal(ctx, lambda: known, 1.0, view_height),
+                        distance=1.0),
+        *locate_object(ctx, "approximate", "Arm out of camera view", "ArUco_Offset"),
+        *move_to_goal(ctx, "Go to pick vicinity",
+                      facing_goal(ctx, object_xy, 0.6, view_height)),
+        *locate_object(ctx, "precise", "Arm out of camera view (2)", "ArUco_Offset (precise)"),
+        *pick(ctx, object_top, "whole", obstacle=object_xy),
+        *put_on_platform(ctx, platform),
         AdjustEE("Arm home for driving", ctx),
-        drive_to_approach(ctx, "Drive to place vicinity", lambda: place),
-        SetGoal("Set place vicinity", ctx, facing(place, t["approach_distance"], view_height)),
-        GoToLocation("Go to place vicinity", ctx),
-        TurnArm("Turn to platform (retrieve)", ctx, platform_q1(ctx)),
-        *move(ctx, "Above object on platform", on_platform(plat_up + 0.0), "arm"),
-        *move(ctx, "Down to object on platform", on_platform(plat_top), "arm"),
-        PickObject("Pick_Object from platform", ctx),
-        *move(ctx, "Lift from platform", on_platform(transfer), "arm"),
-        TurnArm("Turn to front", ctx, front_q1),
-        obstacle_on(lambda: place, "Obstacle avoidance on (place)"),
-        *move(ctx, "Move to place offset", lambda: np.array([*place, up]), "whole"),
-        *move(ctx, "Move down to place", lambda: np.array([*place, down]), "whole"),
-        PlaceObject("Place_Object", ctx),
-        *move(ctx, "Move up from place", lambda: np.array([*place, up]), "whole"),
-        obstacle_off("Obstacle avoidance off (place)"),
+        *go_to_vicinity(ctx, "Drive to place vicinity", "Go to place vicinity", lambda: place,
+                        facing_goal(ctx, lambda: place, t["approach_distance"], view_height)),
+        *take_from_platform(ctx, platform),
+        *place_on_floor(ctx, lambda: place, place_points(ctx, 0.0)),
         # Around everything it knows of, the object it just placed included.
-        AdjustEE("Arm home for the drive back", ctx),
-        drive_home(ctx),
-        *move(ctx, "Return to start", lambda: home_ee, "whole"),
+        *return_to_start(ctx, "Arm home for the drive back"),
     ])
-
