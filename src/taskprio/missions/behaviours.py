@@ -395,7 +395,6 @@ class TurnArm(MissionBehaviour):
 
     def initialise(self) -> None:
         super().initialise()
-        from taskprio import TaskPriority
         from taskprio.tasks import JointPositionTask
 
         q = self.ctx.arm_q
@@ -405,9 +404,7 @@ class TurnArm(MissionBehaviour):
             JointPositionTask("q2", float(q[1]), gain=s.position_gain, name="q2"),
             JointPositionTask("q3", float(q[2]), gain=s.position_gain, name="q3"),
         ]
-        self.controller = TaskPriority(self.ctx.arm, [*self.ctx.joint_limits(), *self.tasks],
-                                       damping=s.damping, damping_region=s.damping_region,
-                                       max_velocity=np.array(s.max_velocity[2:]))
+        self.controller = self.ctx.controllers.arm_controller(self.tasks)
 
     def update(self) -> Status:
         ctx = self.ctx
@@ -438,7 +435,6 @@ class FaceLocation(MissionBehaviour):
 
     def initialise(self) -> None:
         super().initialise()
-        from taskprio import TaskPriority
         from taskprio.tasks import BaseOrientationTask, JointPositionTask
 
         s = self.ctx.settings
@@ -448,10 +444,7 @@ class FaceLocation(MissionBehaviour):
         self.heading_task = BaseOrientationTask(heading, gain=s.yaw_gain, name="heading")
         holds = [JointPositionTask(j, float(qj), gain=s.position_gain, name=f"hold {j}")
                  for j, qj in zip(("q1", "q2", "q3", "q4"), self.ctx.arm_q, strict=True)]
-        self.controller = TaskPriority(self.ctx.whole,
-                                       [*self.ctx.joint_limits(), self.heading_task, *holds],
-                                       damping=s.damping, damping_region=s.damping_region,
-                                       max_velocity=np.array(s.max_velocity))
+        self.controller = self.ctx.controllers.whole_controller([self.heading_task, *holds])
 
     def update(self) -> Status:
         ctx = self.ctx

@@ -19,14 +19,21 @@ import math
 import numpy as np
 
 from taskprio.interface import LaserScan, RobotInterface
-from taskprio.navigation import DeadReckoning, OccupancyGrid, PoseGraphSlam, SlamConfig
+from taskprio.navigation import (
+    DeadReckoning,
+    OccupancyGrid,
+    PoseGraphSlam,
+    SlamConfig,
+    StateEstimator,
+)
 from taskprio.robots.params import TurtlebotParams
 
 __all__ = ["SlamEstimator"]
 
 
-class SlamEstimator:
-    """Wheel odometry + pose-graph SLAM + occupancy grid (see the module docstring).
+class SlamEstimator(StateEstimator):
+    """Wheel odometry + pose-graph SLAM + occupancy grid (see the module docstring); a
+    :class:`~taskprio.navigation.estimator.StateEstimator` like dead reckoning.
 
     Args:
         robot: where scans come from.
@@ -71,7 +78,7 @@ class SlamEstimator:
         self.odometry_path: list[np.ndarray] = []
         self.true_path: list[np.ndarray] = []
 
-    # ------------------------------------------------------------ DeadReckoning's interface
+    # ------------------------------------------------------------ StateEstimator
     @property
     def pose(self) -> np.ndarray:
         """SLAM pose ``[x, y, theta]`` in the map frame (the world frame in simulation)."""

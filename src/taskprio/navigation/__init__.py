@@ -10,6 +10,7 @@ from __future__ import annotations
 from taskprio.navigation.costmap import CostMap
 from taskprio.navigation.dead_reckoning import DeadReckoning
 from taskprio.navigation.dwa import DwaCommand, DwaConfig, DwaStatus, DynamicWindow
+from taskprio.navigation.estimator import StateEstimator
 from taskprio.navigation.frontiers import (
     Frontier,
     FrontierExplorer,
@@ -42,6 +43,7 @@ __all__ = [
     "ScanMatch",
     "ScanMatchError",
     "SlamConfig",
+    "StateEstimator",
     "explored_fraction",
     "find_frontiers",
     "match_scans",

@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from taskprio.kinematics.unicycle import body_velocity, integrate_unicycle, wrap_angle
+from taskprio.navigation.estimator import StateEstimator
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 
 __all__ = ["DeadReckoning"]
@@ -30,8 +31,9 @@ __all__ = ["DeadReckoning"]
 _METHODS = ("euler", "exact")
 
 
-class DeadReckoning:
-    """Integrates the base pose from wheel encoder readings.
+class DeadReckoning(StateEstimator):
+    """Integrates the base pose from wheel encoder readings (a
+    :class:`~taskprio.navigation.estimator.StateEstimator`).
 
     Args:
         params: robot parameters (wheel radius and separation, m).
