@@ -266,7 +266,10 @@ class SetGoal(MissionBehaviour):
 
 class SendFlag(MissionBehaviour):
     """Switch solution weighting of the whole-robot controller on (``lift_weights``) or
-    off. Takes effect for the motions that start afterwards."""
+    off. Takes effect for the motions that start afterwards.
+
+    The missions' trees use the scoped :class:`~taskprio.missions.switches.WeightingScope`
+    instead, which cannot be left on by a failure."""
 
     records_subtask = False
 
@@ -283,7 +286,11 @@ class SendFlag(MissionBehaviour):
 class ObstacleAvoidance(MissionBehaviour):
     """Switch the set-based obstacle task on the base on (around ``centre()``, a world
     point computed when the behaviour runs) or off (``centre=None``). While on, it is the
-    top-priority task of every whole-robot motion that starts afterwards (task H)."""
+    top-priority task of every whole-robot motion that starts afterwards.
+
+    The missions' trees use the scoped
+    :class:`~taskprio.missions.switches.ObstacleAvoidanceScope` instead, which cannot be
+    left on by a failure; this one-shot switch is kept for trees of the user's."""
 
     records_subtask = False
 
@@ -293,19 +300,13 @@ class ObstacleAvoidance(MissionBehaviour):
         self.centre = centre
 
     def update(self) -> Status:
-        from taskprio.tasks import ObstacleTask
-
-        ctx, s = self.ctx, self.ctx.settings
+        ctx = self.ctx
         if self.centre is None:
             ctx.obstacle = None
             ctx.say("obstacle avoidance off")
             return Status.SUCCESS
-        c = np.asarray(self.centre(), dtype=float)
-        ctx.obstacle = ObstacleTask([c[0], c[1], 0.0], s.obstacle_activation,
-                                    s.obstacle_release, point="base", shape="cylinder",
-                                    gain=s.obstacle_gain, name="obstacle")
-        ctx.say(f"obstacle avoidance on around {np.round(c[:2], 3).tolist()} "
-                f"(activation {s.obstacle_activation} m, release {s.obstacle_release} m)")
+        ctx.obstacle = ctx.controllers.obstacle_around(self.centre())
+        ctx.say(ctx.controllers.describe_obstacle(ctx.obstacle))
         return Status.SUCCESS
 
 

@@ -51,6 +51,22 @@ class ControllerBuilder:
         self.weights: np.ndarray | None = None
         self.obstacle: ObstacleTask | None = None
 
+    def obstacle_around(self, centre: np.ndarray) -> ObstacleTask:
+        """The set-based obstacle task on the base: a vertical cylinder at ``centre`` (world
+        x-y, m) with the settings' activation, release and gain."""
+        s = self.settings
+        c = np.asarray(centre, dtype=float)
+        return ObstacleTask([c[0], c[1], 0.0], s.obstacle_activation, s.obstacle_release,
+                            point="base", shape="cylinder", gain=s.obstacle_gain,
+                            name="obstacle")
+
+    def describe_obstacle(self, task: ObstacleTask) -> str:
+        """``"obstacle avoidance on around [x, y] (activation .., release ..)"``."""
+        s = self.settings
+        c = np.asarray(task.centre, dtype=float)
+        return (f"obstacle avoidance on around {np.round(c[:2], 3).tolist()} "
+                f"(activation {s.obstacle_activation} m, release {s.obstacle_release} m)")
+
     def joint_limits(self) -> list[Task]:
         """Fresh set-based joint-limit tasks for the four arm joints."""
         s = self.settings

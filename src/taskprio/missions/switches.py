@@ -88,15 +88,9 @@ class ObstacleAvoidanceScope(ScopedSwitch):
         return self.ctx.obstacle
 
     def switch_on(self) -> None:
-        from taskprio.tasks import ObstacleTask
-
-        ctx, s = self.ctx, self.ctx.settings
-        c = np.asarray(self.centre(), dtype=float)
-        ctx.obstacle = ObstacleTask([c[0], c[1], 0.0], s.obstacle_activation,
-                                    s.obstacle_release, point="base", shape="cylinder",
-                                    gain=s.obstacle_gain, name="obstacle")
-        ctx.say(f"obstacle avoidance on around {np.round(c[:2], 3).tolist()} "
-                f"(activation {s.obstacle_activation} m, release {s.obstacle_release} m)")
+        ctx = self.ctx
+        ctx.obstacle = ctx.controllers.obstacle_around(self.centre())
+        ctx.say(ctx.controllers.describe_obstacle(ctx.obstacle))
 
     def restore(self, saved: Any) -> None:
         self.ctx.obstacle = saved
