@@ -15,7 +15,7 @@ A user registers their own mission::
     register_mission(Mission(
         name="wave", description="raise the cup and put it back",
         parse_targets=parse_location_targets, build_tree=my_tree_builder,
-        scenario_file="wave.toml"))
+        scenario_file="wave.toml"))  # a path, relative to the working directory
 
 and then loads a scenario with ``[mission] name = "wave"`` and runs it with
 :func:`~taskprio.missions.run_mission` like any shipped mission.
@@ -82,8 +82,8 @@ class Mission:
         parse_targets: parser of the ``[targets]`` table (see
             :mod:`~taskprio.missions.targets`).
         build_tree: ``build_tree(ctx)`` returns the root of the mission's behaviour tree.
-        scenario_file: the default scenario: a file name in the package's
-            ``missions/scenarios/`` or a path; ``None`` if there is none.
+        scenario_file: the default scenario file (a path; relative paths are relative to
+            the working directory); ``None`` if there is none.
         aliases: other names (``"integration"`` for ``"I"``).
         check: extra whole-scenario checks (run after the common ones).
         placed_targets: where the mission puts objects, for the honest outcome (default:
@@ -121,10 +121,7 @@ class Mission:
         if self.scenario_file is None:
             raise UnknownMissionError(f"mission {self.name!r} has no default scenario file; "
                                       "give one with --scenario")
-        path = Path(self.scenario_file)
-        if path.is_absolute() or path.parent != Path("."):
-            return path
-        return Path(str(resources.files("taskprio.missions") / "scenarios" / path))
+        return Path(self.scenario_file)
 
 
 _REGISTRY: dict[str, Mission] = {}
@@ -217,7 +214,7 @@ class MissionFiles(Mapping[str, str]):
             record = _REGISTRY.get(key) if isinstance(key, str) else None
         if record is None:
             raise KeyError(key)
-        return "" if record.scenario_file is None else str(record.scenario_file)
+        return "" if record.scenario_file is None else Path(record.scenario_file).name
 
     def __iter__(self) -> Iterator[str]:
         return iter(mission_names())
@@ -296,6 +293,11 @@ def _platform_target(scenario: Scenario, params: TurtlebotParams) -> list[Placed
     return platform_targets(scenario, params)
 
 
+def _shipped(name: str) -> Path:
+    """A scenario file shipped in the package (``missions/scenarios/``)."""
+    return Path(str(resources.files("taskprio.missions") / "scenarios" / name))
+
+
 def _layout(kind: str, **options: Any) -> LayoutFn:
     def layout(rng: np.random.Generator, data: dict, start: np.ndarray, theta: float) -> None:
         from . import sweep
@@ -309,29 +311,33 @@ def _layout(kind: str, **options: Any) -> LayoutFn:
 def _builtin() -> None:
     """Register the shipped missions (once, on first use: the records import the trees,
     which import the scenario module, which looks missions up here)."""
+    trees = ".trees"
     for record in (
         Mission("D*", "visit cup locations (position only) with the whole robot",
-                tg.parse_location_targets, _tree(".trees", "locations_tree"),
-                "task_d_star.toml", sweep_layout=_layout("layout_locations", with_yaw=False)),
+                tg.parse_location_targets, _tree(trees, "locations_tree"),
+                _shipped("task_d_star.toml"),
+                sweep_layout=_layout("layout_locations", with_yaw=False)),
         Mission("D", "visit cup locations with a yaw, the base placed first",
-                tg.parse_location_targets, _tree(".trees", "locations_tree"),
-                "task_d.toml", sweep_layout=_layout("layout_locations", with_yaw=True)),
+                tg.parse_location_targets, _tree(trees, "locations_tree"),
+                _shipped("task_d.toml"),
+                sweep_layout=_layout("layout_locations", with_yaw=True)),
         Mission("E", "pick an object in front with the arm alone",
-                tg.parse_pick_targets, _tree(".trees", "task_e"), "task_e.toml",
+                tg.parse_pick_targets, _tree(trees, "task_e"), _shipped("task_e.toml"),
                 check=_check_arm_reach, sweep_layout=_layout("layout_in_reach")),
         Mission("F", "pick an object in front and put it on the robot's platform",
-                tg.parse_pick_targets, _tree(".trees", "task_f"), "task_f.toml",
+                tg.parse_pick_targets, _tree(trees, "task_f"), _shipped("task_f.toml"),
                 check=_check_arm_reach, placed_targets=_platform_target,
                 sweep_layout=_layout("layout_in_reach")),
         Mission("G", "pick, carry and place an object with dead reckoning and weighting",
-                tg.parse_transport_targets, _tree(".trees", "task_g"), "task_g.toml",
+                tg.parse_transport_targets, _tree(trees, "task_g"), _shipped("task_g.toml"),
                 sweep_layout=_layout("layout_transport", prior_sigma=0.004)),
         Mission("H", "find an object by its ArUco marker, pick, carry and place it",
-                tg.parse_detect_transport_targets, _tree(".trees", "task_h"), "task_h.toml",
+                tg.parse_detect_transport_targets, _tree(trees, "task_h"),
+                _shipped("task_h.toml"),
                 sweep_layout=_layout("layout_transport", prior_sigma=0.08, marker_ids=True),
                 needs_camera=True),
         Mission("I", "explore an unknown area with SLAM and fetch every marked object",
-                _parse_integration, _tree(".integration", "task_i"), "task_i.toml",
-                aliases=("integration",), needs_camera=True),
+                _parse_integration, _tree(".integration", "task_i"),
+                _shipped("task_i.toml"), aliases=("integration",), needs_camera=True),
     ):
         _add(record)
