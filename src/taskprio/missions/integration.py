@@ -8,7 +8,7 @@ The robot is given the wanted marker ids and one place location per id, never th
 positions. Everything it does uses the SLAM pose (:class:`SlamEstimator` replaces the
 context's dead reckoning). Tree::
 
-    Task I
+    Task I (built from the shared subtrees of taskprio.missions.subtrees)
     |- Adjust_EE
     |- Repeat until explored: Cycle
     |    |- Explore + detect (parallel, first success wins)
@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 import py_trees
-from py_trees.common import ParallelPolicy, Status
+from py_trees.common import Status
 
 from taskprio.interface import NotAvailableError
 from taskprio.navigation import (
@@ -47,16 +47,18 @@ from taskprio.navigation import (
 
 from .behaviours import (
     AdjustEE,
-    GoToLocation,
     MissionBehaviour,
-    ObstacleAvoidance,
-    PickObject,
-    PlaceObject,
-    SetGoal,
-    TurnArm,
 )
-from .context import Goal, MissionContext
+from .context import MissionContext
 from .slam_estimator import SlamEstimator
+from .subtrees import (
+    PlatformHeights,
+    carry_and_place,
+    explore_then_fetch,
+    floor_heights,
+    pick,
+)
+from .targets import IntegrationTargets
 
 __all__ = ["IntegrationState", "Navigator", "parse_targets", "task_i"]
 
@@ -64,9 +66,9 @@ Seq = py_trees.composites.Sequence
 
 
 # ----------------------------------------------------------------------------- scenario
-def parse_targets(parser: Any, t: dict, world: Any) -> dict[str, Any]:
-    """``[targets]`` of mission I (called by the scenario parser, which names file and key
-    in every error)."""
+def parse_targets(parser: Any, t: dict, world: Any) -> IntegrationTargets:
+    """``[targets]`` of mission I (its registry record's parser; the scenario parser names
+    file and key in every error)."""
     s = "targets"
     known = {"marker_ids", "places", "object_size", "marker_size", "clearance",
              "place_clearance", "vicinity_distance", "place_distance", "detection_range",
@@ -104,7 +106,7 @@ def parse_targets(parser: Any, t: dict, world: Any) -> dict[str, Any]:
     if not isinstance(require_all, bool):
         raise parser.fail("targets.require_all", require_all, "must be true or false")
     out["require_all"] = require_all
-    return out
+    return IntegrationTargets(**out)
 
 
 # ----------------------------------------------------------------------------- state
@@ -669,9 +671,9 @@ def _to_base(pose: np.ndarray, xy: np.ndarray) -> np.ndarray:
     return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
 
 
-class MarkPlaced(MissionBehaviour):
-    """Record that the current object is placed (a known obstacle at its place from now
-    on) and report the placement error on a simulator."""
+class _Bookkeeping(MissionBehaviour):
+    """A step of mission I that updates its navigator and object state (no motion, no
+    sub-task record)."""
 
     records_subtask = False
 
@@ -679,6 +681,11 @@ class MarkPlaced(MissionBehaviour):
                  state: IntegrationState) -> None:
         super().__init__(name, ctx)
         self.nav, self.state = nav, state
+
+
+class MarkPlaced(_Bookkeeping):
+    """Record that the current object is placed (a known obstacle at its place from now
+    on) and report the placement error on a simulator."""
 
     def update(self) -> Status:
         st, ctx = self.state, self.ctx
@@ -771,9 +778,9 @@ class IfCurrent(MissionBehaviour):
 
 # ----------------------------------------------------------------------------- tree
 def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
-    """The tree of mission I (see the module docstring)."""
-    from .trees import move, platform_q1
-
+    """The tree of mission I (see the module docstring), built from the shared subtrees
+    (:mod:`~taskprio.missions.subtrees`: explore-and-detect, pick in the obstacle scope,
+    carry on the platform and place)."""
     t = ctx.scenario.targets
     p = ctx.robot.params
     estimator = SlamEstimator(ctx.robot, p, ctx.scenario.world.start_pose,
@@ -844,71 +851,23 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         assert state.current is not None
         return state.places[state.current]
 
-    # Cup heights.
-    down_floor = -size[2] - t["place_clearance"]
-    up_floor = down_floor - clearance
-    plat_top = -p.platform_height - size[2]
-    plat_up = plat_top - t["place_clearance"] - clearance
-    transfer = -p.platform_height - size[2] - 0.07
-
-    def on_platform(z: float) -> Callable[[], np.ndarray]:
-        return lambda: ctx.base_to_world([p.platform_x, p.platform_y, z])
-
-    def obstacle(centre: Callable[[], np.ndarray] | None, name: str) -> ObstacleAvoidance:
-        return ObstacleAvoidance(name, ctx, centre)
-
-    front_q1 = float(ctx.scenario.home_arm[0])
-
-    fetch = Seq("Fetch object", memory=True, children=[
+    platform = PlatformHeights(ctx, size[2], clearance, t["place_clearance"])
+    floor = floor_heights(size[2], clearance, t["place_clearance"])
+    fetch = [
         NavigateTo("Go to pick vicinity", ctx, nav,
                    standoff(current_top, t["vicinity_distance"]), what="pick vicinity"),
         AdjustEE("Arm out of camera view", ctx),
         DetectAgain("Detect_ArUco (close)", ctx, nav, state, watcher),
-        obstacle(lambda: current_top()[:2], "Obstacle avoidance on (object)"),
-        SetGoal("Set pick offset", ctx,
-                lambda: Goal(tuple(current_top() - [0, 0, clearance]), label="above object")),
-        GoToLocation("Go To Offset", ctx),
-        SetGoal("Set pick location", ctx, lambda: Goal(tuple(current_top()), label="object")),
-        GoToLocation("Move Down to Pick", ctx),
-        PickObject("Pick_Object", ctx),
-        SetGoal("Set lift offset", ctx,
-                lambda: Goal(tuple(current_top() - [0, 0, clearance]), label="lift")),
-        GoToLocation("Move Up with Object", ctx),
-        obstacle(None, "Obstacle avoidance off"),
+        *pick(ctx, current_top, "whole", clearance, obstacle=lambda: current_top()[:2]),
         _Forget("Forget picked object", ctx, nav, state),
-        *move(ctx, "Lift for transfer", lambda: np.array([*ctx.ee_position()[:2], transfer]),
-              "arm"),
-        TurnArm("Turn to platform", ctx, platform_q1(ctx)),
-        *move(ctx, "Above platform", on_platform(plat_up), "arm"),
-        *move(ctx, "Move down to platform", on_platform(plat_top - t["place_clearance"]),
-              "arm"),
-        PlaceObject("Place_Object on platform", ctx),
-        *move(ctx, "Move up from platform", on_platform(plat_up), "arm"),
-        AdjustEE("Arm home for driving", ctx),
-        NavigateTo("Go to place vicinity", ctx, nav, standoff(place_xy, t["place_distance"]),
-                   what="place location"),
-        TurnArm("Turn to platform (retrieve)", ctx, platform_q1(ctx)),
-        *move(ctx, "Above object on platform", on_platform(plat_up), "arm"),
-        *move(ctx, "Down to object on platform", on_platform(plat_top), "arm"),
-        PickObject("Pick_Object from platform", ctx),
-        *move(ctx, "Lift from platform", on_platform(transfer), "arm"),
-        TurnArm("Turn to front", ctx, front_q1),
-        obstacle(place_xy, "Obstacle avoidance on (place)"),
-        *move(ctx, "Move to place offset", lambda: np.array([*place_xy(), up_floor]), "whole"),
-        *move(ctx, "Move down to place", lambda: np.array([*place_xy(), down_floor]), "whole"),
-        PlaceObject("Place_Object", ctx),
-        *move(ctx, "Move up from place", lambda: np.array([*place_xy(), up_floor]), "whole"),
-        AdjustEE("Arm home after placing", ctx),
-        obstacle(None, "Obstacle avoidance off (place)"),
+        *carry_and_place(ctx, platform, place_xy, floor, go_to_place=[
+            NavigateTo("Go to place vicinity", ctx, nav,
+                       standoff(place_xy, t["place_distance"]), what="place location"),
+        ], after_placing=[AdjustEE("Arm home after placing", ctx)]),
         MarkPlaced("Mark placed", ctx, nav, state),
-    ])
-    cycle = Seq("Cycle", memory=True, children=[
-        py_trees.composites.Parallel(
-            "Explore + detect", policy=ParallelPolicy.SuccessOnOne(),
-            children=[Explore("Explore", ctx, nav, state), watcher]),
-        py_trees.composites.Selector("Fetch if an object is waiting", memory=True, children=[
-            IfCurrent("No object waiting", ctx, state), fetch]),
-    ])
+    ]
+    cycle = explore_then_fetch(Explore("Explore", ctx, nav, state), watcher,
+                               IfCurrent("No object waiting", ctx, state), fetch)
     root = _MissionRoot("Task I", ctx, nav, estimator, state, t["wall_timeout_s"], children=[
         AdjustEE("Adjust_EE", ctx),
         RepeatUntil("Repeat until explored", cycle,
@@ -927,15 +886,8 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     return root
 
 
-class _Forget(MissionBehaviour):
+class _Forget(_Bookkeeping):
     """The picked object is no longer an obstacle on the floor."""
-
-    records_subtask = False
-
-    def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
-                 state: IntegrationState) -> None:
-        super().__init__(name, ctx)
-        self.nav, self.state = nav, state
 
     def update(self) -> Status:
         self.nav.set_object(f"object {self.state.current}", None)

@@ -26,6 +26,7 @@ from taskprio.sim.world import World
 __all__ = [
     "APPROACH_SIDES",
     "DetectTransportTargets",
+    "IntegrationTargets",
     "LocationTargets",
     "PickTargets",
     "Targets",
@@ -267,3 +268,41 @@ def parse_detect_transport_targets(parser: TargetsParser, t: dict, world: World,
                           f"task {mission} needs a square footprint (ArUco_Offset)")
     out["marker_size"] = box.marker_size
     return DetectTransportTargets(**out)
+
+
+# ----------------------------------------------------------------------------- I
+@dataclass(frozen=True, eq=True)
+class IntegrationTargets(Targets):
+    """I: what to fetch and where each goes; the objects' positions are not given (its
+    parser is ``taskprio.missions.integration.parse_targets``).
+
+    Attributes:
+        marker_ids: the wanted marker ids (others are distractors).
+        places: the place location (x, y, m) of each wanted id, in ``marker_ids`` order.
+        object_size: size of the wanted boxes (x, y, z), m.
+        marker_size: edge of their markers, m.
+        clearance, place_clearance: as for :class:`PickTargets`, m.
+        vicinity_distance: base standoff from an object to pick it, m.
+        place_distance: base standoff from a place location, m.
+        detection_range: markers farther than this are ignored, m.
+        detection_period: seconds between marker detections while exploring.
+        map_size: edge of the square the SLAM map covers, m.
+        wall_timeout_s: wall-clock seconds the run may take.
+        place_tolerance: how far a placed object may lie from its place, m.
+        require_all: fail when a wanted id is never found.
+    """
+
+    marker_ids: list[int]
+    places: Any
+    object_size: tuple[float, ...] = (0.10, 0.10, 0.12)
+    marker_size: float = 0.075
+    clearance: float = 0.06
+    place_clearance: float = 0.01
+    vicinity_distance: float = 0.6
+    place_distance: float = 0.5
+    detection_range: float = 2.5
+    detection_period: float = 0.5
+    map_size: float = 16.0
+    wall_timeout_s: float = 900.0
+    place_tolerance: float = 0.03
+    require_all: bool = True

@@ -21,6 +21,7 @@ from .navigate import DriveBase, configuration_base_pose, home_ee_offset
 from .registry import MissionTrees, get_mission
 from .subtrees import (
     approach_point,
+    carry_and_place,
     drive_home,
     drive_to_approach,
     facing_goal,
@@ -36,7 +37,6 @@ from .subtrees import (
     platform_q1,
     put_on_platform,
     return_to_start,
-    take_from_platform,
 )
 
 __all__ = ["TREES", "build_tree", "locations_tree", "task_e", "task_f", "task_g", "task_h"]
@@ -214,12 +214,9 @@ def task_h(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
                       facing_goal(ctx, object_xy, 0.6, view_height)),
         *locate_object(ctx, "precise", "Arm out of camera view (2)", "ArUco_Offset (precise)"),
         *pick(ctx, object_top, "whole", obstacle=object_xy),
-        *put_on_platform(ctx, platform),
-        AdjustEE("Arm home for driving", ctx),
-        *go_to_vicinity(ctx, "Drive to place vicinity", "Go to place vicinity", lambda: place,
-                        facing_goal(ctx, lambda: place, t["approach_distance"], view_height)),
-        *take_from_platform(ctx, platform),
-        *place_on_floor(ctx, lambda: place, place_points(ctx, 0.0)),
+        *carry_and_place(ctx, platform, lambda: place, place_points(ctx, 0.0), go_to_vicinity(
+            ctx, "Drive to place vicinity", "Go to place vicinity", lambda: place,
+            facing_goal(ctx, lambda: place, t["approach_distance"], view_height))),
         # Around everything it knows of, the object it just placed included.
         *return_to_start(ctx, "Arm home for the drive back"),
     ])
