@@ -66,7 +66,7 @@ TREES: Mapping[str, Callable[[MissionContext], py_trees.behaviour.Behaviour]] = 
 def locations_tree(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     """Fig. 4: Adjust_EE, then for every location GetLocation and FindLocation."""
     locations = [tuple(loc) for loc in ctx.scenario.targets["locations"]]
-    label = "D" if ctx.scenario.name == "D" else "D*"
+    label = ctx.scenario.name
     children: list[py_trees.behaviour.Behaviour] = [
         AdjustEE("Adjust_EE", ctx),
         SetBlackboardVariable("Set locations", "locations", locations, overwrite=True),
