@@ -35,7 +35,6 @@ from taskprio.validation import short_repr
 from . import targets as tg
 
 if TYPE_CHECKING:
-    import numpy as np
     import py_trees
 
     from taskprio.robots.params import TurtlebotParams
@@ -64,8 +63,8 @@ TreeBuilder = Callable[["MissionContext"], "py_trees.behaviour.Behaviour"]
 ScenarioCheck = Callable[["Scenario", Callable[[str, object, str], Exception]], None]
 #: ``placed_targets(scenario, params) -> [PlacedTarget]``.
 PlacedTargetsFn = Callable[["Scenario", "TurtlebotParams"], list["PlacedTarget"]]
-#: ``layout(rng, data, start_xy, start_theta)`` fills ``data`` (a scenario table).
-LayoutFn = Callable[["np.random.Generator", dict, "np.ndarray", float], None]
+#: ``layout(mission_name, seed, index) -> scenario table`` (deterministic).
+LayoutFn = Callable[[str, int, int], dict[str, Any]]
 
 
 class UnknownMissionError(ValueError):
@@ -299,10 +298,14 @@ def _shipped(name: str) -> Path:
 
 
 def _layout(kind: str, **options: Any) -> LayoutFn:
-    def layout(rng: np.random.Generator, data: dict, start: np.ndarray, theta: float) -> None:
+    """A D-H layout generator of :mod:`~taskprio.missions.sweep`: the shared start and
+    noise, then ``sweep.<kind>`` fills in the mission's part."""
+    def layout(mission: str, seed: int, index: int) -> dict[str, Any]:
         from . import sweep
 
+        rng, data, start, theta = sweep.base_layout(mission, seed, index)
         getattr(sweep, kind)(rng, data, start, theta, **options)
+        return data
 
     return layout
 

@@ -73,8 +73,8 @@ def _ring(rng: np.random.Generator, centre: np.ndarray, r0: float, r1: float) ->
 
 def generate_layout(mission: str, seed: int, index: int) -> dict[str, Any]:
     """One random, sensible layout of ``mission`` as a scenario table (see the module
-    docstring for the distributions); deterministic in ``(seed, index)``. The mission's
-    part comes from its registry record's ``sweep_layout``.
+    docstring for the distributions); deterministic in ``(seed, index)``. It comes from the
+    mission's registry record (``sweep_layout``).
 
     Raises:
         ValueError: unknown mission, or one without a layout generator.
@@ -85,25 +85,30 @@ def generate_layout(mission: str, seed: int, index: int) -> dict[str, Any]:
     if record.sweep_layout is None:
         raise ValueError(f"mission {record.name} has no random layout generator; missions "
                          "that sweep: " + ", ".join(m.name for m in _sweepable()))
-    rng = np.random.default_rng([seed, index])
-    start = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)])
-    theta = rng.uniform(-math.pi, math.pi)
-    data: dict[str, Any] = {
-        "mission": {"name": record.name,
-                    "description": f"sweep layout {index} of seed {seed}"},
-        "robot": {"start_pose": [*start.tolist(), theta]},
-        "world": {"seed": int(rng.integers(0, 2**31 - 1)),
-                  "lidar_noise": float(rng.uniform(0.0, 0.01)),
-                  "wheel_slip": float(rng.uniform(0.0, 0.003))},
-    }
-    record.sweep_layout(rng, data, start, theta)
-    return data
+    return record.sweep_layout(record.name, seed, index)
 
 
 def _sweepable() -> list[Any]:
     from .registry import missions
 
     return [m for m in missions() if m.sweep_layout is not None]
+
+
+def base_layout(mission: str, seed: int, index: int
+                ) -> tuple[np.random.Generator, dict[str, Any], np.ndarray, float]:
+    """The part every D-H layout shares: ``(rng, table, start_xy, start_theta)`` with the
+    start pose and the sensor noise drawn (``rng = default_rng([seed, index])``)."""
+    rng = np.random.default_rng([seed, index])
+    start = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)])
+    theta = rng.uniform(-math.pi, math.pi)
+    data: dict[str, Any] = {
+        "mission": {"name": mission, "description": f"sweep layout {index} of seed {seed}"},
+        "robot": {"start_pose": [*start.tolist(), theta]},
+        "world": {"seed": int(rng.integers(0, 2**31 - 1)),
+                  "lidar_noise": float(rng.uniform(0.0, 0.01)),
+                  "wheel_slip": float(rng.uniform(0.0, 0.003))},
+    }
+    return rng, data, start, theta
 
 
 def layout_locations(rng: np.random.Generator, data: dict[str, Any], start: np.ndarray,
