@@ -118,7 +118,7 @@ def test_a_record_needs_callables():
         Mission("x", "x", parse_wave, None)  # type: ignore[arg-type]
 
 
-def test_the_cli_looks_missions_up_in_the_registry(tmp_path, capsys):
+def test_the_cli_looks_missions_up_in_the_registry(wave, tmp_path, capsys):
     from taskprio.cli import main
 
     assert main(["scenario", "integration"], exiting=False) == 0
@@ -127,6 +127,13 @@ def test_the_cli_looks_missions_up_in_the_registry(tmp_path, capsys):
                 exiting=False) == 2
     assert "unknown mission 'Z'; missions: D*, D, E, F, G, H, I (integration)" in (
         capsys.readouterr().err)
-    assert main(["sweep", "integration", "--n", "1", "--out", str(tmp_path / "s")],
-                exiting=False) == 2
-    assert "mission I has no random layout generator" in capsys.readouterr().err
+    assert main(["sweep", "w", "--n", "1", "--out", str(tmp_path / "s")], exiting=False) == 2
+    assert "mission wave has no random layout generator" in capsys.readouterr().err
+
+
+def test_a_sweep_of_a_camera_mission_needs_a_camera(tmp_path):
+    from taskprio.missions.sweep import run_sweep
+
+    with pytest.raises(ValueError, match="mission H needs a camera"):
+        run_sweep("H", 1, sim="kinematic", out_dir=tmp_path / "s", progress=None)
+    assert not (tmp_path / "s").exists()

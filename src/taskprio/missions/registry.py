@@ -88,7 +88,8 @@ class Mission:
         placed_targets: where the mission puts objects, for the honest outcome (default:
             on the floor at ``targets.place``, if the targets have one).
         sweep_layout: random-layout generator for ``taskprio sweep`` (``None``: no sweep).
-        needs_camera: the mission cannot run without camera images.
+        needs_camera: the mission cannot run without camera images (in the kinematic
+            simulator only with ``world.kinematic_camera``).
     """
 
     name: str

@@ -367,15 +367,16 @@ def run_sweep(mission: str, n: int, seed: int = 0, sim: str = "kinematic",
         raise ValueError(f"--n must be >= 1, got {n}")
     if sim not in ("kinematic", "mujoco"):
         raise ValueError(f"sim must be 'kinematic' or 'mujoco', got {sim!r}")
-    if record.needs_camera and sim != "mujoco":
-        raise ValueError(f"mission {mission} needs a camera: sweep it with --sim mujoco")
     workers = workers or os.cpu_count() or 1
     if workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
+    layouts = [generate_layout(mission, seed, i) for i in range(n)]
+    if record.needs_camera and sim != "mujoco" and not all(
+            d.get("world", {}).get("kinematic_camera", False) for d in layouts):
+        raise ValueError(f"mission {mission} needs a camera: sweep it with --sim mujoco")
     out = Path(out_dir)
     (out / "failed").mkdir(parents=True, exist_ok=True)
     keep = str(out / "runs") if keep_failed_runs else ""
-    layouts = [generate_layout(mission, seed, i) for i in range(n)]
     texts = [layout_toml(d) for d in layouts]
     jobs = [(mission, sim, texts[i], i, keep) for i in range(n)]
     records: list[dict[str, Any]] = []
