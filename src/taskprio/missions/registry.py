@@ -88,6 +88,7 @@ class Mission:
         placed_targets: where the mission puts objects, for the honest outcome (default:
             on the floor at ``targets.place``, if the targets have one).
         sweep_layout: random-layout generator for ``taskprio sweep`` (``None``: no sweep).
+        sweep_figures: summary entries a sweep copies into each run's record.
         needs_camera: the mission cannot run without camera images (in the kinematic
             simulator only with ``world.kinematic_camera``).
     """
@@ -101,6 +102,7 @@ class Mission:
     check: ScenarioCheck | None = None
     placed_targets: PlacedTargetsFn | None = None
     sweep_layout: LayoutFn | None = None
+    sweep_figures: tuple[str, ...] = ()
     needs_camera: bool = False
 
     def __post_init__(self) -> None:
@@ -287,6 +289,19 @@ def _check_arm_reach(scenario: Scenario, fail: Callable[[str, object, str], Exce
     check_arm_only_reach(scenario, fail)
 
 
+def _check_integration(scenario: Scenario,
+                       fail: Callable[[str, object, str], Exception]) -> None:
+    from .integration_checks import check_integration
+
+    check_integration(scenario, fail)
+
+
+def _layout_i(mission: str, seed: int, index: int) -> dict[str, Any]:
+    from .layout_i import generate_layout_i
+
+    return generate_layout_i(seed, index)
+
+
 def _platform_target(scenario: Scenario, params: TurtlebotParams) -> list[PlacedTarget]:
     from .outcome import platform_targets
 
@@ -309,6 +324,12 @@ def _layout(kind: str, **options: Any) -> LayoutFn:
         return data
 
     return layout
+
+
+#: Summary entries of mission I that a sweep keeps per run.
+_I_FIGURES = ("objects_total", "objects_placed", "placed_error_m", "explored_fraction",
+    "map_f1", "slam_ate_m", "dead_reckoning_ate_m", "min_wall_clearance_m",
+    "distance_travelled_m")
 
 
 @functools.cache
@@ -342,6 +363,8 @@ def _builtin() -> None:
                 needs_camera=True),
         Mission("I", "explore an unknown area with SLAM and fetch every marked object",
                 _parse_integration, _tree(".integration", "task_i"),
-                _shipped("task_i.toml"), aliases=("integration",), needs_camera=True),
+                _shipped("task_i.toml"), aliases=("integration",), needs_camera=True,
+                check=_check_integration, sweep_layout=_layout_i,
+                sweep_figures=_I_FIGURES),
     ):
         _add(record)

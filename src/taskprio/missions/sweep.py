@@ -29,7 +29,9 @@ radians; every layout keeps objects, places and the start at least ``MIN_GAP`` a
   by as much), H within N(0, 8 cm) (its camera corrects it); distractors are known within
   N(0, 1 cm);
 * distractors: 0-2 more boxes (H: with other marker ids) 0.6 m or more from everything;
-* sensor noise: lidar noise 0-1 cm; wheel slip (kinematic simulator) 0-0.3 %.
+* sensor noise: lidar noise 0-1 cm; wheel slip (kinematic simulator) 0-0.3 %;
+* I: indoor areas of 5-7 m with a loop, a dead end, furniture, three wanted boxes out of
+  sight of the start and a distractor (:mod:`taskprio.missions.layout_i`).
 """
 
 from __future__ import annotations
@@ -211,10 +213,11 @@ def layout_toml(data: dict[str, Any]) -> str:
             lines.append(f"[{section}]")
             lines += [f"{k} = {_toml_value(v)}" for k, v in data[section].items()]
             lines.append("")
-    for box in data.get("boxes", []):
-        lines.append("[[boxes]]")
-        lines += [f"{k} = {_toml_value(v)}" for k, v in box.items()]
-        lines.append("")
+    for array in ("walls", "obstacles", "boxes"):
+        for item in data.get(array, []):
+            lines.append(f"[[{array}]]")
+            lines += [f"{k} = {_toml_value(v)}" for k, v in item.items()]
+            lines.append("")
     return "\n".join(lines)
 
 
@@ -226,6 +229,7 @@ _CLASSES = [
     (r"no free side", "no free approach side"),
     (r"cannot turn in place", "no room to turn"),
     (r"no object under the cup", "pick missed"),
+    (r"not reached after \d+ replans: stuck", "base stuck (DWA)"),
     (r"marker", "marker not found"),
     (r"mission timed out", "mission timeout"),
     (r"timed out", "sub-task timeout"),
@@ -276,6 +280,11 @@ def run_layout(job: tuple[str, str, str, int, str]) -> dict[str, Any]:
     pushed = max((o.get("pushed_m", 0.0) for o in objects.values()), default=0.0)
     placed = next((o["placed_error_m"] for o in objects.values() if "placed_error_m" in o),
                   None)
+    from .registry import get_mission
+
+    extra = {k: s[k] for k in get_mission(mission).sweep_figures if k in s}
+    if isinstance(extra.get("placed_error_m"), dict):  # mission I: per object
+        extra["placed_error_m"] = max(extra["placed_error_m"].values(), default=None)
     return {
         "index": index,
         "mission": mission,
@@ -288,7 +297,10 @@ def run_layout(job: tuple[str, str, str, int, str]) -> dict[str, Any]:
         "max_joint_limit_violation_rad": s.get("max_joint_limit_violation_rad"),
         "placed_error_m": placed,
         "max_pushed_m": round(float(pushed), 4),
+        **extra,
     }
+
+
 
 
 # ----------------------------------------------------------------------------- the sweep
@@ -333,6 +345,8 @@ def _layout_features(mission: str, data: dict[str, Any]) -> dict[str, float]:
         fx, fy = rel(worst)
         return {"target_fwd_m": fx, "target_right_m": fy}
     ox, oy = rel(data["boxes"][0]["position"])
+    if "layout" in data:  # mission I: the first wanted box; the plan and size of the area
+        return {"target_fwd_m": ox, "target_right_m": oy, **data.get("layout", {})}
     out = {"target_fwd_m": ox, "target_right_m": oy,
            "distractors": float(len(data["boxes"]) - 1)}
     if "place" in t:
