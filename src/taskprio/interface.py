@@ -34,6 +34,7 @@ __all__ = [
 
 
 _WHEELS = ("left", "right")
+_PLAIN_FLOATS = (float, np.float64)
 _ARM_RATES = ("dq1", "dq2", "dq3", "dq4")
 
 
@@ -149,7 +150,11 @@ class RobotInterface(ABC):
     def command_base_velocity(self, v: float, w: float) -> None:
         """Command the base forward speed ``v`` (m/s) and yaw rate ``w`` (rad/s, about the
         world z axis, down). Converted to wheel speeds with the wheel radius and separation."""
-        v, w = self._check("base velocity command", [v, w], ("v", "w"), math.inf).tolist()
+        if (type(v) in _PLAIN_FLOATS and type(w) in _PLAIN_FLOATS
+                and math.isfinite(v) and math.isfinite(w)):
+            v, w = float(v), float(w)  # every tick: no vector to build
+        else:
+            v, w = self._check("base velocity command", [v, w], ("v", "w"), math.inf).tolist()
         left, right = wheel_speeds(v, w, self.params.wheel_radius, self.params.wheel_separation)
         if not (math.isfinite(left) and math.isfinite(right)):
             raise CommandError(f"base velocity command [v, w] = {short_repr([v, w])} is too "
@@ -188,9 +193,14 @@ class RobotInterface(ABC):
     ) -> np.ndarray:
         """``values`` as a new finite float vector (one entry per name), clipped to
         ``±limit`` (counted in :attr:`clipped_commands`); :class:`CommandError` otherwise."""
-        arr = check_vector(what, values, len(names), names, error=CommandError)
-        if arr is values:
-            arr = arr.copy()
+        if (type(values) is list and len(values) == len(names)
+                and all(type(v) in _PLAIN_FLOATS for v in values)
+                and math.isfinite(sum(values))):
+            arr = np.array(values)  # a list of finite floats (every tick): no checks needed
+        else:
+            arr = check_vector(what, values, len(names), names, error=CommandError)
+            if arr is values:
+                arr = arr.copy()
         if math.isfinite(limit):
             # A few values: Python floats are cheaper than numpy reductions (every tick).
             over = sum(abs(v) > limit for v in arr.tolist())

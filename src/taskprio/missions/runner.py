@@ -143,7 +143,7 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
                 f"log in {run_dir}")
         recorder = _Recorder(ctx, logger, scenario, video and sim == "mujoco")
         nodes = list(root.iterate())  # the tree's shape is fixed once built
-        statuses: dict[py_trees.behaviour.Behaviour, Status] = {}
+        statuses: list[Status | None] = [None] * len(nodes)
         monitor = ObjectMonitor(robot, [b.name for b in scenario.world.boxes], robot.params)
         recorder.start()
         step = 0
