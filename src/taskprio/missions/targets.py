@@ -100,13 +100,12 @@ class LocationTargets(Targets):
     approach_distance: float = 0.1
 
 
-def parse_location_targets(parser: TargetsParser, t: dict, world: World,
-                           mission: str) -> LocationTargets:
-    """``[targets]`` of D* (``locations`` of 3 or 4 numbers, yaw ignored) and of D (4
-    numbers, yaw required; ``mission == "D"``)."""
+def parse_location_targets(parser: TargetsParser, t: dict, world: World, mission: str,
+                           with_yaw: bool = False) -> LocationTargets:
+    """``[targets]`` of D* (``locations`` of 3 or 4 numbers, a yaw ignored) and, with
+    ``with_yaw``, of D (4 numbers, the yaw required)."""
     s = "targets"
     parser.unknown(t, s, {"locations", "approach_distance"})
-    with_yaw = mission == "D"
     distance = parser.number(t, s, "approach_distance", 0.1, minimum=0.0)
     locs = t.get("locations")
     size = 4 if with_yaw else 3
