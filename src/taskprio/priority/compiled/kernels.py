@@ -97,9 +97,14 @@ V_EE, V_BASE, V_ARMB, V_XDOT, V_EVAL, V_TMP = 0, 1, 2, 3, 4, 5
 I_WORK = 7  #: offset of the work row in the single-step buffer
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy", "_nrt": False}
-_JIT_INLINE = {**_JIT, "inline": "always"}  #: helpers: inlined into the step
+_JIT_HELPER = _JIT  #: big helpers: compiled once, called
+_JIT_INLINE = {**_JIT, "inline": "always"}  #: small helpers: inlined into their caller
 _JIT_ALLOC = {"cache": True, "nogil": True, "error_model": "numpy"}
 _TWO_PI = 2.0 * math.pi
+_VEC = float64[::1]
+_ANY_VEC = Array(float64, 1, "A")
+#: q (any layout), zeta, ipar, fpar, work row(s), work offset, scratch
+_STEP_SIG = int64(_ANY_VEC, _VEC, int64[::1], _VEC, _VEC, int64, float64[:, :, ::1])
 
 
 # ============================================================== kinematics
@@ -169,7 +174,7 @@ def _base_columns(fr, px, py, pz, J, rows):
         J[k, 1] = w[k]
 
 
-@njit(**_JIT_INLINE)
+@njit(**_JIT_HELPER)
 def _whole_kinematics(q, fp, sc, points):
     """Cup position, yaw, Jacobian (and the base / arm-base points when ``points`` asks) of
     the Turtlebot + Swift Pro, as ``TurtlebotSwiftPro``. Returns the cup yaw."""
@@ -254,7 +259,7 @@ def _whole_kinematics(q, fp, sc, points):
     return yaw_ee
 
 
-@njit(**_JIT_INLINE)
+@njit(**_JIT_HELPER)
 def _arm_kinematics(q, fp, sc, points):
     """Cup position, yaw and Jacobian of the Swift Pro alone (``kinematics.swiftpro``)."""
     g = F_ROBOT
@@ -651,7 +656,7 @@ def _inverses(m, nv, fp, region_none, sc, need_pinv, floor2):
     return 1 if any_keep else 0
 
 
-@njit(**_JIT_INLINE)
+@njit(**_JIT_HELPER)
 def _row_basis(full, m, nv, sc, out, o, tol, floor2):
     """``solver.TaskPriority._row_basis``: an orthonormal basis of the row space of sc[S_JT]
     (m x nv) that its pseudo-inverse keeps, into the rows ``out[o:o + kept]``; returns
@@ -692,7 +697,7 @@ def _row_basis(full, m, nv, sc, out, o, tol, floor2):
     return kept
 
 
-@njit(**_JIT_INLINE)
+@njit(**_JIT_HELPER)
 def _flush(P, have_p, ppinv, pjbar, pending, nv, row):
     """``P -= ppinv @ pjbar`` (``P = I`` first unless ``have_p``), row by row: the inner
     loops run over contiguous columns (independent sums, each in the order j = 0, 1, ...)."""
@@ -712,7 +717,7 @@ def _flush(P, have_p, ppinv, pjbar, pending, nv, row):
             P[i, k] = P[i, k] - row[k]
 
 
-@njit(**_JIT_INLINE)  # (into the single step and the batch loop)
+@njit(_STEP_SIG, **_JIT)  # one specialisation, called by the single step and the batches
 def _step(q, zeta, ip, fp, wk, wo, sc):
     """One controller step (``TaskPriority.step``): zeta into ``zeta``, the record and the
     new set-based state into the work row ``wk[wo:]``. Returns a status code."""
@@ -892,7 +897,7 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
     return OK
 
 
-@njit(**_JIT_INLINE)
+@njit(**_JIT_HELPER)
 def _step_changes(q, zeta, ip, fp, wk, wo, sc):
     """:func:`_step`, returning ``-status`` on failure and otherwise the number of
     set-based tasks whose activation changed (one number for the caller to test)."""
@@ -902,8 +907,6 @@ def _step_changes(q, zeta, ip, fp, wk, wo, sc):
     return int(wk[wo + ip[I_NTASKS] * W_STRIDE + W_CHANGES])
 
 
-_VEC = float64[::1]
-_ANY_VEC = Array(float64, 1, "A")
 
 
 @njit(int64(_ANY_VEC, _VEC, _VEC), **_JIT)
@@ -919,7 +922,8 @@ def step_one(q, zeta, buf):
     return _step_changes(q, zeta, ip, buf, buf, ip[I_WORK], sc)
 
 
-@njit(**_JIT)
+@njit(int64(float64[:, ::1], float64[:, ::1], int64[::1], _VEC, float64[:, ::1],
+            float64[:, :, ::1], int64, int64), **_JIT)
 def _run_block(Q, Z, ip, fp, W, sc, lo, hi):
     """Step robots ``lo .. hi-1`` (robot i: ``Q[i]``, work row ``W[i]``, into ``Z[i]``);
     per-robot status in ``W[i, tail + 2]``. Returns how many failed. (No reference counting
