@@ -174,7 +174,7 @@ def _base_columns(fr, px, py, pz, J, rows):
         J[k, 1] = w[k]
 
 
-@njit(**_JIT_HELPER)
+@njit(**_JIT_INLINE)
 def _whole_kinematics(q, fp, sc, points):
     """Cup position, yaw, Jacobian (and the base / arm-base points when ``points`` asks) of
     the Turtlebot + Swift Pro, as ``TurtlebotSwiftPro``. Returns the cup yaw."""
@@ -259,7 +259,7 @@ def _whole_kinematics(q, fp, sc, points):
     return yaw_ee
 
 
-@njit(**_JIT_HELPER)
+@njit(**_JIT_INLINE)
 def _arm_kinematics(q, fp, sc, points):
     """Cup position, yaw and Jacobian of the Swift Pro alone (``kinematics.swiftpro``)."""
     g = F_ROBOT
