@@ -897,7 +897,7 @@ def _step(q, zeta, ip, fp, wk, wo, sc):
     return OK
 
 
-@njit(**_JIT_HELPER)
+@njit(**_JIT_INLINE)
 def _step_changes(q, zeta, ip, fp, wk, wo, sc):
     """:func:`_step`, returning ``-status`` on failure and otherwise the number of
     set-based tasks whose activation changed (one number for the caller to test)."""
@@ -922,8 +922,7 @@ def step_one(q, zeta, buf):
     return _step_changes(q, zeta, ip, buf, buf, ip[I_WORK], sc)
 
 
-@njit(int64(float64[:, ::1], float64[:, ::1], int64[::1], _VEC, float64[:, ::1],
-            float64[:, :, ::1], int64, int64), **_JIT)
+@njit(**_JIT_INLINE)
 def _run_block(Q, Z, ip, fp, W, sc, lo, hi):
     """Step robots ``lo .. hi-1`` (robot i: ``Q[i]``, work row ``W[i]``, into ``Z[i]``);
     per-robot status in ``W[i, tail + 2]``. Returns how many failed. (No reference counting
