@@ -6,7 +6,9 @@ kernels and takes one single step and one batch step (the cache hit), and prints
 seconds of each, with the load average. Per-kernel figures come from ``--per-kernel`` (one
 process timing the single step, the serial batch and the parallel batch in turn).
 
-Usage: ``python benchmarks/compile_time.py [--per-kernel] [--json FILE]``
+Usage: ``python benchmarks/compile_time.py [--per-kernel] [--cache DIR] [--json FILE]``
+(``--cache``: compile into the new folder DIR and keep it, e.g. to time the kernels with
+``NUMBA_CACHE_DIR=DIR python benchmarks/controller_step.py`` afterwards)
 """
 
 from __future__ import annotations
@@ -72,10 +74,14 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--per-kernel", action="store_true",
                         help="also time each kernel's compile in one fresh process")
+    parser.add_argument("--cache", help="compile into this new (or empty) folder and keep it")
     parser.add_argument("--json", help="write the figures to this file")
     opts = parser.parse_args()
+    if opts.cache and os.path.isdir(opts.cache) and os.listdir(opts.cache):
+        parser.error(f"--cache {opts.cache!r} is not empty: the compile would not be cold")
     figures: dict[str, float] = {"load_average_1min": os.getloadavg()[0]}
-    with tempfile.TemporaryDirectory(prefix="taskprio-numba-") as cache:
+    with tempfile.TemporaryDirectory(prefix="taskprio-numba-") as scratch:
+        cache = opts.cache or scratch
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         cpu, wall, _ = _run([sys.executable, "-m", "taskprio.priority.compiled"], env)
         figures.update(cold_cpu_s=cpu, cold_wall_s=wall)

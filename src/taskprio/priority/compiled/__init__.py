@@ -4,9 +4,9 @@ The controller runs here when every task of its hierarchy is a built-in one and 
 built-in model (``backend="auto"``, the default), or when asked (``backend="compiled"``).
 :class:`TaskPriorityBatch` steps many independent robots in one call.
 
-The kernels compile once (about 40 s for the single step, 1-2 min with the batch kernels)
-and are cached on disk: in ``__pycache__`` beside the sources when the package folder is
-writable, otherwise under the user's cache folder
+The kernels compile once (about 15 s of CPU for the single step, 20-25 s with the batch
+kernels) and are cached on disk: in ``__pycache__`` beside the sources when the package
+folder is writable, otherwise under the user's cache folder
 (``$XDG_CACHE_HOME/taskprio/numba``, by default ``~/.cache/taskprio/numba``); set
 ``NUMBA_CACHE_DIR`` to choose another place. ``python -m taskprio.priority.compiled``
 compiles ahead (``make setup`` does). Batches above ``PARALLEL_MIN`` robots run on numba's
@@ -96,7 +96,7 @@ def compile_note(kernel: str, what: str) -> bool:
     """Print the one-line note before ``kernel`` compiles (when it is not cached)."""
     if _cached(kernel):
         return False
-    print(f"taskprio: compiling {what} once (about 30-60 s; cached in {cache_dir()})",
+    print(f"taskprio: compiling {what} once (about 5-20 s; cached in {cache_dir()})",
           file=sys.stderr, flush=True)
     return True
 
