@@ -97,8 +97,18 @@ V_EE, V_BASE, V_ARMB, V_XDOT, V_EVAL, V_TMP = 0, 1, 2, 3, 4, 5
 I_WORK = 7  #: offset of the work row in the single-step buffer
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy", "_nrt": False}
-_JIT_HELPER = _JIT  #: big helpers: compiled once, called
-_JIT_INLINE = {**_JIT, "inline": "always"}  #: small helpers: inlined into their caller
+# Compile time: numba's own inlining (``inline="always"``) types and lowers the inlined code
+# again in every caller; with every helper inlined into the step and the step inlined into
+# the single-step kernel and twice into the batch loop, a cold compile took about 100 s of
+# CPU. The step is therefore compiled once (one explicit signature, :data:`_STEP_SIG`) and
+# called by the thin kernels around it, which numba inlines instead; the small helpers, and
+# the kinematics, are inlined into the step (called, they cost the single step about 0.1 us
+# and the batch a third of its speed). :func:`_row_basis` (multi-row tasks above the last),
+# :func:`_flush` (the projector's factors full) and :func:`_svd_rows` (rank-deficient tasks)
+# stay calls. Cold compile of every kernel: about 21 s of CPU (was 102-113 s); the batch
+# steps about 5 % slower than with the step inlined into its loop (which costs 21 s more).
+_JIT_HELPER = _JIT  #: helpers compiled once and called
+_JIT_INLINE = {**_JIT, "inline": "always"}  #: helpers inlined into their caller
 _JIT_ALLOC = {"cache": True, "nogil": True, "error_model": "numpy"}
 _TWO_PI = 2.0 * math.pi
 _VEC = float64[::1]
