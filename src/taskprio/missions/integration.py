@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -144,7 +145,16 @@ class Navigator:
         max_w = min(p.max_angular_velocity, ctx.settings.max_velocity[1])
         self.dwa = DynamicWindow(p, max_linear_velocity=max_v, max_angular_velocity=max_w)
         self.dwa_period = self.dwa.config.dt
+        #: The DWA's tuning, and a tight one for a retry after it got stuck (a gap that
+        #: the path fits through but the comfort margin shuns): the hard margin 3 cm, no
+        #: comfort term. Back to normal at every new goal.
+        self.normal_config = self.dwa.config
+        self.tight_config = dataclasses.replace(self.normal_config, safety_margin=0.03,
+                                                weight_comfort=0.0)
         self.object_radius = float(object_radius)
+        #: Clearance of planned paths from walls beyond the body, m (8 cm left the body
+        #: 2-4 cm from a block's corner, 12 cm made the robot drive 60 % farther).
+        self.margin = 0.10
         self.objects: dict[str, np.ndarray] = {}
         self._cache: tuple[tuple[int, int], CostMap] | None = None
         self._objects_version = 0
@@ -156,6 +166,10 @@ class Navigator:
         self.distance = 0.0
         self._last_pose: np.ndarray | None = None
         self.last_message = ""
+
+    def tight(self, on: bool) -> None:
+        """Drive with the tight DWA tuning (after getting stuck) or the normal one."""
+        self.dwa.config = self.tight_config if on else self.normal_config
 
     def set_object(self, key: str, xy: np.ndarray | None) -> None:
         """Add (or with ``None`` remove) a known object obstacle at ``xy``."""
@@ -179,7 +193,7 @@ class Navigator:
             for xy in self.objects.values():
                 inside = np.linalg.norm(centres - xy, axis=-1) <= self.object_radius
                 grid.log_odds[inside] = grid.clamp
-        cm = CostMap(grid, self.ctx.robot.params.body_radius, safety_margin=0.08,
+        cm = CostMap(grid, self.ctx.robot.params.body_radius, safety_margin=self.margin,
                      unknown_is_free=unknown_is_free)
         if not unknown_is_free:
             self._cache = (key, cm)
@@ -261,9 +275,11 @@ class NavigateTo(MissionBehaviour):
     def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
                  target: Callable[[], tuple[np.ndarray, float | None]],
                  timeout: float = 240.0, max_replans: int = 4, search_radius: float = 0.3,
-                 what: str = "goal") -> None:
+                 what: str = "goal", watcher: WatchForObjects | None = None) -> None:
         super().__init__(name, ctx)
         self.nav, self.target = nav, target
+        #: Keeps looking for boxes on the way (obstacles below the lidar's plane).
+        self.watcher = watcher
         self.timeout, self.max_replans = timeout, max_replans
         self.search_radius, self.what = search_radius, what
 
@@ -271,6 +287,7 @@ class NavigateTo(MissionBehaviour):
         super().initialise()
         self.replans = 0
         self.approaches = 0
+        self.nav.tight(False)
         self._target()
 
     def _target(self) -> None:
@@ -299,6 +316,8 @@ class NavigateTo(MissionBehaviour):
             if not ok:
                 self.nav.stop()
                 return self.failure(f"{self.what} unreachable after the map changed: {err}")
+        if self.watcher is not None:
+            self.watcher.look()
         status = self.nav.drive()
         if status is DwaStatus.GOAL_REACHED:
             self.nav.stop()
@@ -317,6 +336,7 @@ class NavigateTo(MissionBehaviour):
 
     def _replan(self, why: str) -> Status:
         self.nav.stop()
+        self.nav.tight(True)  # stuck: retry with the tight tuning
         self.replans += 1
         if self.replans > self.max_replans:
             return self.failure(f"{self.what} not reached after {self.max_replans} replans: {why}")
@@ -380,6 +400,7 @@ class Explore(MissionBehaviour):
             status = nav.drive()
             if status is DwaStatus.GOAL_REACHED:
                 nav.stop()
+                nav.tight(False)
                 if self.kind == "frontier":
                     # Reached, yet chosen again next time if the lidar cannot uncover it
                     # from there: after max_strikes visits it is blacklisted.
@@ -389,6 +410,7 @@ class Explore(MissionBehaviour):
                     self.spinning = 0.0
             elif status is DwaStatus.STUCK:
                 self._drop_goal(f"stuck: {nav.last_message}")
+                nav.tight(True)  # the next goal with the tight tuning
             return Status.RUNNING
         # Choose the next goal: a frontier, else a viewpoint of the sweep.
         pose = ctx.base_pose
@@ -500,7 +522,9 @@ class Explore(MissionBehaviour):
 
 
 class WatchForObjects(MissionBehaviour):
-    """Look for wanted markers in camera images every ``period`` s while the robot explores.
+    """Look for wanted markers in camera images every ``period`` s while the robot explores
+    (skipping images while the base has not moved ``min_travel`` or turned ``min_turn``
+    since the last one: the view is the same).
 
     SUCCESS (``state.current`` set) as soon as a wanted id that is not placed is known;
     RUNNING otherwise. Ignores (and reports once) other ids. FAILURE if the robot has no
@@ -518,6 +542,10 @@ class WatchForObjects(MissionBehaviour):
         self.max_range, self.period = max_range, period
         self.detector = None
         self.last = -math.inf
+        self.last_pose: np.ndarray | None = None
+        #: A new image only once the base moved this far (m) or turned this much (rad)
+        #: since the last one (rendering is the costly part of a simulated camera).
+        self.min_travel, self.min_turn = 0.15, 0.2
 
     def setup(self, **kwargs: object) -> None:
         from taskprio.perception import MarkerDetector
@@ -537,9 +565,29 @@ class WatchForObjects(MissionBehaviour):
         if waiting:
             st.current = waiting[0]
             return Status.SUCCESS
-        if self.ctx.time - self.last < self.period - 1e-9:
-            return Status.RUNNING
+        self.look()
+        waiting = st.waiting()
+        if waiting:
+            st.current = waiting[0]
+            return Status.SUCCESS
+        return Status.RUNNING
+
+    def look(self) -> None:
+        """Take an image (every ``period`` s, once the base moved or turned enough) and
+        note what it shows: wanted objects found, other ids as obstacles. Also called while
+        the robot drives to a pick or place (a box below the lidar's plane that no image
+        showed yet is invisible to the planner and the DWA)."""
+        if self.detector is None or self.ctx.time - self.last < self.period - 1e-9:
+            return
+        st = self.state
+        pose = self.ctx.base_pose
+        if self.last_pose is not None:
+            moved = pose - self.last_pose
+            if (math.hypot(moved[0], moved[1]) < self.min_travel
+                    and abs(math.remainder(moved[2], 2 * math.pi)) < self.min_turn):
+                return  # the same view as the last image: no new render
         self.last = self.ctx.time
+        self.last_pose = pose.copy()
         for marker_id, top in detect_objects(self.ctx, self.detector, self.object_size,
                                              self.max_range):
             if marker_id not in st.wanted:
@@ -556,11 +604,6 @@ class WatchForObjects(MissionBehaviour):
             self.nav.set_object(f"object {marker_id}", top[:2])
             self.ctx.say(f"{self.name}: found marker {marker_id}, object top at "
                          f"{np.round(top, 3).tolist()}")
-        waiting = st.waiting()
-        if waiting:
-            st.current = waiting[0]
-            return Status.SUCCESS
-        return Status.RUNNING
 
 
 def detect_objects(ctx: MissionContext, detector: Any, size: tuple[float, ...],
@@ -664,6 +707,30 @@ def _to_base(pose: np.ndarray, xy: np.ndarray) -> np.ndarray:
     c, s = math.cos(pose[2]), math.sin(pose[2])
     d = np.asarray(xy, dtype=float) - pose[:2]
     return np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+
+
+class Relocalise(MissionBehaviour):
+    """Standing still before a precise manoeuvre (the place): re-localise the SLAM pose
+    against the map of earlier visits (:meth:`SlamEstimator.relocalise`), so the drift
+    gathered since the last loop closure does not go into where the object is put. Always
+    SUCCESS (with nothing near to match against, the pose stands); what it did is reported
+    and, per object, written to ``relocalised_m`` in the summary."""
+
+    records_subtask = False
+
+    def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
+                 state: IntegrationState) -> None:
+        super().__init__(name, ctx)
+        self.nav, self.state = nav, state
+
+    def update(self) -> Status:
+        self.nav.stop()
+        accepted, moved = self.nav.estimator.relocalise()
+        key = str(self.state.current)
+        self.ctx.extra_summary.setdefault("relocalised_m", {})[key] = round(moved, 4)
+        self.ctx.say(f"{self.name}: {accepted} match(es) against earlier keyframes, pose "
+                     f"moved {moved * 100:.1f} cm")
+        return Status.SUCCESS
 
 
 class MarkPlaced(MissionBehaviour):
@@ -858,7 +925,8 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
 
     fetch = Seq("Fetch object", memory=True, children=[
         NavigateTo("Go to pick vicinity", ctx, nav,
-                   standoff(current_top, t["vicinity_distance"]), what="pick vicinity"),
+                   standoff(current_top, t["vicinity_distance"]), what="pick vicinity",
+                   watcher=watcher),
         AdjustEE("Arm out of camera view", ctx),
         DetectAgain("Detect_ArUco (close)", ctx, nav, state, watcher),
         obstacle(lambda: current_top()[:2], "Obstacle avoidance on (object)"),
@@ -883,7 +951,8 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         *move(ctx, "Move up from platform", on_platform(plat_up), "arm"),
         AdjustEE("Arm home for driving", ctx),
         NavigateTo("Go to place vicinity", ctx, nav, standoff(place_xy, t["place_distance"]),
-                   what="place location"),
+                   what="place location", watcher=watcher),
+        Relocalise("Re-localise against the map", ctx, nav, state),
         TurnArm("Turn to platform (retrieve)", ctx, platform_q1(ctx)),
         *move(ctx, "Above object on platform", on_platform(plat_up), "arm"),
         *move(ctx, "Down to object on platform", on_platform(plat_top), "arm"),

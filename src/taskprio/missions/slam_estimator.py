@@ -70,6 +70,9 @@ class SlamEstimator:
         self.slam_path: list[np.ndarray] = []
         self.odometry_path: list[np.ndarray] = []
         self.true_path: list[np.ndarray] = []
+        #: True poses ``[x, y, theta]`` whenever the base moved 5 mm or 0.02 rad (simulator
+        #: only; for the wall clearance of the footprint).
+        self.true_poses: list[np.ndarray] = []
 
     # ------------------------------------------------------------ DeadReckoning's interface
     @property
@@ -103,6 +106,12 @@ class SlamEstimator:
         if scan is not None:
             self.scan, self.scan_pose = scan, pose
             self._update_map()
+        if self.robot.is_simulated:
+            true = np.asarray(self.robot.ground_truth_pose(), dtype=float)
+            last = self.true_poses[-1] if self.true_poses else None
+            if last is None or (math.hypot(*(true[:2] - last[:2])) > 0.005
+                                or abs(true[2] - last[2]) > 0.02):
+                self.true_poses.append(true)
         if time - self._last_sample >= self.trajectory_period - 1e-9:
             self._last_sample = time
             self.slam_path.append(np.array([time, *pose]))
@@ -135,6 +144,18 @@ class SlamEstimator:
             self._grid_poses = np.vstack([self._grid_poses, poses[self._integrated:]])
             self._integrated = len(slam.keyframes)
             self.map_version += 1
+
+    def relocalise(self) -> tuple[int, float]:
+        """Re-localise now against the map of earlier visits
+        (:meth:`~taskprio.navigation.PoseGraphSlam.relocalise`) with a fresh scan; the grid
+        follows. Returns ``(accepted matches, how far the pose moved in m)``."""
+        before = self.pose.copy()
+        scan = self.robot.lidar_scan()
+        self._last_scan = float(self.odometry.time or 0.0)
+        accepted = self.slam.relocalise(self.odometry.pose, scan)
+        self.scan, self.scan_pose = scan, self.pose
+        self._update_map()
+        return accepted, float(np.linalg.norm(self.pose[:2] - before[:2]))
 
     def scan_obstacles(self) -> np.ndarray:
         """Points of the latest scan in the map frame (n x 2), at the pose it was taken."""

@@ -32,7 +32,8 @@ class CostMap:
     Args:
         grid: the occupancy grid (copied: later grid updates need a new cost map).
         footprint_radius: radius of the robot's footprint, m (Kobuki body by default).
-        safety_margin: extra clearance required of traversable cells, m.
+        safety_margin: extra clearance required of traversable cells, m (mission I plans
+            with 10 cm, so that the local controller's margins are met along the path).
         inflation_radius: distance at which the cost reaches 0, m.
         unknown_is_free: whether unknown cells may be traversed (optimistic planning; the
             local controller still avoids what the lidar sees). By default unknown cells
