@@ -406,6 +406,17 @@ def test_layout_constants_match_the_kernels():
     assert k.RESIDUE == solver.RESIDUE and k.FLOAT_MAX == solver._FLOAT_MAX
 
 
+def test_the_step_is_compiled_once_and_called_by_every_kernel():
+    """Compile time: numba inlining the step into the single-step and batch kernels made a
+    cold compile five times longer (about 100 s of CPU instead of 20 s; measured by
+    ``benchmarks/compile_time.py``): the step has one specialisation and is not inlined."""
+    k = compiled.load_kernels()
+    assert k._step.targetoptions.get("inline", "never") == "never"
+    assert len(k._step.signatures) == 1 and not k._step._can_compile
+    for kernel in (k.step_one, k.step_batch_serial, k.step_batch_parallel):
+        assert kernel.targetoptions.get("inline", "never") == "never"
+
+
 def test_cache_goes_to_the_user_cache_dir_when_the_package_is_read_only(monkeypatch, tmp_path):
     from numba.core import config
 
