@@ -44,11 +44,14 @@ from taskprio import TaskPriority
 from taskprio.priority import compiled
 from taskprio.robots import turtlebot_swiftpro
 from taskprio.tasks import PositionTask
-c = TaskPriority(turtlebot_swiftpro(), [PositionTask([1.0, 0.0, -0.2])])
-Q = np.zeros((2, 7))
 out = {}
-for name, run in (("single", lambda: c.step(np.zeros(7))),
-                  ("batch_serial", lambda: c.batch(2).step(Q)),
+t0, c0 = time.perf_counter(), cpu()
+compiled.load_kernels()  # (the single step and the step compile as the module loads)
+c = TaskPriority(turtlebot_swiftpro(), [PositionTask([1.0, 0.0, -0.2])])
+c.step(np.zeros(7))
+out["single step"] = (cpu() - c0, time.perf_counter() - t0)
+Q = np.zeros((2, 7))
+for name, run in (("batch_serial", lambda: c.batch(2).step(Q)),
                   ("batch_parallel",
                    lambda: compiled.TaskPriorityBatch(c, 2, parallel_min=1).step(Q))):
     t0, c0 = time.perf_counter(), cpu()
