@@ -28,6 +28,7 @@ from taskprio.kinematics.unicycle import (
     integrate_unicycle,
     wrap_angle,
 )
+from taskprio.navigation.estimator import StateEstimator
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 
 __all__ = ["DeadReckoning"]
@@ -35,8 +36,9 @@ __all__ = ["DeadReckoning"]
 _METHODS = ("euler", "exact")
 
 
-class DeadReckoning:
-    """Integrates the base pose from wheel encoder readings.
+class DeadReckoning(StateEstimator):
+    """Integrates the base pose from wheel encoder readings (a
+    :class:`~taskprio.navigation.estimator.StateEstimator`).
 
     Args:
         params: robot parameters (wheel radius and separation, m).
