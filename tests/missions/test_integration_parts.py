@@ -89,7 +89,6 @@ def test_navigator_plans_through_a_narrow_gap_with_the_narrow_margin(gap):
     ok, why = nav.plan(goal, None)
     assert ok, why
     assert nav.path_margin == (nav.narrow_margin if narrow else nav.margin)
-    assert nav.dwa.config is (nav.tight_config if narrow else nav.normal_config)
     crossing = nav.path[np.argmin(np.abs(nav.path[:, 1] - 3.0))]
     assert a < crossing[0] < b
     # A map update: the path is checked against the cost map of its own margin (with the

@@ -176,7 +176,10 @@ class Navigator:
         self.last_message = ""
         self.goal_yaw: float | None = None
         #: Backing out when the DWA is stuck: speed (m/s), distance (m), times per path.
-        self.backoff_speed, self.backoff_distance, self.max_backoffs = 0.1, 0.4, 2
+        #: Off by default (0 times): not shown to help (the one wedge seen, a box placed
+        #: behind the platform and a wall ahead, leaves no way back either), and a run
+        #: with it on failed where one without had succeeded (cause not isolated).
+        self.backoff_speed, self.backoff_distance, self.max_backoffs = 0.1, 0.4, 0
         self._backoffs = 0
         self._backing: np.ndarray | None = None
 
@@ -254,10 +257,6 @@ class Navigator:
         self._backoffs = 0
         self._backing = None
         self.path_margin = margin
-        if margin < self.margin:
-            # A path through a gap that only the narrow margin leaves: the DWA's comfort
-            # term would stop the robot at its mouth.
-            self.tight(True)
         self.path_map_version = self.estimator.map_version
         self.dwa.set_path(path, goal_yaw)
         self.dwa.reset_velocity(*self.estimator.velocity)
@@ -569,7 +568,9 @@ class Explore(MissionBehaviour):
             ahead = self.nav.dwa.turn_clearance(ctx.base_pose,
                                                 self.nav.estimator.scan_obstacles(),
                                                 0.5 * self.spin_rate)
-            if ahead < self.nav.dwa.config.safety_margin:
+            # The tight margin (3 cm; the DWA's 5 cm cut the sweep at the first degree
+            # where a viewpoint lies in a corridor).
+            if ahead < self.nav.tight_config.safety_margin:
                 ctx.say(f"{self.name}: camera sweep cut short after "
                         f"{math.degrees(self.spinning):.0f} deg (the turn would come "
                         f"{ahead:.3f} m from an obstacle)")
