@@ -251,6 +251,34 @@ class RunLogger:
                     or time.monotonic() - self._last_flush >= self._flush_interval):
                 self.flush()
 
+    def write_batch(self, t: float, messages: Sequence[tuple[str, str, bytes]]) -> None:
+        """Write ``(topic, msg_type, cdr_bytes)`` messages that share the robot time ``t``
+        (s), in order, in one call: the same messages as one :meth:`write_cdr` each.
+
+        The typed helpers fill such a list when given ``into=``; a logged state step
+        of a mission (about 15-20 messages) is written this way. The chunk is written,
+        if due, after the whole batch.
+        """
+        ns = seconds_to_ns(t)
+        with self._lock:
+            if self._closed:
+                raise RuntimeError(f"RunLogger for {self.path} is closed")
+            channels = self._channels
+            packed: list[tuple[int, bytes]] = []
+            for topic, msg_type, data in messages:
+                entry = channels.get(topic)
+                if entry is None or entry[1] != msg_type:
+                    if packed:  # a new channel's records go after the messages before it
+                        self._writer.add_messages(ns, packed)
+                        packed = []
+                    entry = (self._channel(topic, msg_type), msg_type)
+                packed.append((entry[0], data))
+            writer = self._writer
+            writer.add_messages(ns, packed)
+            if (writer.chunk_bytes >= self._chunk_size
+                    or time.monotonic() - self._last_flush >= self._flush_interval):
+                self.flush()
+
     def write(self, t: float, topic: str, msg_type: str, message: Mapping[str, Any]) -> None:
         """Write one message given as a (nested) dict; ``msg_type`` is ``pkg/Type``.
 
@@ -258,6 +286,14 @@ class RunLogger:
         """
         ns = seconds_to_ns(t)
         self._write(ns, topic, msg_type, cdr.encode(msg_type, message))
+
+    def _emit(self, ns: int, topic: str, msg_type: str, data: bytes,
+              into: list[tuple[str, str, bytes]] | None) -> None:
+        """Write one message now, or append it to ``into`` for :meth:`write_batch`."""
+        if into is None:
+            self._write(ns, topic, msg_type, data)
+        else:
+            into.append((topic, msg_type, data))
 
     def _stamp(self, t: float) -> tuple[int, int, int]:
         """``(ns, sec, nanosec)`` of ``t``; the messages of one logged step share ``t``, so
@@ -278,6 +314,8 @@ class RunLogger:
         positions: Sequence[float] | np.ndarray,
         velocities: Sequence[float] | np.ndarray | None = None,
         topic: str = topics.JOINT_STATES,
+        *,
+        into: list[tuple[str, str, bytes]] | None = None,
     ) -> None:
         """sensor_msgs/JointState: positions (rad), velocities (rad/s), no efforts.
 
@@ -289,8 +327,8 @@ class RunLogger:
         if len(pos) != len(names) or (vel and len(vel) != len(names)):
             raise ValueError("names, positions and velocities must have the same length")
         ns, sec, nsec = self._stamp(t)
-        self._write(ns, topic, "sensor_msgs/JointState",
-                    cdr.encode_joint_state(sec, nsec, "", names, pos, vel))
+        self._emit(ns, topic, "sensor_msgs/JointState",
+                   cdr.encode_joint_state(sec, nsec, "", names, pos, vel), into)
 
     def odometry(
         self,
@@ -301,6 +339,8 @@ class RunLogger:
         frame_id: str = topics.WORLD_FRAME,
         child_frame_id: str = topics.BASE_FRAME,
         z: float = 0.0,
+        *,
+        into: list[tuple[str, str, bytes]] | None = None,
     ) -> None:
         """nav_msgs/Odometry of the base.
 
@@ -311,16 +351,18 @@ class RunLogger:
         x, y, th = _floats(pose_xytheta)[:3]
         v, w = _floats(twist_vw)[:2]
         ns, sec, nsec = self._stamp(t)
-        self._write(ns, topic, "nav_msgs/Odometry", cdr.encode_odometry(
+        self._emit(ns, topic, "nav_msgs/Odometry", cdr.encode_odometry(
             sec, nsec, frame_id, child_frame_id,
             (x, y, float(z), 0.0, 0.0, math.sin(th / 2), math.cos(th / 2)),
-            (v, 0.0, 0.0, 0.0, 0.0, w)))
+            (v, 0.0, 0.0, 0.0, 0.0, w)), into)
 
     def transforms(
         self,
         t: float,
         frames: Iterable[tuple[str, str, np.ndarray]],
         topic: str = topics.TF,
+        *,
+        into: list[tuple[str, str, bytes]] | None = None,
     ) -> None:
         """tf2_msgs/TFMessage from ``(parent, child, 4x4 homogeneous matrix)`` triples (m)."""
         ns, sec, nsec = self._stamp(t)
@@ -333,7 +375,7 @@ class RunLogger:
             rows = M.tolist()
             tfs.append((sec, nsec, parent, child,
                         (rows[0][3], rows[1][3], rows[2][3], *_quaternion(rows))))
-        self._write(ns, topic, "tf2_msgs/TFMessage", cdr.encode_tf_message(tfs))
+        self._emit(ns, topic, "tf2_msgs/TFMessage", cdr.encode_tf_message(tfs), into)
 
     def static_transforms(self, t: float, frames: Iterable[tuple[str, str, np.ndarray]]) -> None:
         """Like :meth:`transforms`, on ``/tf_static`` (write once at the start)."""
@@ -345,6 +387,8 @@ class RunLogger:
         topic: str,
         values: Sequence[float] | np.ndarray,
         label: str | None = None,
+        *,
+        into: list[tuple[str, str, bytes]] | None = None,
     ) -> None:
         """std_msgs/Float64MultiArray with one layout dimension labelled ``label``.
 
@@ -353,17 +397,20 @@ class RunLogger:
         """
         data = _floats(values)
         lab = label if label is not None else topics.DEFAULT_LABELS.get(topic, "data")
-        self._write(self._stamp(t)[0], topic, "std_msgs/Float64MultiArray",
-                    cdr.encode_float64_multi_array(lab, data))
+        self._emit(self._stamp(t)[0], topic, "std_msgs/Float64MultiArray",
+                   cdr.encode_float64_multi_array(lab, data), into)
 
-    def scalar(self, t: float, topic: str, value: float) -> None:
+    def scalar(self, t: float, topic: str, value: float, *,
+               into: list[tuple[str, str, bytes]] | None = None) -> None:
         """std_msgs/Float64 (units are the topic's, e.g. m for ``/taskprio/ee_error_norm``)."""
-        self._write(self._stamp(t)[0], topic, "std_msgs/Float64",
-                    cdr.encode_float64(float(value)))
+        self._emit(self._stamp(t)[0], topic, "std_msgs/Float64",
+                   cdr.encode_float64(float(value)), into)
 
-    def flag(self, t: float, topic: str, value: bool) -> None:
+    def flag(self, t: float, topic: str, value: bool, *,
+             into: list[tuple[str, str, bytes]] | None = None) -> None:
         """std_msgs/Bool."""
-        self._write(self._stamp(t)[0], topic, "std_msgs/Bool", cdr.encode_bool(bool(value)))
+        self._emit(self._stamp(t)[0], topic, "std_msgs/Bool", cdr.encode_bool(bool(value)),
+                   into)
 
     def text(self, t: float, topic: str, value: str) -> None:
         """std_msgs/String."""
@@ -376,13 +423,16 @@ class RunLogger:
         position: Sequence[float] | np.ndarray,
         yaw: float = 0.0,
         frame_id: str = topics.WORLD_FRAME,
+        *,
+        into: list[tuple[str, str, bytes]] | None = None,
     ) -> None:
         """geometry_msgs/PoseStamped: position xyz (m) and yaw about z (rad) in ``frame_id``."""
         x, y, z = _floats(position)[:3]
         yaw = float(yaw)
         ns, sec, nsec = self._stamp(t)
-        self._write(ns, topic, "geometry_msgs/PoseStamped", cdr.encode_pose_stamped(
-            sec, nsec, frame_id, (x, y, z, 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))))
+        self._emit(ns, topic, "geometry_msgs/PoseStamped", cdr.encode_pose_stamped(
+            sec, nsec, frame_id, (x, y, z, 0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2))),
+            into)
 
     def tasks(
         self,
@@ -390,6 +440,8 @@ class RunLogger:
         names: Sequence[str],
         errors: Sequence[Sequence[float] | np.ndarray],
         activations: Sequence[float],
+        *,
+        into: list[tuple[str, str, bytes]] | None = None,
     ) -> None:
         """Per task: ``/taskprio/tasks/<name>/error`` and ``.../activation`` (0..1).
 
@@ -397,15 +449,15 @@ class RunLogger:
         """
         if not (len(names) == len(errors) == len(activations)):
             raise ValueError("names, errors and activations must have the same length")
-        ns = self._stamp(t)[0]
-        write, encode_error, encode_activation = (
-            self._write, cdr.encode_float64_multi_array, cdr.encode_float64)
-        with self._lock:  # taken once for all the tasks' messages
-            for name, err, act in zip(names, errors, activations, strict=True):
-                error_topic, activation_topic = _task_topics(name)
-                write(ns, error_topic, "std_msgs/Float64MultiArray",
-                      encode_error("error", _floats(err)))
-                write(ns, activation_topic, "std_msgs/Float64", encode_activation(float(act)))
+        encode_error, encode_activation = cdr.encode_float64_multi_array, cdr.encode_float64
+        batch: list[tuple[str, str, bytes]] = [] if into is None else into
+        for name, err, act in zip(names, errors, activations, strict=True):
+            error_topic, activation_topic = _task_topics(name)
+            batch.append((error_topic, "std_msgs/Float64MultiArray",
+                          encode_error("error", _floats(err))))
+            batch.append((activation_topic, "std_msgs/Float64", encode_activation(float(act))))
+        if into is None:
+            self.write_batch(t, batch)
 
     def compressed_image(
         self,

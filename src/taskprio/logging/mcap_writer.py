@@ -20,7 +20,7 @@ from __future__ import annotations
 import os
 import struct
 import zlib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import zstandard
@@ -142,6 +142,31 @@ class McapFileWriter:
             self._chunk_start = log_time
         self._chunk_messages += 1
         self.message_count += 1
+
+    def add_messages(self, log_time: int, messages: Sequence[tuple[int, bytes]]) -> None:
+        """Append ``(channel_id, data)`` messages that share one log and publish time (ns),
+        in order: the same records as one :meth:`add_message` call each, in one call."""
+        if not messages:
+            return
+        chunk = self._chunk
+        counts = self._channel_counts
+        index_of = self._index
+        pack, op, fixed = _MESSAGE.pack, _OP_MESSAGE, _MESSAGE_FIXED
+        for channel_id, data in messages:
+            count = counts.get(channel_id, 0)
+            counts[channel_id] = count + 1
+            index = index_of.get(channel_id)
+            if index is None:
+                index = index_of[channel_id] = []
+            index.append((log_time, len(chunk)))
+            chunk += pack(op, fixed + len(data), channel_id, count, log_time, log_time)
+            chunk += data
+        if log_time > self._chunk_end:
+            self._chunk_end = log_time
+        if log_time < self._chunk_start:
+            self._chunk_start = log_time
+        self._chunk_messages += len(messages)
+        self.message_count += len(messages)
 
     def add_metadata(self, name: str, metadata: Mapping[str, str]) -> None:
         """A metadata record (written, with its index, at the next :meth:`flush`)."""

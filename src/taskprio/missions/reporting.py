@@ -215,40 +215,47 @@ class Recorder:
                 self.frames.append(render(480, 360))
 
     def log_state(self) -> None:
+        """One logged state step: every state topic at ``ctx.time``, written in one
+        :meth:`~taskprio.logging.RunLogger.write_batch` call."""
         ctx, log = self.ctx, self.logger
         t, robot = ctx.time, ctx.robot
+        batch: list[tuple[str, str, bytes]] = []
         log.joint_states(t, _JOINT_NAMES,
                          [*robot.arm_joint_positions().tolist(),
                           *robot.wheel_joint_positions().tolist()],
                          [*robot.arm_joint_velocities().tolist(),
-                          *robot.wheel_joint_velocities().tolist()])
+                          *robot.wheel_joint_velocities().tolist()], into=batch)
         q = ctx.q  # the estimated configuration, once for every topic below
-        log.odometry(t, topics.ODOM, q[:3], ctx.dead_reckoning.velocity)
+        log.odometry(t, topics.ODOM, q[:3], ctx.dead_reckoning.velocity, into=batch)
         if robot.is_simulated:
             log.odometry(t, topics.ODOM_GROUND_TRUTH, robot.ground_truth_pose(),
-                         child_frame_id="turtlebot/kobuki/base_footprint_ground_truth")
-        T_base = ctx.whole.base_pose(q)
-        T_ee = ctx.whole.ee_pose(q)
+                         child_frame_id="turtlebot/kobuki/base_footprint_ground_truth",
+                         into=batch)
+        whole = ctx.whole
+        T_base = whole.base_pose(q)
+        T_ee = whole.ee_pose(q)
         log.transforms(t, [(topics.WORLD_FRAME, topics.BASE_FRAME, T_base),
-                           (topics.WORLD_FRAME, topics.EE_FRAME, T_ee)])
-        log.float_array(t, topics.CMD_ZETA, ctx.last_zeta)
-        log.float_array(t, topics.CMD_WHEELS, robot.last_wheel_command)
-        log.float_array(t, topics.CMD_ARM, robot.last_arm_command)
-        log.pose(t, topics.EE_POSE, T_ee[:3, 3], ctx.whole.ee_yaw(q))
-        log.flag(t, topics.PUMP_STATE, robot.suction_on)
+                           (topics.WORLD_FRAME, topics.EE_FRAME, T_ee)], into=batch)
+        log.float_array(t, topics.CMD_ZETA, ctx.last_zeta, into=batch)
+        log.float_array(t, topics.CMD_WHEELS, robot.last_wheel_command, into=batch)
+        log.float_array(t, topics.CMD_ARM, robot.last_arm_command, into=batch)
+        log.pose(t, topics.EE_POSE, T_ee[:3, 3], whole.ee_yaw(q), into=batch)
+        log.flag(t, topics.PUMP_STATE, robot.suction_on, into=batch)
         motion = ctx.motion
         if motion is not None:
             rec = motion.controller.last
             if rec is not None:
-                log.tasks(t, rec.names, rec.errors, rec.activations)
-            log.pose(t, topics.EE_TARGET, motion.goal.position, motion.goal.yaw or 0.0)
+                log.tasks(t, rec.names, rec.errors, rec.activations, into=batch)
+            log.pose(t, topics.EE_TARGET, motion.goal.position, motion.goal.yaw or 0.0,
+                     into=batch)
             if math.isfinite(motion.position_error):
-                log.scalar(t, topics.EE_ERROR_NORM, motion.position_error)
+                log.scalar(t, topics.EE_ERROR_NORM, motion.position_error, into=batch)
         if ctx.obstacle is not None:
             from taskprio import Configuration
 
-            d = ctx.obstacle.distance(Configuration(ctx.whole, q))
-            log.scalar(t, topics.OBSTACLE_DISTANCE, d)
+            d = ctx.obstacle.distance(Configuration(whole, q))
+            log.scalar(t, topics.OBSTACLE_DISTANCE, d, into=batch)
+        log.write_batch(t, batch)
 
     def log_camera(self) -> None:
         try:
