@@ -23,16 +23,33 @@ def run(scenario, tmp_path, name, **kwargs):
 
 @pytest.mark.parametrize("mission", ["E", "F", "G"])
 def test_pick_missions_succeed_in_mujoco(mission, tmp_path):
-    result = run(load_scenario(mission=mission), tmp_path, mission)
+    # The video (a follow-camera frame every 0.1 s, then an mp4) is checked on E, the
+    # shortest of these missions: on H it cost 15-20 s of rendering.
+    video = mission == "E"
+    result = run(load_scenario(mission=mission), tmp_path, mission, video=video)
     s = result.summary
     assert s["success"], s["failure_reason"]
     assert s["max_joint_limit_violation_rad"] <= 1e-3
     assert s["simulator"] == "mujoco"
+    if video:
+        frames = round(s["sim_time_s"] * 10)  # one frame every 0.1 s of simulated time
+        assert frames > 50
+        assert (result.run_dir / "video.mp4").stat().st_size > 10_000
+        import imageio.v2 as imageio
+
+        reader = imageio.get_reader(result.run_dir / "video.mp4")
+        try:
+            first = reader.get_data(0)
+            count = sum(1 for _ in reader)
+        finally:
+            reader.close()
+        assert first.shape == (360, 480, 3) and first.std() > 1.0  # a picture, not blank
+        assert abs(count - frames) <= 2, (count, frames)
 
 
 def test_task_h_picks_places_and_keeps_the_base_away(tmp_path):
     scenario = load_scenario(mission="H")
-    result = run(scenario, tmp_path, "H", video=True)
+    result = run(scenario, tmp_path, "H")
     s = result.summary
     assert s["success"], s["failure_reason"]
     assert s["placed_error_m"] < 0.02
@@ -44,7 +61,6 @@ def test_task_h_picks_places_and_keeps_the_base_away(tmp_path):
     assert topics.ARUCO_POSE in log.topics() and topics.ARUCO_DETECTIONS in log.topics()
     distances = [m.message.data for m in log.messages if m.topic == topics.OBSTACLE_DISTANCE]
     assert distances and min(distances) > r_alpha - 0.01
-    assert (result.run_dir / "video.mp4").stat().st_size > 10_000
     assert json.loads((result.run_dir / "summary.json").read_text())["success"]
 
 
