@@ -350,8 +350,10 @@ def test_pump_off_on_abort(procs, tmp_path) -> None:
 
 def test_mission_g_without_ground_truth(procs, tmp_path) -> None:
     """What the real robot offers (no ground truth, no grip sensor): G still succeeds, and
-    the summary has no ground-truth fields."""
-    start_sim(procs, "--world", "G", "--sim", "kinematic", "--speed", "4",
+    the summary has no ground-truth fields. At 6x real time (4 s less than at 4x): what
+    it checks is the summary, not the timing, which test_mission_g_over_ros_kinematic
+    checks at 4x; at a load of 7 on 2 cores a run had one watchdog stop and succeeded."""
+    start_sim(procs, "--world", "G", "--sim", "kinematic", "--speed", "6",
               "--no-ground-truth")
     run = tmp_path / "run"
     mission = procs.taskprio("mission", "ros", "mission", "G", "--out", str(run),
