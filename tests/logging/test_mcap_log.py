@@ -390,3 +390,51 @@ def test_message_index_records_match_mcaps_own(records: list[tuple[int, int]]) -
     builder = RecordBuilder()
     MessageIndex(channel_id=7, records=records).write(builder)
     assert _message_index(7, records) == builder.end()
+
+
+def _one_step(log: RunLogger, t: float, into: list | None) -> None:
+    """Every typed helper a mission's state step uses, once (twice for a new channel)."""
+    kw = {} if into is None else {"into": into}
+    log.joint_states(t, ["a", "b"], [0.1, -0.2], [0.0, 0.5], **kw)
+    log.odometry(t, topics.ODOM, [1.0, 2.0, 0.3], [0.2, -0.1], **kw)
+    T = np.eye(4)
+    T[:3, 3] = [0.5, -0.25, 0.1]
+    log.transforms(t, [(topics.WORLD_FRAME, topics.BASE_FRAME, T)], **kw)
+    log.float_array(t, topics.CMD_ZETA, np.arange(6.0) * t, **kw)
+    log.pose(t, topics.EE_POSE, [0.1, 0.2, 0.3], 0.7, **kw)
+    log.flag(t, topics.PUMP_STATE, t > 0.05, **kw)
+    log.tasks(t, ["ee_position", "JointLimit q1"], [[0.1, 0.2, 0.3], [0.01]], [1.0, 0.0],
+              **kw)
+    log.scalar(t, topics.EE_ERROR_NORM, 0.25 * t, **kw)
+    if t > 0.05:  # a channel first seen in the middle of the run (and of a step)
+        log.float_array(t, "/late/topic", [t], **kw)
+        log.scalar(t, "/late/scalar", t, **kw)
+
+
+def test_write_batch_writes_the_same_messages_as_one_call_each(tmp_path: Path) -> None:
+    """A state step through write_batch: the same channels, schemas, times, sequence
+    numbers and bytes as the typed helpers writing one message each."""
+    logs = {}
+    for mode in ("single", "batch"):
+        with RunLogger(tmp_path / mode / "run.mcap") as log:
+            for k in range(5):
+                t = 0.02 * k
+                if mode == "single":
+                    _one_step(log, t, None)
+                else:
+                    batch: list = []
+                    _one_step(log, t, batch)
+                    log.write_batch(t, batch)
+        with open(tmp_path / mode / "run.mcap", "rb") as fh:
+            logs[mode] = [(s.name, c.id, c.topic, m.log_time, m.publish_time, m.sequence,
+                           m.data) for s, c, m in make_reader(fh).iter_messages()]
+    assert len(logs["single"]) == 5 * 11 + 2 * 2  # 11 a step, 2 late ones in the last 2
+    assert logs["batch"] == logs["single"]
+    with RunLogger(tmp_path / "closed.mcap") as log:
+        log.scalar(0.0, "/x", 1.0)
+    with pytest.raises(RuntimeError, match="closed"):
+        log.write_batch(0.1, [("/x", "std_msgs/Float64", b"\0" * 12)])
+    with RunLogger(tmp_path / "clash.mcap") as log:
+        log.scalar(0.0, "/x", 1.0)
+        with pytest.raises(ValueError, match="already carries"):
+            log.write_batch(0.1, [("/x", "std_msgs/Bool", b"\0\1\0\0\1")])
