@@ -133,7 +133,9 @@ class RunLogger:
     ``path`` may be a file (``.../run.mcap``) or a directory, in which case ``run.mcap``
     is written inside it (parents are created). Use as a context manager or call
     :meth:`close` in a ``finally`` block. All methods take the robot time ``t`` in s.
-    Thread-safe: one lock serialises writes.
+    Thread-safe: one lock serialises writes. Every typed helper also takes ``into=`` a
+    list: it then appends its encoded message there instead of writing it, and
+    :meth:`write_batch` writes such a list (messages of one time ``t``) in one call.
 
     The file is a complete, indexed MCAP after every chunk (see
     :mod:`~taskprio.logging.mcap_writer`): a chunk is written when ``flush_interval``
