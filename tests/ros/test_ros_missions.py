@@ -234,8 +234,11 @@ def test_bad_ros_section_is_bad_input(procs, tmp_path) -> None:
 
 @pytest.mark.slow
 def test_mission_h_over_ros_mujoco(procs, master, tmp_path) -> None:
-    """H over ROS in MuJoCo: camera images and camera info over ROS, ArUco detection."""
-    start_sim(procs, "--world", "H", "--sim", "mujoco", "--speed", "2")
+    """H over ROS in MuJoCo: camera images and camera info over ROS, ArUco detection.
+
+    At 3x real time (37 s instead of 53 s at 2x; load 3.2 on 2 cores: one watchdog stop
+    for joint states 203 ms old, and success)."""
+    start_sim(procs, "--world", "H", "--sim", "mujoco", "--speed", "3")
     run = tmp_path / "run"
     mission = procs.taskprio("mission", "ros", "mission", "H", "--out", str(run),
                              "--no-plots")
