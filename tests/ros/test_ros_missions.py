@@ -234,8 +234,11 @@ def test_bad_ros_section_is_bad_input(procs, tmp_path) -> None:
 
 @pytest.mark.slow
 def test_mission_h_over_ros_mujoco(procs, master, tmp_path) -> None:
-    """H over ROS in MuJoCo: camera images and camera info over ROS, ArUco detection."""
-    start_sim(procs, "--world", "H", "--sim", "mujoco", "--speed", "2")
+    """H over ROS in MuJoCo: camera images and camera info over ROS, ArUco detection.
+
+    At 3x real time (37 s instead of 53 s at 2x; load 3.2 on 2 cores: one watchdog stop
+    for joint states 203 ms old, and success)."""
+    start_sim(procs, "--world", "H", "--sim", "mujoco", "--speed", "3")
     run = tmp_path / "run"
     mission = procs.taskprio("mission", "ros", "mission", "H", "--out", str(run),
                              "--no-plots")
@@ -350,8 +353,10 @@ def test_pump_off_on_abort(procs, tmp_path) -> None:
 
 def test_mission_g_without_ground_truth(procs, tmp_path) -> None:
     """What the real robot offers (no ground truth, no grip sensor): G still succeeds, and
-    the summary has no ground-truth fields."""
-    start_sim(procs, "--world", "G", "--sim", "kinematic", "--speed", "4",
+    the summary has no ground-truth fields. At 6x real time (4 s less than at 4x): what
+    it checks is the summary, not the timing, which test_mission_g_over_ros_kinematic
+    checks at 4x; at a load of 7 on 2 cores a run had one watchdog stop and succeeded."""
+    start_sim(procs, "--world", "G", "--sim", "kinematic", "--speed", "6",
               "--no-ground-truth")
     run = tmp_path / "run"
     mission = procs.taskprio("mission", "ros", "mission", "G", "--out", str(run),
