@@ -50,14 +50,6 @@ def test_wall_clock_budget_ends_the_run_with_a_named_reason(tmp_path):
 ROOMS = "task_i_rooms.toml"
 
 
-def _scenario(layout: str | None):
-    from importlib import resources
-
-    if layout is None:
-        return load_scenario(mission="I")
-    return load_scenario(resources.files("taskprio.missions") / "scenarios" / layout)
-
-
 def assert_targets(s: dict) -> None:
     """The issue's targets for mission I, judged by the ground truth."""
     assert s["success"], s["failure_reason"]
@@ -78,28 +70,45 @@ def assert_targets(s: dict) -> None:
     assert max(pushed.values()) <= s["push_tolerance_m"], pushed
 
 
+def _run_in_a_fresh_process(out, layout: str | None, sim: str) -> dict:
+    """``taskprio mission I`` in a process of its own, as a user runs it. OMPL has one
+    random generator per process, seeded once, so a run inside this test session would
+    depend on how many paths the tests before it planned; in a fresh process the run is
+    the one the command line gives, whatever ran before."""
+    import json
+    import subprocess
+    import sys
+    from importlib import resources
+
+    cmd = [sys.executable, "-m", "taskprio.cli", "mission", "I", "--sim", sim,
+           "--out", str(out), "--quiet"]
+    if layout is not None:
+        cmd += ["--scenario", str(resources.files("taskprio.missions") / "scenarios" / layout)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode in (0, 1), done.stderr[-2000:]  # success or a named failure
+    return json.loads((out / "summary.json").read_text())
+
+
 @pytest.fixture(scope="module")
 def default_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("mission_i") / "run"
-    return run_mission(_scenario(None), sim="kinematic", out_dir=out, quiet=True,
-                       make_plots=False)
+    return out, _run_in_a_fresh_process(out, None, "kinematic")
 
 
 @pytest.mark.slow
 def test_mission_i_succeeds(default_run):
-    s = default_run.summary
+    run_dir, s = default_run
     assert_targets(s)
     assert s["objects_found"] == [1, 2, 3]  # the distractor (id 9) is never fetched
     assert set(s.get("ignored_marker_ids", [])) <= {9}
     # Re-localised before every place.
     assert set(s["relocalised_m"]) == {"1", "2", "3"}
-    assert (default_run.run_dir / "map.png").stat().st_size > 0
+    assert (run_dir / "map.png").stat().st_size > 0
 
 
 @pytest.mark.slow
 def test_mission_i_on_the_rooms_layout(tmp_path):
-    s = run_mission(_scenario(ROOMS), sim="kinematic", out_dir=tmp_path / "run",
-                    quiet=True, make_plots=False).summary
+    s = _run_in_a_fresh_process(tmp_path / "run", ROOMS, "kinematic")
     assert_targets(s)
     assert s["objects_found"] == [4, 5, 6]
 
@@ -108,7 +117,6 @@ def test_mission_i_on_the_rooms_layout(tmp_path):
 @pytest.mark.parametrize("layout", [None, ROOMS], ids=["default", "rooms"])
 def test_mission_i_succeeds_in_mujoco(tmp_path, layout):
     pytest.importorskip("taskprio.sim.mujoco")
-    s = run_mission(_scenario(layout), sim="mujoco", out_dir=tmp_path / "run", quiet=True,
-                    make_plots=False).summary
+    s = _run_in_a_fresh_process(tmp_path / "run", layout, "mujoco")
     assert s["simulator"] == "mujoco"
     assert_targets(s)

@@ -111,7 +111,8 @@ class PathPlanner:
 
     Args:
         time_limit: seconds OMPL may search for a first path.
-        simplify_time: seconds for shortcutting and smoothing.
+        simplify_time: unused, kept for compatibility: the path is shortcut and smoothed to
+            the end (a timed simplification made runs depend on the load of the machine).
         waypoint_spacing: spacing of the returned waypoints, m.
         start_escape_radius: how far a start inside the safety margin may be moved to the
             nearest traversable cell, m.
@@ -226,7 +227,9 @@ class PathPlanner:
         solved = ss.solve(self.time_limit)
         if not solved or not ss.haveExactSolutionPath():
             return None, time.perf_counter() - t0
-        ss.simplifySolution(self.simplify_time)
+        # Shortcut and smooth to the end, not for a time: a timed simplification draws as
+        # many random numbers as the CPU allows, so the same run differed with the load.
+        ss.simplifySolution(0.0)
         elapsed = time.perf_counter() - t0
         path = ss.getSolutionPath()
         pts = np.array([[path.getState(k)[0], path.getState(k)[1]]
