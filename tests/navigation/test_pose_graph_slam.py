@@ -133,3 +133,51 @@ def test_slam_relocalise_takes_out_the_drift_against_earlier_keyframes():
     assert far.relocalise(odom[0], scan_at(world, truth[0])) == 0
     with pytest.raises(ValueError, match="odometry pose"):
         slam.relocalise((np.nan, 0.0, 0.0), scan_at(world, truth[-1]))
+
+
+def test_slam_relocalise_on_first_entry_matches_the_submap_of_keyframes_farther_away():
+    # Drive east along the south side, then north into the east corridor with the scan
+    # matcher off (odometry only: the drift of a first entry), and re-localise there. No
+    # keyframe old enough lies within ``loop_search_radius`` (1.5 m), but the oldest
+    # keyframes 2-3 m away saw the same walls.
+    from dataclasses import replace
+
+    world = room()
+    step = 0.05
+    east = [[x, 1.3, 0.0] for x in np.arange(1.0, 5.0, step)]
+    north = [[5.0, y, math.pi / 2] for y in np.arange(1.3, 3.3, step)]
+    truth = np.array(east + north)
+    rng = np.random.default_rng(5)
+    odom = [truth[0].copy()]  # 2 % too far, a slight yaw bias: centimetres over 2 m
+    for k in range(1, len(truth)):
+        d = relative(truth[k - 1], truth[k]) * np.array([1.02, 1.0, 1.0])
+        odom.append(compose(odom[-1], d + np.array([0.0, 0.0, 3e-4]) + rng.normal(0, 3e-4, 3)))
+    odom = np.array(odom)
+    slam = PoseGraphSlam(truth[0])
+    slam.config = replace(slam.config, loop_search_radius=0.0)
+    blind = replace(slam.config, min_fitness=1.01, unconverged_min_fitness=1.01,
+                    track_scans=False)
+    for k in range(len(truth)):
+        if k == len(east):
+            slam.config = blind
+        slam.update(odom[k], scan_at(world, truth[k], noise=0.01, seed=k) if k % 2 == 0 else None)
+    assert not slam.loop_closures
+    here = truth[-1]
+    poses = slam.keyframe_poses()
+    old = poses[: len(poses) - slam.config.loop_min_separation + 1]
+    assert np.hypot(*(old[:, :2] - here[:2]).T).min() > 1.5  # the old search finds nothing
+    before = float(np.linalg.norm(slam.pose[:2] - here[:2]))
+    slam.config = replace(slam.config, loop_search_radius=1.5, min_fitness=0.7,
+                          unconverged_min_fitness=0.9)
+    scan = scan_at(world, here, noise=0.01, seed=99)
+    # Without the submap (the keyframes within 1.5 m only) nothing matches: the drift stands.
+    import copy
+
+    near_only = copy.deepcopy(slam)
+    near_only.config = replace(slam.config, relocalise_keyframes=0)
+    assert near_only.relocalise(odom[-1], scan) == 0
+    assert np.linalg.norm(near_only.pose[:2] - here[:2]) > 0.02
+    accepted = slam.relocalise(odom[-1], scan)
+    after = float(np.linalg.norm(slam.pose[:2] - here[:2]))
+    assert before > 0.03, before
+    assert accepted == 1 and after < 0.01, (before, after, slam.stats)

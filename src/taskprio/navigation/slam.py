@@ -101,6 +101,19 @@ class SlamConfig:
     #: tracked scan (between two, the odometry's drift is well below a millimetre).
     track_distance: float = 0.1
     track_angle: float = 0.1
+    #: :meth:`PoseGraphSlam.relocalise` also matches the scan against one submap merged
+    #: from the oldest keyframes (at least ``loop_min_separation`` back) within this
+    #: radius, m: a place entered for the first time is still seen by keyframes a few
+    #: metres away (a 1.7 m gap left the default mission's third place with no match
+    #: within ``loop_search_radius`` and 3 cm of drift).
+    relocalise_radius: float = 3.0
+    #: Keyframes in that submap (the oldest first: they carry the least drift).
+    relocalise_keyframes: int = 12
+    #: Inlier fraction the submap match needs (the view differs from the keyframes').
+    relocalise_min_fitness: float = 0.7
+    #: Largest correction (m, rad) a submap match may make: re-localising takes out
+    #: centimetres of drift, a larger jump is a wrong match.
+    relocalise_max_correction: tuple[float, float] = (0.15, 0.1)
 
 
 @dataclass(frozen=True)
@@ -293,10 +306,39 @@ class PoseGraphSlam:
             accepted += 1
             if accepted >= max_matches:
                 break
+        if self._relocalise_on_submap(idx, points, poses):
+            accepted += 1
         if accepted:
             self.graph.optimize()
             self.map_revision += 1
         return accepted
+
+    def _relocalise_on_submap(self, idx: int, points: np.ndarray, poses: np.ndarray) -> bool:
+        """Match keyframe ``idx``'s ``points`` against one submap of the oldest keyframes
+        within ``relocalise_radius`` (in the frame of the nearest of them); an acceptable
+        match becomes a loop-closure edge. Returns whether one was added."""
+        cfg = self.config
+        here = poses[idx]
+        older = poses[: max(idx - cfg.loop_min_separation + 1, 0)]
+        if not len(older) or cfg.relocalise_keyframes <= 0:
+            return False
+        dist = np.hypot(older[:, 0] - here[0], older[:, 1] - here[1])
+        near = np.flatnonzero(dist <= cfg.relocalise_radius)[: cfg.relocalise_keyframes]
+        if not len(near):
+            return False
+        anchor = int(near[np.argmin(dist[near])])
+        self.stats["loop_tried"] += 1
+        target = self._submap([self.keyframes[int(k)] for k in near], poses[anchor])
+        guess = relative(poses[anchor], here)
+        match = self._match(target, points, guess, cfg.relocalise_min_fitness)
+        jump = relative(guess, match.transform) if match is not None else None
+        if (match is None or math.hypot(jump[0], jump[1]) > cfg.relocalise_max_correction[0]
+                or abs(jump[2]) > cfg.relocalise_max_correction[1]):
+            self.stats["loop_rejected"] += 1
+            return False
+        self.graph.add_loop_closure(anchor, idx, match.transform, cfg.loop_sigmas)
+        self.loop_closures.append((anchor, idx))
+        return True
 
     def _submap(self, frames: list[Keyframe], ref_pose: np.ndarray) -> np.ndarray:
         """Points of ``frames`` in the frame of the map pose ``ref_pose``."""
