@@ -17,9 +17,10 @@ The current pose is the last keyframe's estimate composed with the odometry sinc
 
 :meth:`PoseGraphSlam.relocalise` re-localises on demand (e.g. before a precise manoeuvre
 at a known map point): the scan becomes a keyframe matched against every older keyframe
-near it (the map of earlier visits), each acceptable match a loop-closure edge, and the
-graph is optimised, so that the drift gathered since those visits is taken out now rather
-than at the next loop-closure search.
+near it and against a submap merged from the oldest keyframes within a wider radius (the
+map of earlier visits, which also covers a place entered for the first time), each
+acceptable match a loop-closure edge, and the graph is optimised, so that the drift
+gathered since those visits is taken out now rather than at the next loop-closure search.
 
 Frames: the map frame is the frame of ``initial_pose`` (the world NED frame in simulation,
 so SLAM, dead reckoning and ground truth compare directly); odometry poses come from any
@@ -104,9 +105,10 @@ class SlamConfig:
     #: :meth:`PoseGraphSlam.relocalise` also matches the scan against one submap merged
     #: from the oldest keyframes (at least ``loop_min_separation`` back) within this
     #: radius, m: a place entered for the first time is still seen by keyframes a few
-    #: metres away (a 1.7 m gap left the default mission's third place with no match
-    #: within ``loop_search_radius`` and 3 cm of drift).
-    relocalise_radius: float = 3.0
+    #: metres away (in the default mission the nearest old keyframes were 3.2 m and 1.7 m
+    #: from the places of markers 2 and 3, so nothing within ``loop_search_radius`` was
+    #: matched and marker 3 went down 3.2 cm off).
+    relocalise_radius: float = 4.0
     #: Keyframes in that submap (the oldest first: they carry the least drift).
     relocalise_keyframes: int = 12
     #: Inlier fraction the submap match needs (the view differs from the keyframes').
@@ -269,8 +271,10 @@ class PoseGraphSlam:
         """Re-localise against the map of earlier visits (see the module docstring): the
         scan becomes a keyframe; older keyframes (at least ``loop_min_separation`` back)
         within ``loop_search_radius`` are matched, oldest first, until ``max_matches``
-        were accepted; each accepted match is a loop-closure edge and the graph is
-        optimised. Returns the number of accepted matches (0: nothing near to match
+        were accepted; then the scan is matched against one submap of the oldest keyframes
+        within ``relocalise_radius`` (a place entered for the first time is still seen by
+        keyframes farther away). Each accepted match is a loop-closure edge and the graph
+        is optimised. Returns the number of accepted matches (0: nothing near to match
         against, or no match good enough; the pose is then unchanged).
 
         Raises:
