@@ -107,12 +107,12 @@ def path_blocked(costmap: CostMap, path: np.ndarray, start_index: int = 0) -> in
 
 
 class PathPlanner:
-    """OMPL RRTConnect + simplification over a :class:`CostMap`.
+    """OMPL RRTConnect + simplification over a :class:`CostMap`. The path is shortcut and
+    smoothed to the end, not for a time (a timed simplification made runs depend on the
+    load of the machine).
 
     Args:
         time_limit: seconds OMPL may search for a first path.
-        simplify_time: unused, kept for compatibility: the path is shortcut and smoothed to
-            the end (a timed simplification made runs depend on the load of the machine).
         waypoint_spacing: spacing of the returned waypoints, m.
         start_escape_radius: how far a start inside the safety margin may be moved to the
             nearest traversable cell, m.
@@ -123,17 +123,14 @@ class PathPlanner:
     def __init__(
         self,
         time_limit: float = 1.0,
-        simplify_time: float = 0.1,
         waypoint_spacing: float = 0.1,
         start_escape_radius: float = 0.2,
         seed: int | None = 1,
     ) -> None:
-        for name, value in (("time_limit", time_limit), ("simplify_time", simplify_time),
-                            ("waypoint_spacing", waypoint_spacing)):
+        for name, value in (("time_limit", time_limit), ("waypoint_spacing", waypoint_spacing)):
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
         self.time_limit = float(time_limit)
-        self.simplify_time = float(simplify_time)
         self.waypoint_spacing = float(waypoint_spacing)
         self.start_escape_radius = float(start_escape_radius)
         self.seed = seed
