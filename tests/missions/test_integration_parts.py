@@ -67,7 +67,7 @@ def test_navigator_plans_through_a_narrow_gap_with_the_narrow_margin(gap):
     # beyond the body, 0.58 m only the narrow 5 cm (the base is 0.354 m wide).
     from types import SimpleNamespace
 
-    from taskprio.missions.integration import Navigator
+    from taskprio.missions.navigator import Navigator
     from taskprio.navigation.costmap import CostMap
     from taskprio.robots.params import TURTLEBOT
     from taskprio.sim.world import Wall, World

@@ -233,7 +233,7 @@ class MarkerTopics:
 def attach(root: Any, ctx: Any, nav: Any, state: Any) -> MarkerTopics:
     """Hook :class:`MarkerTopics` into mission I's root (whose ``topics.log(force)`` is
     called every tick and once at the end) and return it."""
-    from .integration import Explore
+    from .exploration import Explore
 
     explore = next((b for b in root.iterate() if isinstance(b, Explore)), None)
     markers = MarkerTopics(ctx, nav, state, explore, ctx.scenario.targets["object_size"])
