@@ -95,3 +95,50 @@ def test_navigator_plans_through_a_narrow_gap_with_the_narrow_margin(gap):
     # normal one the narrow gap would count as blocked).
     estimator.map_version = 1
     assert not nav.blocked()
+
+
+def test_relocalises_at_the_place_vicinity_and_again_right_before_moving_down():
+    from taskprio.missions.integration import Relocalise
+
+    py_trees.blackboard.Blackboard.clear()
+    sc = load_scenario(mission="I")
+    ctx = MissionContext(KinematicSim(sc.world), sc, out=None)
+    nodes = list(build_tree(ctx).iterate())
+    names = [n.name for n in nodes]
+    at = {n: names.index(n) for n in ("Go to place vicinity", "Re-localise against the map",
+                                      "Move to place offset", "Re-localise before moving down",
+                                      "Move down to place", "Place_Object")}
+    assert (at["Go to place vicinity"] < at["Re-localise against the map"]
+            < at["Move to place offset"] < at["Re-localise before moving down"]
+            < at["Move down to place"] < at["Place_Object"])
+    last = nodes[at["Re-localise before moving down"]]
+    assert isinstance(last, Relocalise) and last.summary_key == "relocalised_before_down_m"
+
+
+def test_relocalise_standing_still_is_bounded_and_reported():
+    # Out 1 m, turn round on the spot, back to the start with biased wheels; standing
+    # there, re-localising matches the first keyframes, moves the pose by less than the
+    # largest accepted correction and leaves it within a centimetre of the truth.
+    import math
+
+    py_trees.blackboard.Blackboard.clear()
+    sc = load_scenario(mission="I")
+    robot = KinematicSim(sc.world)
+    ctx = MissionContext(robot, sc, out=None)
+    build_tree(ctx)
+    est = ctx.dead_reckoning
+
+    def drive(v: float, w: float, seconds: float) -> None:
+        for _ in range(round(seconds / ctx.dt)):
+            robot.command_base_velocity(v, w)
+            robot.advance(ctx.dt)
+            ctx.update_state()
+
+    drive(0.2, 0.0, 5.0)
+    drive(0.0, 0.5, math.pi / 0.5)
+    drive(0.2, 0.0, 5.0)
+    drive(0.0, 0.0, 0.2)
+    accepted, moved = est.relocalise()
+    after = float(np.linalg.norm(est.pose[:2] - robot.ground_truth_pose()[:2]))
+    assert accepted >= 1 and 0.0 <= moved <= 0.15
+    assert after < 0.01

@@ -181,3 +181,28 @@ def test_slam_relocalise_on_first_entry_matches_the_submap_of_keyframes_farther_
     after = float(np.linalg.norm(slam.pose[:2] - here[:2]))
     assert before > 0.03, before
     assert accepted == 1 and after < 0.01, (before, after, slam.stats)
+
+
+def test_full_covariance_edge_is_loose_in_the_parent_frame_direction_only():
+    # Node 1 is 1 m ahead of node 0 and turned by 90 deg. A scan edge is sure of y and
+    # theta but knows nothing of x (in node 0's frame: a corridor along x); a looser
+    # odometry edge disagrees in both x and y. The optimum follows the odometry in x
+    # and the scan in y; gtsam's tangent frame is node 1's (turned), so a covariance
+    # not rotated into it would swap the roles.
+    g = PoseGraph()
+    g.add_node((0.0, 0.0, 0.0))
+    g.add_node((1.0, 0.0, math.pi / 2))
+    g.add_between(0, 1, (1.3, 0.1, math.pi / 2), (0.05, 0.05, 0.05), "odometry")
+    g.add_between(0, 1, (1.0, 0.0, math.pi / 2), None, "scan",
+                  covariance=np.diag([1.0, 1e-4, 1e-4]))
+    g.optimize()
+    x, y, th = g.pose(1)
+    assert x == pytest.approx(1.3, abs=0.01)
+    assert y == pytest.approx(0.0, abs=0.01)
+    assert th == pytest.approx(math.pi / 2, abs=0.01)
+    with pytest.raises(PoseGraphError, match="positive definite"):
+        g.add_between(0, 1, (1.0, 0.0, 0.0), None, covariance=np.diag([1.0, 0.0, 1.0]))
+    with pytest.raises(PoseGraphError, match="3 x 3"):
+        g.add_loop_closure(0, 1, (1.0, 0.0, 0.0), None, covariance=np.eye(2))
+    with pytest.raises(PoseGraphError, match="sigmas or a covariance"):
+        g.add_between(0, 1, (1.0, 0.0, 0.0), None)

@@ -89,3 +89,46 @@ def test_partly_nan_scan_drops_bad_ranges():
     pts = scan_points(LaserScan(scan.angle_min, scan.angle_increment, r, scan.range_min,
                                 scan.range_max, 0.0))
     assert len(pts) == 240 and np.all(np.isfinite(pts))
+
+
+def _corridor():
+    from taskprio.sim.world import Wall, World
+
+    # A corridor 1.2 m wide and 40 m long: the lidar (8 m) never sees its ends.
+    return World(walls=(Wall((-20.0, -0.6), (20.0, -0.6)), Wall((-20.0, 0.6), (20.0, 0.6))))
+
+
+@pytest.mark.parametrize("method", ["gicp", "point_to_line"])
+def test_corridor_match_is_loose_along_the_corridor_only(method):
+    sigmas = (0.01, 0.01, 0.005)
+    w = _corridor()
+    d = np.array([0.2, 0.05, 0.05])
+    pa = scan_points(scan_at(w, np.zeros(3), noise=0.01, seed=1), LIDAR, max_range=8.0)
+    pb = scan_points(scan_at(w, d, noise=0.01, seed=2), LIDAR, max_range=8.0)
+    m = match_scans(pa, pb, d, method=method)
+    cov = m.covariance(sigmas)
+    sd = np.sqrt(np.diag(cov))
+    # Across the corridor and in rotation the walls pin the match down; along it they
+    # do not: the covariance says so (and the degeneracy flags it).
+    assert sd[1] == pytest.approx(0.01, rel=0.2) and sd[2] < 0.02
+    assert sd[0] > 5 * sd[1]
+    assert m.degeneracy() < 0.05
+    assert np.all(np.linalg.eigvalsh(cov) > 0) and np.all(np.linalg.eigvalsh(cov) <= 1.0 + 1e-9)
+    # In the room (walls facing every way) every direction is constrained.
+    a, b = np.array([3.0, 1.0, 0.0]), np.array([3.2, 1.05, 0.05])
+    pa = scan_points(scan_at(room(), a, noise=0.01, seed=3), LIDAR)
+    pb = scan_points(scan_at(room(), b, noise=0.01, seed=4), LIDAR)
+    m = match_scans(pa, pb, relative(a, b), method=method)
+    sd = np.sqrt(np.diag(m.covariance(sigmas)))
+    assert m.degeneracy() > 0.3
+    assert np.all(sd[:2] < 0.02) and sd[2] < 0.02
+
+
+def test_covariance_without_information_is_the_loosest_and_bad_sigmas_raise():
+    pa = scan_points(scan_at(room(), np.array([3.0, 1.0, 0.0])), LIDAR)
+    m = match_scans(pa, pa)
+    blank = type(m)(m.transform, 0.0, math.inf, False, 0, 0, 0, 0.05)
+    assert np.allclose(blank.covariance((0.01, 0.01, 0.01), max_sigma=0.5), np.eye(3) * 0.25)
+    assert blank.degeneracy() == 0.0
+    with pytest.raises(ScanMatchError, match="positive"):
+        m.covariance((0.01, 0.0, 0.01))

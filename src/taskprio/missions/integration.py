@@ -112,13 +112,24 @@ class Relocalise(_Bookkeeping):
     against the map of earlier visits (:meth:`SlamEstimator.relocalise`), so the drift
     gathered since the last loop closure does not go into where the object is put. Always
     SUCCESS (with nothing near to match against, the pose stands); what it did is reported
-    and, per object, written to ``relocalised_m`` in the summary."""
+    and, per object, written to ``summary_key`` (m) in the summary.
+
+    The mission re-localises twice per place: once at the place vicinity (before the arm
+    takes the object from the platform) and once more with the cup above the place, right
+    before it moves down (``relocalised_before_down_m``): the whole-robot move to the place
+    offset drives and turns the base again, and that last pose is the one the object is
+    put down from."""
+
+    def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
+                 state: IntegrationState, summary_key: str = "relocalised_m") -> None:
+        super().__init__(name, ctx, nav, state)
+        self.summary_key = summary_key
 
     def update(self) -> Status:
         self.nav.stop()
         accepted, moved = self.nav.estimator.relocalise()
         key = str(self.state.current)
-        self.ctx.extra_summary.setdefault("relocalised_m", {})[key] = round(moved, 4)
+        self.ctx.extra_summary.setdefault(self.summary_key, {})[key] = round(moved, 4)
         self.ctx.say(f"{self.name}: {accepted} match(es) against earlier keyframes, pose "
                      f"moved {moved * 100:.1f} cm")
         return Status.SUCCESS
@@ -315,7 +326,9 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
             NavigateTo("Go to place vicinity", ctx, nav,
                        standoff(place_xy, t["place_distance"]), what="place location"),
             Relocalise("Re-localise against the map", ctx, nav, state),
-        ], after_placing=[AdjustEE("Arm home after placing", ctx)]),
+        ], after_placing=[AdjustEE("Arm home after placing", ctx)],
+            before_down=[Relocalise("Re-localise before moving down", ctx, nav, state,
+                                    summary_key="relocalised_before_down_m")]),
         MarkPlaced("Mark placed", ctx, nav, state),
     ]
     cycle = explore_then_fetch(Explore("Explore", ctx, nav, state), watcher,

@@ -4,7 +4,9 @@ Huber-robust loop closures, optimised with Levenberg-Marquardt.
 Poses are ``(x, y, theta)`` in metres and radians in the map frame; a between-factor
 ``(i, j, delta)`` says that pose ``j`` seen from pose ``i`` is ``delta`` (``i^-1 (+) j``).
 Standard deviations are given per component ``(sigma_x, sigma_y, sigma_theta)`` in m, m,
-rad, in the frame of pose ``i``.
+rad, in the frame of pose ``i``; or a full ``3 x 3`` covariance of ``delta`` (translation in
+the frame of pose ``i``, as a scan matcher reports it; e.g. a match in a corridor is loose
+along the corridor only), turned into gtsam's tangent space at ``delta`` here.
 
 The graph is small (one node per keyframe, a few hundred at most), so a batch
 Levenberg-Marquardt solve after each loop closure costs tens of milliseconds and avoids the
@@ -110,35 +112,44 @@ class PoseGraph:
         i: int,
         j: int,
         delta: tuple[float, float, float] | np.ndarray,
-        sigmas: tuple[float, float, float] | np.ndarray,
+        sigmas: tuple[float, float, float] | np.ndarray | None,
         kind: str = "odometry",
+        covariance: np.ndarray | None = None,
     ) -> None:
-        """Constrain pose ``j`` seen from pose ``i`` to be ``delta`` (Gaussian noise)."""
-        self._add(i, j, delta, sigmas, kind, robust=False)
+        """Constrain pose ``j`` seen from pose ``i`` to be ``delta`` (Gaussian noise of
+        ``sigmas``, or of the full ``covariance`` when given; see the module docstring)."""
+        self._add(i, j, delta, sigmas, kind, robust=False, covariance=covariance)
 
     def add_loop_closure(
         self,
         i: int,
         j: int,
         delta: tuple[float, float, float] | np.ndarray,
-        sigmas: tuple[float, float, float] | np.ndarray,
+        sigmas: tuple[float, float, float] | np.ndarray | None,
+        covariance: np.ndarray | None = None,
     ) -> None:
         """Like :meth:`add_between` with a Huber loss, for loop closures that may be wrong."""
-        self._add(i, j, delta, sigmas, "loop", robust=True)
+        self._add(i, j, delta, sigmas, "loop", robust=True, covariance=covariance)
 
     def edges(self, kind: str | None = None) -> list[tuple[int, int]]:
         """``(i, j)`` of every between-factor (of one ``kind`` if given)."""
         return [(e.i, e.j) for e in self._edges if kind is None or e.kind == kind]
 
     def _add(
-        self, i: int, j: int, delta: object, sigmas: object, kind: str, robust: bool
+        self, i: int, j: int, delta: object, sigmas: object, kind: str, robust: bool,
+        covariance: np.ndarray | None = None,
     ) -> None:
         self._check_node(i)
         self._check_node(j)
         if i == j:
             raise PoseGraphError(f"a between-factor needs two different nodes, got {i} and {j}")
         d = check_vector(f"{kind} edge delta", delta, 3, ("x", "y", "theta"), PoseGraphError)
-        noise = gtsam.noiseModel.Diagonal.Sigmas(_check_sigmas(sigmas))
+        if covariance is not None:
+            noise = gtsam.noiseModel.Gaussian.Covariance(_tangent_covariance(d, covariance))
+        elif sigmas is None:
+            raise PoseGraphError(f"a {kind} edge needs sigmas or a covariance")
+        else:
+            noise = gtsam.noiseModel.Diagonal.Sigmas(_check_sigmas(sigmas))
         if robust:
             noise = gtsam.noiseModel.Robust.Create(
                 gtsam.noiseModel.mEstimator.Huber.Create(self.huber_k), noise
@@ -171,6 +182,24 @@ class PoseGraph:
         the node's own frame, gtsam's convention)."""
         self._check_node(i)
         return np.asarray(gtsam.Marginals(self._graph, self._values).marginalCovariance(i))
+
+
+def _tangent_covariance(delta: np.ndarray, covariance: object) -> np.ndarray:
+    """``covariance`` of ``(x, y, theta)`` with the translation in the parent frame of
+    ``delta``, as gtsam's Pose2 tangent-space covariance at ``delta`` (translation in
+    ``delta``'s own frame): ``A C A^T`` with ``A = diag(R(theta)^T, 1)``."""
+    try:
+        cov = np.asarray(covariance, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise PoseGraphError(f"covariance must be a 3 x 3 array, got {covariance!r}") from exc
+    if cov.shape != (3, 3) or not np.all(np.isfinite(cov)):
+        raise PoseGraphError(f"covariance must be a finite 3 x 3 array, got {cov.tolist()}")
+    cov = 0.5 * (cov + cov.T)
+    if np.linalg.eigvalsh(cov)[0] <= 0:
+        raise PoseGraphError(f"covariance must be positive definite, got {cov.tolist()}")
+    c, s = math.cos(delta[2]), math.sin(delta[2])
+    a = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    return a @ cov @ a.T
 
 
 def _check_sigmas(sigmas: object) -> np.ndarray:

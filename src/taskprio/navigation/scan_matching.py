@@ -34,7 +34,7 @@ dropped, as are ranges outside ``[range_min, range_max]``; a scan with fewer tha
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -79,6 +79,11 @@ class ScanMatch:
         iterations: solver iterations used.
         num_source, num_target: points used after filtering.
         inlier_distance: the distance that defined inliers, m.
+        information: ``3 x 3`` point-to-line information ``J^T J`` of the inliers at the
+            solution, per unit residual variance (units 1/m^2, 1/m, 1): the curvature of
+            the matching cost in ``(x, y, theta)`` of ``transform`` (translation in the
+            target frame, theta about the translated origin). A corridor gives almost no
+            information along its axis; see :meth:`covariance` and :meth:`degeneracy`.
     """
 
     transform: np.ndarray
@@ -89,6 +94,42 @@ class ScanMatch:
     num_source: int
     num_target: int
     inlier_distance: float
+    information: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+
+    def degeneracy(self) -> float:
+        """How poorly the translation is constrained in its weakest direction: the ratio of
+        the smallest to the largest eigenvalue of the translation block of
+        :attr:`information` (1: walls facing every way, 0: a featureless corridor or a
+        single wall)."""
+        ev = np.linalg.eigvalsh(self.information[:2, :2])
+        return float(ev[0] / ev[1]) if ev[1] > 0 else 0.0
+
+    def covariance(self, sigmas: tuple[float, float, float] | np.ndarray,
+                   max_sigma: float = 1.0) -> np.ndarray:
+        """Covariance (``3 x 3``, in the frame of :attr:`transform`'s parent) shaped by how
+        well the match is constrained: the inverse of :attr:`information` scaled so that the
+        best-constrained translation direction has the standard deviation ``sigmas[0]``
+        (neighbouring scan points are not independent, so the raw ``rmse^2 J^T J^-1`` is
+        far too confident); the weaker directions are looser by the square root of their
+        information ratio. The rotation gets at least ``sigmas[2]`` and every eigenvalue
+        lies within ``[min(sigmas)^2, max_sigma^2]`` (a degenerate direction stays
+        finite). With no information at all it is ``diag(max_sigma^2)``."""
+        s = check_vector("sigmas", sigmas, 3, ("x", "y", "theta"), ScanMatchError)
+        if np.any(s <= 0) or not (math.isfinite(max_sigma) and max_sigma > 0):
+            raise ScanMatchError(f"sigmas and max_sigma must be positive, got {s.tolist()}, "
+                                 f"{max_sigma!r}")
+        info = 0.5 * (self.information + self.information.T)
+        ev_t = np.linalg.eigvalsh(info[:2, :2])
+        if not (ev_t[1] > 0 and np.all(np.isfinite(info))):
+            return np.eye(3) * max_sigma**2
+        # Regularise: information no larger than the best translation direction's times
+        # 1e9 in any direction, so the inverse exists.
+        cov = np.linalg.inv(info + np.eye(3) * ev_t[1] * 1e-9)
+        cov *= s[0] ** 2 * ev_t[1]
+        cov[2, 2] = max(cov[2, 2], s[2] ** 2)
+        w, v = np.linalg.eigh(0.5 * (cov + cov.T))
+        w = np.clip(w, float(np.min(s)) ** 2, max_sigma**2)
+        return (v * w) @ v.T
 
     def acceptable(self, min_fitness: float = 0.6, max_rmse: float = 0.05) -> bool:
         """Whether the match is good enough to use: converged, enough inliers, small error."""
@@ -238,15 +279,24 @@ def match_scans(
             tgt, src, init, max_correspondence_distance, max_iterations, downsampling_resolution
         )
         tree = cKDTree(tgt)
+        normals = None
     else:
         tree = cKDTree(tgt)
+        normals = _line_normals(tree, tgt)
         transform, converged, iterations = _point_to_line(
-            tree, tgt, src, init, max_correspondence_distance, max_iterations
+            tree, normals, src, init, max_correspondence_distance, max_iterations
         )
-    dist, _ = tree.query(transform_points(transform, src), distance_upper_bound=inlier_distance)
+    moved = transform_points(transform, src)
+    dist, idx = tree.query(moved, distance_upper_bound=inlier_distance)
     inliers = np.isfinite(dist)
     fitness = float(inliers.mean())
     rmse = float(np.sqrt(np.mean(dist[inliers] ** 2))) if inliers.any() else math.inf
+    information = np.zeros((3, 3))
+    if inliers.sum() >= 3:
+        if normals is None:
+            normals = _line_normals(tree, tgt)
+        jac = _line_jacobian(moved[inliers], normals[idx[inliers]], transform)
+        information = jac.T @ jac
     return ScanMatch(
         transform=transform,
         fitness=fitness,
@@ -256,6 +306,7 @@ def match_scans(
         num_source=len(src),
         num_target=len(tgt),
         inlier_distance=float(inlier_distance),
+        information=information,
     )
 
 
@@ -312,16 +363,24 @@ def _line_normals(tree: cKDTree, tgt: np.ndarray, k: int = 6) -> np.ndarray:
     return vecs[:, :, 0]  # eigenvector of the smallest eigenvalue
 
 
+def _line_jacobian(moved: np.ndarray, normals: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Jacobian (n x 3) of the point-to-line residuals ``n . (p - q)`` of the source points
+    ``moved`` (already transformed by ``x``) in ``(x, y, theta)``, theta about ``x[:2]``."""
+    arm = moved - np.asarray(x[:2])
+    dp_dth = np.stack([-arm[:, 1], arm[:, 0]], axis=1)
+    return np.column_stack([normals[:, 0], normals[:, 1], np.einsum("ij,ij->i", normals, dp_dth)])
+
+
 def _point_to_line(
     tree: cKDTree,
-    tgt: np.ndarray,
+    normals: np.ndarray,
     src: np.ndarray,
     init: np.ndarray,
     max_corr: float,
     max_iterations: int,
     huber: float = 0.02,
 ) -> tuple[np.ndarray, bool, int]:
-    normals = _line_normals(tree, tgt)
+    tgt = tree.data
     x = init.astype(float).copy()
     converged = False
     it = 0
@@ -334,9 +393,7 @@ def _point_to_line(
         p, q, n = moved[ok], tgt[idx[ok]], normals[idx[ok]]
         r = np.einsum("ij,ij->i", p - q, n)
         # d p / d theta for a rotation about the current translation: perp(p - t).
-        arm = p - x[:2]
-        dp_dth = np.stack([-arm[:, 1], arm[:, 0]], axis=1)
-        jac = np.column_stack([n[:, 0], n[:, 1], np.einsum("ij,ij->i", n, dp_dth)])
+        jac = _line_jacobian(p, n, x)
         a = np.abs(r)
         w = np.where(a <= huber, 1.0, huber / np.maximum(a, 1e-12))
         h = jac.T @ (jac * w[:, None]) + 1e-9 * np.eye(3)

@@ -71,6 +71,18 @@ class SlamConfig:
     #: Scan-matching and loop-closure edge sigmas.
     scan_sigmas: tuple[float, float, float] = (0.01, 0.01, 0.005)
     loop_sigmas: tuple[float, float, float] = (0.02, 0.02, 0.01)
+    #: Shape scan-matching and loop-closure edges by how well each match is constrained
+    #: (:meth:`~taskprio.navigation.scan_matching.ScanMatch.covariance`: the sigmas above
+    #: in the best-constrained direction, looser along a corridor); ``False``: the
+    #: diagonal sigmas for every match.
+    information_weighting: bool = True
+    #: Largest standard deviation an information-weighted edge gets in a direction the
+    #: match does not constrain, m / rad.
+    information_max_sigma: float = 0.5
+    #: Loop closures and re-localisation matches whose weakest translation direction has
+    #: less than this fraction of the strongest one's information are not used (a bare
+    #: corridor or a single wall: the match slides along it).
+    loop_min_degeneracy: float = 0.0
     #: Keyframes matched against as the local submap of a new keyframe.
     submap_keyframes: int = 6
     #: ICP acceptance: inlier fraction, inlier RMSE (m), largest jump from the guess.
@@ -257,7 +269,7 @@ class PoseGraphSlam:
         submap = self._submap(self.keyframes[-cfg.submap_keyframes:], prev_est)
         match = self._match(submap, points, odo_delta, cfg.min_fitness)
         if match is not None:
-            self.graph.add_between(prev.index, idx, match.transform, cfg.scan_sigmas, "scan")
+            self._add_match(prev.index, idx, match, "scan")
             self.graph.set_pose(idx, compose(prev_est, match.transform))
             self.stats["scan_edges"] += 1
         else:
@@ -301,12 +313,11 @@ class PoseGraphSlam:
             self.stats["loop_tried"] += 1
             nbrs = [f for f in self.keyframes[max(k - 1, 0): k + 2] if f.index < idx]
             match = self._match(self._submap(nbrs, poses[k]), points,
-                                relative(poses[k], here), cfg.loop_min_fitness)
+                                relative(poses[k], here), cfg.loop_min_fitness, loop=True)
             if match is None:
                 self.stats["loop_rejected"] += 1
                 continue
-            self.graph.add_loop_closure(k, idx, match.transform, cfg.loop_sigmas)
-            self.loop_closures.append((k, idx))
+            self._add_match(k, idx, match, "loop")
             accepted += 1
             if accepted >= max_matches:
                 break
@@ -334,15 +345,34 @@ class PoseGraphSlam:
         self.stats["loop_tried"] += 1
         target = self._submap([self.keyframes[int(k)] for k in near], poses[anchor])
         guess = relative(poses[anchor], here)
-        match = self._match(target, points, guess, cfg.relocalise_min_fitness)
+        match = self._match(target, points, guess, cfg.relocalise_min_fitness, loop=True)
         jump = relative(guess, match.transform) if match is not None else None
         if (match is None or math.hypot(jump[0], jump[1]) > cfg.relocalise_max_correction[0]
                 or abs(jump[2]) > cfg.relocalise_max_correction[1]):
             self.stats["loop_rejected"] += 1
             return False
-        self.graph.add_loop_closure(anchor, idx, match.transform, cfg.loop_sigmas)
-        self.loop_closures.append((anchor, idx))
+        self._add_match(anchor, idx, match, "loop")
         return True
+
+    def _edge_noise(self, match: ScanMatch, sigmas: tuple[float, float, float]
+                    ) -> tuple[tuple[float, float, float] | None, np.ndarray | None]:
+        """``(sigmas, covariance)`` for an edge from ``match``: the match's own covariance
+        when ``information_weighting`` is on, else the fixed ``sigmas``."""
+        if not self.config.information_weighting:
+            return sigmas, None
+        return None, match.covariance(sigmas, self.config.information_max_sigma)
+
+    def _add_match(self, i: int, j: int, match: ScanMatch, kind: str) -> None:
+        """Add ``match`` (``i``'s frame to ``j``'s) as a ``"scan"`` edge or a ``"loop"``
+        closure with its noise."""
+        cfg = self.config
+        if kind == "scan":
+            sig, cov = self._edge_noise(match, cfg.scan_sigmas)
+            self.graph.add_between(i, j, match.transform, sig, "scan", covariance=cov)
+        else:
+            sig, cov = self._edge_noise(match, cfg.loop_sigmas)
+            self.graph.add_loop_closure(i, j, match.transform, sig, covariance=cov)
+            self.loop_closures.append((i, j))
 
     def _submap(self, frames: list[Keyframe], ref_pose: np.ndarray) -> np.ndarray:
         """Points of ``frames`` in the frame of the map pose ``ref_pose``."""
@@ -353,7 +383,8 @@ class PoseGraphSlam:
         return np.vstack(clouds)
 
     def _match(
-        self, target: np.ndarray, source: np.ndarray, guess: np.ndarray, min_fitness: float
+        self, target: np.ndarray, source: np.ndarray, guess: np.ndarray, min_fitness: float,
+        loop: bool = False,
     ) -> ScanMatch | None:
         cfg = self.config
         try:
@@ -367,7 +398,8 @@ class PoseGraphSlam:
             m.fitness >= max(min_fitness, cfg.unconverged_min_fitness) and m.rmse <= cfg.max_rmse)
         if (not good
                 or math.hypot(jump[0], jump[1]) > cfg.max_correction[0]
-                or abs(jump[2]) > cfg.max_correction[1]):
+                or abs(jump[2]) > cfg.max_correction[1]
+                or (loop and m.degeneracy() < cfg.loop_min_degeneracy)):
             return None
         return m
 
@@ -389,13 +421,12 @@ class PoseGraphSlam:
             nbrs = [f for f in self.keyframes[max(k - 1, 0): k + 2] if f.index < idx]
             target = self._submap(nbrs, poses[k])
             guess = relative(poses[k], here)
-            match = self._match(target, points, guess, cfg.loop_min_fitness)
+            match = self._match(target, points, guess, cfg.loop_min_fitness, loop=True)
             if match is None:
                 self.stats["loop_rejected"] += 1
                 continue
-            self.graph.add_loop_closure(k, idx, match.transform, cfg.loop_sigmas)
+            self._add_match(k, idx, match, "loop")
             self.graph.optimize()
-            self.loop_closures.append((k, idx))
             self.map_revision += 1
             return
 

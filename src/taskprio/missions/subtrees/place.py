@@ -31,10 +31,13 @@ def floor_heights(object_height: float, clearance: float, place_clearance: float
 
 def place_on_floor(ctx: MissionContext, place: Callable[[], np.ndarray],
                    heights: tuple[float, float], then: Sequence[py_trees.behaviour.Behaviour]
-                   = ()) -> list[py_trees.behaviour.Behaviour]:
-    """Move to place offset, move down, Place_Object, move up: inside the scope
-    ``"Obstacle avoidance (place)"`` around ``place()`` (x-y, m); ``then`` runs inside the
-    scope too, after the move up.
+                   = (), before_down: Sequence[py_trees.behaviour.Behaviour] = ()
+                   ) -> list[py_trees.behaviour.Behaviour]:
+    """Move to place offset, ``before_down``, move down, Place_Object, move up: inside the
+    scope ``"Obstacle avoidance (place)"`` around ``place()`` (x-y, m); ``then`` runs
+    inside the scope too, after the move up. ``before_down`` runs with the cup above the
+    place and the base where it places from (e.g. a last re-localisation: the move down
+    then aims from the corrected pose).
 
     Args:
         heights: ``(down, up)`` from :func:`floor_heights`.
@@ -42,6 +45,7 @@ def place_on_floor(ctx: MissionContext, place: Callable[[], np.ndarray],
     down, up = heights
     work = [
         *move(ctx, "Move to place offset", lambda: np.array([*place(), up]), "whole"),
+        *before_down,
         *move(ctx, "Move down to place", lambda: np.array([*place(), down]), "whole"),
         PlaceObject("Place_Object", ctx),
         *move(ctx, "Move up from place", lambda: np.array([*place(), up]), "whole"),
