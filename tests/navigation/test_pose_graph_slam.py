@@ -206,3 +206,33 @@ def test_full_covariance_edge_is_loose_in_the_parent_frame_direction_only():
         g.add_loop_closure(0, 1, (1.0, 0.0, 0.0), None, covariance=np.eye(2))
     with pytest.raises(PoseGraphError, match="sigmas or a covariance"):
         g.add_between(0, 1, (1.0, 0.0, 0.0), None)
+
+
+@pytest.mark.parametrize(("odometry_sigmas", "dragged"), [((0.3, 0.3), False),
+                                                           ((0.1, 0.1), True)])
+def test_biased_odometry_does_not_drag_the_scan_matched_chain(odometry_sigmas, dragged):
+    # Half the loop with wheels that turn 0.004 rad per step too far (a steady bias, not
+    # noise) and no loop closure on the way: the keyframes follow the scan matches. The
+    # first loop closure optimises the whole graph; with odometry sigmas that cover its
+    # bias (the default) the chain stays where ICP put it, with sigmas a third of that
+    # (the old default) the biased odometry edges bend it by centimetres.
+    from dataclasses import replace
+
+    world = room()
+    truth = _square_loop()[:120]
+    odom = _drifting_odometry(truth)
+    slam = PoseGraphSlam(truth[0])
+    slam.config = replace(slam.config, loop_search_radius=0.0,
+                          odometry_sigma_per_m=odometry_sigmas[0],
+                          odometry_sigma_per_rad=odometry_sigmas[1])
+    for k in range(len(truth)):
+        slam.update(odom[k], scan_at(world, truth[k], noise=0.01, seed=k) if k % 2 == 0 else None)
+    assert not slam.loop_closures and slam.stats["scan_rejected"] == 0
+    before = float(np.linalg.norm(slam.pose[:2] - truth[-1, :2]))
+    slam.graph.optimize()  # what a loop closure does
+    after = float(np.linalg.norm(slam.pose[:2] - truth[-1, :2]))
+    assert before < 0.02
+    if dragged:
+        assert after > before + 0.01, (before, after)
+    else:
+        assert after < before + 0.005, (before, after)

@@ -64,10 +64,15 @@ class SlamConfig:
     sensor_pose: tuple[float, float, float] = (TURTLEBOT.lidar_x, 0.0, 0.0)
     #: Returns beyond this range are not used for matching, m.
     max_range: float = 8.0
-    #: Odometry edge sigmas: constant part and part per metre (x, y) / per radian (theta).
+    #: Odometry edge sigmas: constant part and part per metre (x, y) / per metre and
+    #: radian turned (theta). Wheel odometry errs by a steady bias (wheel radius and track
+    #: mismatch), not by zero-mean noise, so its sigmas must cover the bias: at a third of
+    #: these the first loop closure's optimisation let the biased odometry edges of a
+    #: whole first visit bend the scan-matched chain (rooms layout: the east room 2 cm
+    #: and 0.006 rad off, marker 5 placed 1.7-2.1 cm off; with these 0.8 cm).
     odometry_sigma_base: tuple[float, float, float] = (0.01, 0.01, 0.005)
-    odometry_sigma_per_m: float = 0.1
-    odometry_sigma_per_rad: float = 0.1
+    odometry_sigma_per_m: float = 0.3
+    odometry_sigma_per_rad: float = 0.3
     #: Scan-matching and loop-closure edge sigmas.
     scan_sigmas: tuple[float, float, float] = (0.01, 0.01, 0.005)
     loop_sigmas: tuple[float, float, float] = (0.02, 0.02, 0.01)
@@ -93,6 +98,9 @@ class SlamConfig:
     #: mission runs point-to-line ICP kept the SLAM pose within 1 cm where GICP drifted by
     #: 0.2-0.5 deg per match where the view opened up (e.g. at a corridor's mouth).
     scan_method: str = "point_to_line"
+    #: Refine every match with pairs closer than this only, m (``None``: no refinement;
+    #: see ``refine_distance`` of :func:`~taskprio.navigation.scan_matching.match_scans`).
+    scan_refine_distance: float | None = 0.15
     #: A match that did not meet the solver's convergence test is still used with at least
     #: this inlier fraction.
     unconverged_min_fitness: float = 0.9
@@ -388,7 +396,8 @@ class PoseGraphSlam:
     ) -> ScanMatch | None:
         cfg = self.config
         try:
-            m = match_scans(target, source, guess, method=cfg.scan_method)
+            m = match_scans(target, source, guess, method=cfg.scan_method,
+                            refine_distance=cfg.scan_refine_distance)
         except ScanMatchError:
             return None
         jump = relative(guess, m.transform)
