@@ -103,6 +103,9 @@ def test_mission_i_succeeds(default_run):
     assert set(s.get("ignored_marker_ids", [])) <= {9}
     # Re-localised before every place.
     assert set(s["relocalised_m"]) == {"1", "2", "3"}
+    # ... and again right before moving down, by no more than a matched correction.
+    last = s["relocalised_before_down_m"]
+    assert set(last) == {"1", "2", "3"} and max(last.values()) <= 0.15, last
     assert (run_dir / "map.png").stat().st_size > 0
 
 
