@@ -233,7 +233,6 @@ def match_scans(
     max_iterations: int = 40,
     downsampling_resolution: float = 0.02,
     min_points: int = 20,
-    refine_distance: float | None = None,
 ) -> ScanMatch:
     """Align ``source`` points (n x 2) with ``target`` points (m x 2).
 
@@ -247,10 +246,6 @@ def match_scans(
         max_iterations: solver iterations at most.
         downsampling_resolution: voxel size the GICP method thins the clouds to, m.
         min_points: fewest points accepted in each set.
-        refine_distance: if given, the solution is refined by point-to-line ICP that pairs
-            only points closer than this, m (coarse to fine: the wide first gate finds the
-            basin, the narrow one keeps points with nothing to match, e.g. a room newly
-            seen through a doorway, from pulling the result by millimetres to centimetres).
 
     Returns:
         A :class:`ScanMatch`; check :meth:`ScanMatch.acceptable` before using it.
@@ -273,7 +268,6 @@ def match_scans(
         ("max_correspondence_distance", max_correspondence_distance),
         ("inlier_distance", inlier_distance),
         ("downsampling_resolution", downsampling_resolution),
-        ("refine_distance", 1.0 if refine_distance is None else refine_distance),
     ):
         if not (math.isfinite(value) and value > 0):
             raise ScanMatchError(f"{name} must be finite and > 0, got {value!r}")
@@ -292,15 +286,6 @@ def match_scans(
         transform, converged, iterations = _point_to_line(
             tree, normals, src, init, max_correspondence_distance, max_iterations
         )
-    if refine_distance is not None and refine_distance < max_correspondence_distance:
-        if normals is None:
-            normals = _line_normals(tree, tgt)
-        refined, converged, more = _point_to_line(
-            tree, normals, src, transform, refine_distance, max_iterations
-        )
-        iterations += more
-        if np.all(np.isfinite(refined)):
-            transform = refined
     moved = transform_points(transform, src)
     dist, idx = tree.query(moved, distance_upper_bound=inlier_distance)
     inliers = np.isfinite(dist)

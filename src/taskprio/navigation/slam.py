@@ -98,9 +98,6 @@ class SlamConfig:
     #: mission runs point-to-line ICP kept the SLAM pose within 1 cm where GICP drifted by
     #: 0.2-0.5 deg per match where the view opened up (e.g. at a corridor's mouth).
     scan_method: str = "point_to_line"
-    #: Refine every match with pairs closer than this only, m (``None``: no refinement;
-    #: see ``refine_distance`` of :func:`~taskprio.navigation.scan_matching.match_scans`).
-    scan_refine_distance: float | None = 0.15
     #: A match that did not meet the solver's convergence test is still used with at least
     #: this inlier fraction.
     unconverged_min_fitness: float = 0.9
@@ -396,8 +393,7 @@ class PoseGraphSlam:
     ) -> ScanMatch | None:
         cfg = self.config
         try:
-            m = match_scans(target, source, guess, method=cfg.scan_method,
-                            refine_distance=cfg.scan_refine_distance)
+            m = match_scans(target, source, guess, method=cfg.scan_method)
         except ScanMatchError:
             return None
         jump = relative(guess, m.transform)
