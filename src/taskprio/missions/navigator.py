@@ -14,6 +14,7 @@ from py_trees.common import Status
 
 from taskprio.navigation import (
     CostMap,
+    DwaConfig,
     DwaStatus,
     DynamicWindow,
     PathPlanner,
@@ -47,22 +48,21 @@ class Navigator:
         max_w = min(p.max_angular_velocity, ctx.settings.max_velocity[1])
         self.dwa = DynamicWindow(p, max_linear_velocity=max_v, max_angular_velocity=max_w)
         self.dwa_period = self.dwa.config.dt
-        #: The DWA's tuning, and a tight one for a retry after it got stuck (a gap that
-        #: the path fits through but the comfort margin shuns): the hard margin 3 cm, no
-        #: comfort term. Back to normal at every new goal.
         self.normal_config = self.dwa.config
-        self.tight_config = dataclasses.replace(self.normal_config, safety_margin=0.03,
-                                                weight_comfort=0.0)
+        #: Clearances of planned paths from the map's walls beyond the body, m, the
+        #: comfortable one first: a planner query keeps the first that leaves a path and
+        #: relaxes step by step to the last (a gap between furniture and a wall or a post
+        #: that the base fits through). 10 cm left the body 2-4 cm from a block's corner
+        #: with 8 cm, 12 cm made the robot drive 60 % farther.
+        self.margins: tuple[float, ...] = (0.10, 0.075, 0.05)
+        #: The DWA's hard margin from the scan on a path of the last (narrowest) margin
+        #: and after it got stuck, m; on comfortable paths it keeps
+        #: ``normal_config.safety_margin`` (5 cm). Nothing ever comes closer.
+        self.hard_margin = 0.03
         self.object_radius = float(object_radius)
-        #: Clearance of planned paths from walls beyond the body, m (8 cm left the body
-        #: 2-4 cm from a block's corner, 12 cm made the robot drive 60 % farther).
-        self.margin = 0.10
-        #: The margin of the second try, where no path keeps ``margin`` (a gap between
-        #: furniture and a wall or a post that the base fits through with the DWA's 5 cm),
-        #: m; the explorer's second pass and the approach to a target use it too.
-        self.narrow_margin = 0.05
-        #: Margin of the current path (its blocked check uses the same cost map).
+        #: Margin of the current path (its blocked check and the DWA's margins follow it).
         self.path_margin = self.margin
+        self._relaxed = False
         self.objects: dict[str, np.ndarray] = {}
         self._cache: dict[float, tuple[tuple[int, int], CostMap]] = {}
         self._objects_version = 0
@@ -75,17 +75,58 @@ class Navigator:
         self._last_pose: np.ndarray | None = None
         self.last_message = ""
         self.goal_yaw: float | None = None
-        #: Backing out when the DWA is stuck: speed (m/s), distance (m), times per path.
-        #: Off by default (0 times): not shown to help (the one wedge seen, a box placed
-        #: behind the platform and a wall ahead, leaves no way back either), and a run
-        #: with it on failed where one without had succeeded (cause not isolated).
-        self.backoff_speed, self.backoff_distance, self.max_backoffs = 0.1, 0.4, 0
+        #: The way the base came (SLAM poses every 5 cm, newest last): the named recovery
+        #: :meth:`back_out` reverses along it when the base is boxed in.
+        self.trail: list[np.ndarray] = []
+        self.trail_length = 300
+        #: Backing out when boxed in: speed (m/s), the farthest (m), times per path.
+        self.backoff_speed, self.backoff_distance, self.max_backoffs = 0.1, 1.5, 2
         self._backoffs = 0
-        self._backing: np.ndarray | None = None
+        self._backing: list[np.ndarray] | None = None
+        self._backed = 0.0
+        self._last_back: np.ndarray | None = None
+        self._dwa_margin(self.margin)
+
+    # ------------------------------------------------------------------ margins
+    @property
+    def margin(self) -> float:
+        """The comfortable path margin (the first of :attr:`margins`), m."""
+        return self.margins[0]
+
+    @property
+    def narrow_margin(self) -> float:
+        """The hard minimum path margin (the last of :attr:`margins`), m."""
+        return self.margins[-1]
+
+    def dwa_config(self, path_margin: float, relaxed: bool = False) -> DwaConfig:
+        """The DWA's tuning on a path of ``path_margin``: it prefers that clearance
+        (comfort margin) and never admits less than the hard margin: the normal 5 cm, or
+        :attr:`hard_margin` on a path of the narrowest margin or ``relaxed`` (after it got
+        stuck), where the comfort term is off too."""
+        cfg = self.normal_config
+        if relaxed:
+            return dataclasses.replace(cfg, safety_margin=self.hard_margin,
+                                       comfort_margin=max(path_margin, self.hard_margin + 0.01),
+                                       weight_comfort=0.0)
+        hard = cfg.safety_margin if path_margin > self.narrow_margin + 1e-9 else self.hard_margin
+        return dataclasses.replace(cfg, safety_margin=hard,
+                                   comfort_margin=max(min(path_margin, cfg.comfort_margin),
+                                                      hard + 0.01))
+
+    @property
+    def tight_config(self) -> DwaConfig:
+        """The DWA's tuning with every margin relaxed to the hard minimum."""
+        return self.dwa_config(self.narrow_margin, relaxed=True)
+
+    def _dwa_margin(self, path_margin: float) -> None:
+        self.path_margin = float(path_margin)
+        self.dwa.config = self.dwa_config(self.path_margin, self._relaxed)
 
     def tight(self, on: bool) -> None:
-        """Drive with the tight DWA tuning (after getting stuck) or the normal one."""
-        self.dwa.config = self.tight_config if on else self.normal_config
+        """Relax the DWA to the hard margin (after it got stuck), or back to the margins
+        of the current path."""
+        self._relaxed = bool(on)
+        self._dwa_margin(self.path_margin)
 
     def set_object(self, key: str, xy: np.ndarray | None) -> None:
         """Add (or with ``None`` remove) a known object obstacle at ``xy``."""
@@ -121,10 +162,12 @@ class Navigator:
     def plan(self, goal_xy: np.ndarray, goal_yaw: float | None,
              search_radius: float = 0.0) -> tuple[bool, str]:
         """Plan from the SLAM pose to ``goal_xy`` (or the nearest traversable point within
-        ``search_radius``); on success the DWA follows the new path. Where no path keeps
-        :attr:`margin` from the map, a path that keeps :attr:`narrow_margin` will do."""
+        ``search_radius``); on success the DWA follows the new path. The path keeps the
+        first of :attr:`margins` that leaves one (the comfortable margin, relaxed step by
+        step to the hard minimum); the DWA's margins follow the path's."""
+        self._record_trail(self.ctx.base_pose)
         first = ""
-        for margin in (self.margin, self.narrow_margin):
+        for margin in self.margins:
             ok, why = self._plan(margin, goal_xy, goal_yaw, search_radius)
             if ok:
                 return True, ""
@@ -156,7 +199,8 @@ class Navigator:
         self.goal_yaw = goal_yaw
         self._backoffs = 0
         self._backing = None
-        self.path_margin = margin
+        self._last_back = None
+        self._dwa_margin(margin)
         self.path_map_version = self.estimator.map_version
         self.dwa.set_path(path, goal_yaw)
         self.dwa.reset_velocity(*self.estimator.velocity)
@@ -179,20 +223,20 @@ class Navigator:
         return path_blocked(cm, self.path, start) is not None
 
     def drive(self) -> DwaStatus:
-        """One control tick: a new DWA command every ``dwa_period``, held in between."""
+        """One control tick: a new DWA command every ``dwa_period``, held in between.
+        When the DWA is stuck with no room to turn in place (boxed in), the base backs
+        out along its trail first (:meth:`back_out`) and the DWA takes over again."""
         ctx = self.ctx
         pose = ctx.base_pose
         if self._last_pose is not None:
             self.distance += float(np.linalg.norm(pose[:2] - self._last_pose[:2]))
         self._last_pose = pose
+        if self._backing is None:
+            self._record_trail(pose)
         status = DwaStatus.MOVING
         if ctx.time - self._last_dwa >= self.dwa_period - 1e-9:
             self._last_dwa = ctx.time
-            obstacles = self.estimator.scan_obstacles()
-            extra = [xy + self.object_radius * np.array([math.cos(a), math.sin(a)])
-                     for xy in self.objects.values() for a in np.linspace(0, 2 * np.pi, 12)]
-            if extra:
-                obstacles = np.vstack([obstacles, np.array(extra)])
+            obstacles = self.obstacles()
             if self._backing is not None:
                 self._back_step(pose, obstacles)
             else:
@@ -200,48 +244,123 @@ class Navigator:
                 self._command = (cmd.v, cmd.w)
                 status = cmd.status
                 self.last_message = cmd.message
-                if status is DwaStatus.STUCK and self._start_backing(pose, obstacles):
+                if (status is DwaStatus.STUCK and self.boxed_in(pose, obstacles)
+                        and self.back_out(pose, obstacles)):
                     status = DwaStatus.MOVING
         ctx.command_whole(np.array([self._command[0], self._command[1], 0.0, 0.0, 0.0, 0.0]))
         return status
 
-    def _start_backing(self, pose: np.ndarray, obstacles: np.ndarray) -> bool:
-        """The DWA (forwards only) is stuck: back straight out, up to
-        :attr:`backoff_distance`, if the way behind keeps the footprint clear (a dead end
-        with a box placed in front, a spot too tight to turn in). At most
-        :attr:`max_backoffs` times per path; then the stuck stands."""
+    def obstacles(self) -> np.ndarray:
+        """What the DWA keeps clear of: the latest scan and the known objects' rims (map
+        frame, n x 2)."""
+        obstacles = self.estimator.scan_obstacles()
+        extra = [xy + self.object_radius * np.array([math.cos(a), math.sin(a)])
+                 for xy in self.objects.values() for a in np.linspace(0, 2 * np.pi, 12)]
+        if extra:
+            obstacles = np.vstack([obstacles, np.array(extra)])
+        return obstacles
+
+    # ------------------------------------------------------------------ boxed in
+    def _record_trail(self, pose: np.ndarray) -> None:
+        xy = np.asarray(pose, dtype=float)[:2]
+        if not self.trail or float(np.linalg.norm(xy - self.trail[-1])) >= 0.05:
+            self.trail.append(xy.copy())
+            del self.trail[:-self.trail_length]
+
+    def turn_room(self, pose: np.ndarray, obstacles: np.ndarray) -> float:
+        """Smallest clearance of the footprint from ``obstacles`` over a full turn in
+        place at ``pose``, m (the platform sweeps round behind the body)."""
+        return self.dwa.turn_clearance(pose, obstacles, 2 * math.pi, step=0.1)
+
+    def boxed_in(self, pose: np.ndarray, obstacles: np.ndarray) -> bool:
+        """Whether the base cannot turn in place by a full turn without coming closer than
+        the hard margin (facing a wall in a dead end, a narrow corridor)."""
+        return self.turn_room(pose, obstacles) < self.hard_margin
+
+    def back_out(self, pose: np.ndarray, obstacles: np.ndarray) -> bool:
+        """The named recovery when boxed in: reverse along the trail (the way the base
+        came) until it has room to turn in place, at most :attr:`backoff_distance`; at
+        most :attr:`max_backoffs` times per path. ``False`` (the stuck stands) when there
+        is no trail or the way back is not clear either."""
         if self._backoffs >= self.max_backoffs:
             return False
-        now = self.dwa.straight_clearance(pose, obstacles, 0.0)
-        floor = min(self.dwa.config.safety_margin, now) - 1e-3
-        if self.dwa.straight_clearance(pose, obstacles, -0.05) < floor:
+        way = [p for p in reversed(self.trail) if float(np.linalg.norm(p - pose[:2])) > 0.03]
+        if not way:
+            way = [pose[:2] - 0.3 * np.array([math.cos(pose[2]), math.sin(pose[2])])]
+        self._backing = way
+        self._backed = 0.0
+        if self._reverse_command(pose, obstacles) is None:
+            self._backing = None
             return False
         self._backoffs += 1
-        self._backing = pose[:2].copy()
-        self._command = (-self.backoff_speed, 0.0)
-        self.ctx.say(f"stuck ({self.last_message}): backing out, up to "
-                     f"{self.backoff_distance:.2f} m")
+        self.ctx.say(f"boxed in ({self.last_message}): backing out along the way it came, "
+                     f"up to {self.backoff_distance:.2f} m")
         return True
+
+    def _reverse_command(self, pose: np.ndarray, obstacles: np.ndarray
+                         ) -> tuple[float, float] | None:
+        """The reverse command towards the next trail point whose next second keeps the
+        footprint clear (not closer than the hard margin, or than it is now), or None."""
+        assert self._backing is not None
+        while len(self._backing) > 1 and float(np.linalg.norm(self._backing[0] - pose[:2])) < 0.12:
+            self._backing.pop(0)
+            # The trail keeps only the way not yet backed over (what came before it).
+            self.trail = list(reversed(self._backing))
+        target = self._backing[0]
+        d = target - pose[:2]
+        # The rear points at the target: heading error of the reversed heading.
+        err = math.remainder(math.atan2(d[1], d[0]) - (pose[2] + math.pi), 2 * math.pi)
+        w_max = self.dwa.w_max
+        now = self.dwa.turn_clearance(pose, obstacles, 0.0)
+        floor = min(self.hard_margin, now) - 1e-3
+        for w in (float(np.clip(1.5 * err, -w_max, w_max)), 0.0):
+            v = -self.backoff_speed * max(0.2, math.cos(err)) if abs(err) < 1.2 else -0.02
+            arc = _arc(pose, v, w, 1.0)
+            if self.dwa.poses_clearance(pose, obstacles, arc) >= floor:
+                return v, w
+        return None
 
     def _back_step(self, pose: np.ndarray, obstacles: np.ndarray) -> None:
         assert self._backing is not None
-        now = self.dwa.straight_clearance(pose, obstacles, 0.0)
-        floor = min(self.dwa.config.safety_margin, now) - 1e-3
-        if (np.linalg.norm(pose[:2] - self._backing) >= self.backoff_distance
-                or self.dwa.straight_clearance(pose, obstacles, -0.05) < floor):
-            # Out (or the way behind closes): follow the path again, stuck timer reset.
+        if self._last_back is not None:
+            self._backed += float(np.linalg.norm(pose[:2] - self._last_back))
+        self._last_back = pose[:2].copy()
+        cmd = None
+        if (self._backed < self.backoff_distance
+                and self.turn_room(pose, obstacles) < self.hard_margin + 0.01
+                and not (len(self._backing) == 1
+                         and float(np.linalg.norm(self._backing[0] - pose[:2])) < 0.03)):
+            cmd = self._reverse_command(pose, obstacles)
+        if cmd is None:
+            # Room to turn (or as far as it goes): follow the path again, stuck timer reset.
+            self.ctx.say(f"backed out {self._backed:.2f} m")
             self._backing = None
+            self._last_back = None
             self._command = (0.0, 0.0)
             self.dwa.set_path(self.path, self.goal_yaw)
             self.dwa.reset_velocity()
             return
-        self._command = (-self.backoff_speed, 0.0)
+        self._command = cmd
 
     def stop(self) -> None:
         self._backing = None
+        self._last_back = None
         self._command = (0.0, 0.0)
         self.dwa.reset_velocity()
         self.ctx.halt()
+
+
+def _arc(pose: np.ndarray, v: float, w: float, duration: float, steps: int = 10) -> np.ndarray:
+    """Poses (steps x 3) along the constant-(v, w) arc from ``pose`` over ``duration`` s."""
+    t = np.arange(1, steps + 1) * (duration / steps)
+    th = pose[2] + w * t
+    if abs(w) < 1e-6:
+        x = pose[0] + v * t * math.cos(pose[2])
+        y = pose[1] + v * t * math.sin(pose[2])
+    else:
+        x = pose[0] + v / w * (np.sin(th) - math.sin(pose[2]))
+        y = pose[1] - v / w * (np.cos(th) - math.cos(pose[2]))
+    return np.column_stack([x, y, th])
 
 
 # ----------------------------------------------------------------------------- behaviours
