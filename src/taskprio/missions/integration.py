@@ -244,58 +244,9 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         return state.found[state.current]
 
     def standoff(target: Callable[[], np.ndarray], distance: float) -> Callable[[], tuple]:
-        """A base pose facing the target, ``distance`` from it (or farther, up to 1.4 m,
-        where the map is not known well enough yet), traversable, reachable, and with a
-        clear straight line to it (the whole-robot controller drives that last stretch)."""
-        def make() -> tuple[np.ndarray, float]:
-            xy = np.asarray(target(), dtype=float)[:2]
-            optimistic = nav.costmap(unknown_is_free=True)
-            # The normal margin first; the narrow one where only it leaves a way.
-            for margin in (nav.margin, nav.narrow_margin):
-                here = ctx.base_pose[:2]
-                cm = nav.costmap(margin=margin)
-                if not cm.is_traversable(here)[0]:  # pressed to an obstacle: where it can go
-                    near = cm.nearest_traversable(here, 0.3)
-                    here = here if near is None else near
-                base_angle = math.atan2(here[1] - xy[1], here[0] - xy[0])
-                for dist in np.arange(distance, 1.41, 0.2):
-                    for k in range(12):
-                        a = base_angle + (k + 1) // 2 * (1 if k % 2 else -1) * math.pi / 6
-                        cand = xy + dist * np.array([math.cos(a), math.sin(a)])
-                        if not (cm.is_traversable(cand)[0] and cm.connected(here, cand)):
-                            continue
-                        # Clear line to within 0.35 m of the target.
-                        n = max(int((dist - 0.35) / 0.05), 1)
-                        line = cand + (xy - cand) * (np.arange(n + 1)[:, None] / n) * (
-                            (dist - 0.35) / dist)
-                        # Unknown cells around the object (its lidar shadow) do not count.
-                        clear = optimistic.clearance(line) >= p.body_radius + 0.04
-                        if clear.all():
-                            d = xy - cand
-                            return cand, math.atan2(d[1], d[0]), True
-            # Not enough of the map known near the target yet: get as close as the map
-            # allows (the lidar then fills it in) and try again from there.
-            reachable = cm.traversable & (cm.components == cm.components[
-                tuple(cm.cells(here)[0])])
-            cells = np.argwhere(reachable)
-            if len(cells) == 0:
-                raise ValueError(f"no reachable free space towards {np.round(xy, 2).tolist()}")
-            centres = cm.origin + (cells + 0.5) * cm.resolution
-            gap = np.linalg.norm(centres - xy, axis=1)
-            # Closest by the way there over the optimistic map (unknown space free), not
-            # in a straight line: a target behind a wall is reached round its end.
-            seed = optimistic.nearest_traversable(xy, 0.6)
-            if seed is not None:
-                way = optimistic.path_distance(seed)[cells[:, 0], cells[:, 1]]
-                if np.isfinite(way).any():
-                    gap = np.where(np.isfinite(way), np.maximum(way, gap), np.inf)
-            best = centres[int(np.argmin(np.where(gap >= distance, gap, np.inf)))]
-            if np.linalg.norm(best - here) < 0.2:
-                raise ValueError(f"no free spot within 1.4 m of {np.round(xy, 2).tolist()} "
-                                 "with a clear line to it")
-            d = xy - best
-            return best, math.atan2(d[1], d[0]), False
-        return make
+        """The base pose to drive to before working on ``target()``: see
+        :meth:`Navigator.standoff`."""
+        return lambda: nav.standoff(target(), distance)
 
     def place_xy() -> np.ndarray:
         assert state.current is not None

@@ -20,6 +20,7 @@ from taskprio.navigation import (
     PathPlanner,
     path_blocked,
 )
+from taskprio.navigation.footprint import Footprint
 
 from .behaviours import MissionBehaviour
 from .context import MissionContext
@@ -79,9 +80,13 @@ class Navigator:
         #: :meth:`back_out` reverses along it when the base is boxed in.
         self.trail: list[np.ndarray] = []
         self.trail_length = 300
-        #: Backing out when boxed in: speed (m/s), the farthest (m), times per path.
-        self.backoff_speed, self.backoff_distance, self.max_backoffs = 0.1, 1.5, 2
+        #: Backing out when boxed in: speed (m/s), the farthest (m), times per path, and
+        #: the room to turn in place it backs out to (clearance of a full turn, m: more
+        #: than the DWA's margins, since it moves a little as it turns).
+        self.backoff_speed, self.backoff_distance, self.max_backoffs = 0.1, 2.5, 2
+        self.room_margin = 0.08
         self._backoffs = 0
+        self._query: tuple[np.ndarray, float | None, float] | None = None
         self._backing: list[np.ndarray] | None = None
         self._backed = 0.0
         self._last_back: np.ndarray | None = None
@@ -159,6 +164,81 @@ class Navigator:
             self._cache[margin] = (key, cm)
         return cm
 
+    def standoff(self, target_xy: np.ndarray, distance: float
+                 ) -> tuple[np.ndarray, float, bool]:
+        """``(base_xy, heading, final)``: where the base stands to work on ``target_xy``
+        (pick or place with the whole robot), facing it ``distance`` from it (or farther,
+        up to 1.4 m, where the map is not known well enough yet): traversable, reachable,
+        with a clear straight line to within 0.35 m of the target (the whole-robot motion
+        drives that stretch), the side facing the robot first.
+
+        Wall-aware: a pose is preferred where the base has room to turn in place both
+        there and where the whole-robot motion leaves it (the home cup reach from the
+        target along the same line), so that it can turn and leave afterwards (in a dead
+        end under 1 m wide, not facing its end wall). Only where no side leaves that room
+        does any clear side do (the base then backs out the way it came, :meth:`back_out`).
+        ``final`` is ``False`` for a step towards a target whose surroundings the map does
+        not know yet (get as close as the map allows, the lidar fills it in, ask again).
+
+        Raises:
+            ValueError: no reachable free space towards the target.
+        """
+        from .navigate import home_ee_offset
+
+        ctx, p = self.ctx, self.ctx.robot.params
+        xy = np.asarray(target_xy, dtype=float)[:2]
+        reach = float(np.hypot(*home_ee_offset(ctx)))
+        turn = Footprint(p).turn_radius + self.hard_margin + 0.5 * self.estimator.grid.resolution
+        optimistic = self.costmap(unknown_is_free=True)
+        for need_room in (True, False):
+            # The comfortable margin first; a narrower one where only it leaves a way.
+            for margin in self.margins:
+                here = ctx.base_pose[:2]
+                cm = self.costmap(margin=margin)
+                if not cm.is_traversable(here)[0]:  # pressed to an obstacle: where it can go
+                    near = cm.nearest_traversable(here, 0.3)
+                    here = here if near is None else near
+                base_angle = math.atan2(here[1] - xy[1], here[0] - xy[0])
+                for dist in np.arange(distance, 1.41, 0.2):
+                    for k in range(12):
+                        a = base_angle + (k + 1) // 2 * (1 if k % 2 else -1) * math.pi / 6
+                        u = np.array([math.cos(a), math.sin(a)])
+                        cand = xy + dist * u
+                        if not (cm.is_traversable(cand)[0] and cm.connected(here, cand)):
+                            continue
+                        if need_room and not (cm.clearance(np.vstack(
+                                [cand, xy + min(reach, dist) * u])) >= turn).all():
+                            continue
+                        # Clear line to within 0.35 m of the target.
+                        n = max(int((dist - 0.35) / 0.05), 1)
+                        line = cand + (xy - cand) * (np.arange(n + 1)[:, None] / n) * (
+                            (dist - 0.35) / dist)
+                        # Unknown cells around the object (its lidar shadow) do not count.
+                        if (optimistic.clearance(line) >= p.body_radius + 0.04).all():
+                            return cand, math.atan2(-u[1], -u[0]), True
+        # Not enough of the map known near the target yet: get as close as the map allows
+        # (the lidar then fills it in) and try again from there.
+        reachable = cm.traversable & (cm.components == cm.components[
+            tuple(cm.cells(here)[0])])
+        cells = np.argwhere(reachable)
+        if len(cells) == 0:
+            raise ValueError(f"no reachable free space towards {np.round(xy, 2).tolist()}")
+        centres = cm.origin + (cells + 0.5) * cm.resolution
+        gap = np.linalg.norm(centres - xy, axis=1)
+        # Closest by the way there over the optimistic map (unknown space free), not in a
+        # straight line: a target behind a wall is reached round its end.
+        seed = optimistic.nearest_traversable(xy, 0.6)
+        if seed is not None:
+            way = optimistic.path_distance(seed)[cells[:, 0], cells[:, 1]]
+            if np.isfinite(way).any():
+                gap = np.where(np.isfinite(way), np.maximum(way, gap), np.inf)
+        best = centres[int(np.argmin(np.where(gap >= distance, gap, np.inf)))]
+        if np.linalg.norm(best - here) < 0.2:
+            raise ValueError(f"no free spot within 1.4 m of {np.round(xy, 2).tolist()} "
+                             "with a clear line to it")
+        d = xy - best
+        return best, math.atan2(d[1], d[0]), False
+
     def plan(self, goal_xy: np.ndarray, goal_yaw: float | None,
              search_radius: float = 0.0) -> tuple[bool, str]:
         """Plan from the SLAM pose to ``goal_xy`` (or the nearest traversable point within
@@ -166,6 +246,7 @@ class Navigator:
         first of :attr:`margins` that leaves one (the comfortable margin, relaxed step by
         step to the hard minimum); the DWA's margins follow the path's."""
         self._record_trail(self.ctx.base_pose)
+        self._query = (np.asarray(goal_xy, dtype=float)[:2].copy(), goal_yaw, search_radius)
         first = ""
         for margin in self.margins:
             ok, why = self._plan(margin, goal_xy, goal_yaw, search_radius)
@@ -285,8 +366,9 @@ class Navigator:
         if self._backoffs >= self.max_backoffs:
             return False
         way = [p for p in reversed(self.trail) if float(np.linalg.norm(p - pose[:2])) > 0.03]
-        if not way:
-            way = [pose[:2] - 0.3 * np.array([math.cos(pose[2]), math.sin(pose[2])])]
+        # Beyond the trail's end (or without one): straight back.
+        last = way[-1] if way else pose[:2]
+        way.append(last - 0.3 * np.array([math.cos(pose[2]), math.sin(pose[2])]))
         self._backing = way
         self._backed = 0.0
         if self._reverse_command(pose, obstacles) is None:
@@ -327,18 +409,23 @@ class Navigator:
         self._last_back = pose[:2].copy()
         cmd = None
         if (self._backed < self.backoff_distance
-                and self.turn_room(pose, obstacles) < self.hard_margin + 0.01
+                and self.turn_room(pose, obstacles) < self.room_margin
                 and not (len(self._backing) == 1
                          and float(np.linalg.norm(self._backing[0] - pose[:2])) < 0.03)):
             cmd = self._reverse_command(pose, obstacles)
         if cmd is None:
-            # Room to turn (or as far as it goes): follow the path again, stuck timer reset.
+            # Room to turn (or as far as it goes): plan again from here (the old path began
+            # where the base was boxed in), the count of back-outs kept; where no new path
+            # is found, follow the old one again, stuck timer reset.
             self.ctx.say(f"backed out {self._backed:.2f} m")
             self._backing = None
             self._last_back = None
             self._command = (0.0, 0.0)
-            self.dwa.set_path(self.path, self.goal_yaw)
             self.dwa.reset_velocity()
+            backoffs = self._backoffs
+            if self._query is None or not self.plan(*self._query)[0]:
+                self.dwa.set_path(self.path, self.goal_yaw)
+            self._backoffs = backoffs
             return
         self._command = cmd
 

@@ -1,0 +1,223 @@
+"""Mission I's navigation near walls: the margin ladder of a planner query, a wall-aware
+approach pose in a dead-end corridor, the DWA's hard margin and the boxed-in recovery
+(back out the way it came), on hand-made worlds driven in the kinematic simulator."""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from taskprio.missions.navigator import Navigator
+from taskprio.navigation.costmap import CostMap
+from taskprio.navigation.dwa import DwaStatus
+from taskprio.navigation.footprint import Footprint
+from taskprio.navigation.scan_matching import scan_points, transform_points
+from taskprio.robots import TurtlebotSwiftPro
+from taskprio.robots.params import TURTLEBOT
+from taskprio.sim.kinematic import KinematicSim
+from taskprio.sim.world import Wall, World
+from tests.navigation.rooms import true_grid, wall_distance
+
+HOME_ARM = (1.3, -0.5, -0.4, 0.0)
+FP = Footprint(TURTLEBOT)
+
+
+def footprint_clearance(world: World, pose: np.ndarray) -> float:
+    """True distance of the footprint (body and platform discs) to the walls, m."""
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    centres = np.array([[pose[0] + c * x - s * y, pose[1] + s * x + c * y]
+                        for x, y, _ in FP.circles()])
+    return float(np.min(wall_distance(world, centres) - FP.circles()[:, 2]))
+
+
+class SimContext:
+    """The slice of a mission context the navigator uses, over a kinematic simulator with
+    a perfect pose and a known map."""
+
+    dt = 0.05
+
+    def __init__(self, world: World, pose: tuple[float, float, float]) -> None:
+        import dataclasses
+
+        self.world = world
+        self.sim = KinematicSim(dataclasses.replace(world, start_pose=pose, lidar_noise=0.0))
+        self.robot = SimpleNamespace(params=TURTLEBOT)
+        self.settings = SimpleNamespace(max_velocity=[0.3, 0.6, 1.0, 1.0, 1.0, 1.0])
+        self.scenario = SimpleNamespace(home_arm=HOME_ARM)
+        self.whole = TurtlebotSwiftPro()
+        self.time = 0.0
+        self.events: list[str] = []
+        self.min_clearance = math.inf
+
+    @property
+    def base_pose(self) -> np.ndarray:
+        return self.sim.ground_truth_pose()
+
+    def command_whole(self, v: np.ndarray) -> None:
+        self.sim.command_base_velocity(float(v[0]), float(v[1]))
+
+    def halt(self) -> None:
+        self.sim.command_base_velocity(0.0, 0.0)
+
+    def say(self, text: str) -> None:
+        self.events.append(text)
+
+    def step(self) -> None:
+        self.sim.advance(self.dt)
+        self.time += self.dt
+        self.min_clearance = min(self.min_clearance,
+                                 footprint_clearance(self.world, self.base_pose))
+
+    def scan_obstacles(self) -> np.ndarray:
+        pts = scan_points(self.sim.lidar_scan(), (TURTLEBOT.lidar_x, 0.0, 0.0), max_range=3.0)
+        return transform_points(self.base_pose, pts)
+
+
+def navigator(world: World, pose: tuple[float, float, float]) -> tuple[Navigator, SimContext]:
+    ctx = SimContext(world, pose)
+    estimator = SimpleNamespace(grid=true_grid(world), map_version=0, velocity=(0.0, 0.0),
+                                scan_obstacles=ctx.scan_obstacles)
+    return Navigator(ctx, estimator, object_radius=0.09), ctx  # type: ignore[arg-type]
+
+
+def room_with(*inner: Wall) -> World:
+    return World(walls=(Wall((0, 0), (6, 0)), Wall((6, 0), (6, 6)), Wall((6, 6), (0, 6)),
+                        Wall((0, 6), (0, 0)), *inner))
+
+
+# A dead-end corridor 0.9 m wide along the west wall: x in [0, 0.9], open at y = 1,
+# closed at y = 6 by the outer wall.
+CORRIDOR = room_with(Wall((0.9, 1.0), (0.9, 6.0)))
+
+
+@pytest.mark.parametrize(("gap", "narrow"), [(1.0, False), (0.62, True), (0.58, True)])
+def test_a_planner_query_relaxes_the_margin_step_by_step(gap, narrow):
+    # A wall across the room at y = 3 with one gap: the path keeps the first (largest)
+    # margin of the ladder that leaves a way through it (1 m: the comfortable 10 cm; 0.58
+    # to 0.62 m: only the hard minimum, the base being 0.354 m wide), and the DWA's
+    # margins follow the path's.
+    a, b = 3.0 - gap / 2, 3.0 + gap / 2
+    world = room_with(Wall((0, 3), (a, 3)), Wall((b, 3), (6, 3)))
+    nav, _ = navigator(world, (1.5, 1.5, 0.0))
+    grid = nav.estimator.grid
+    start, goal = np.array([1.5, 1.5]), np.array([1.5, 4.5])
+    assert nav.margins[0] > nav.margins[-1] and list(nav.margins) == sorted(nav.margins)[::-1]
+    fits = [m for m in nav.margins if CostMap(grid, safety_margin=m).connected(start, goal)]
+    assert fits and (fits[0] == nav.narrow_margin) is narrow
+    ok, why = nav.plan(goal, None)
+    assert ok, why
+    margin = fits[0]
+    assert nav.path_margin == margin
+    crossing = nav.path[np.argmin(np.abs(nav.path[:, 1] - 3.0))]
+    assert a < crossing[0] < b
+    cfg = nav.dwa.config
+    assert nav.hard_margin <= cfg.safety_margin < cfg.comfort_margin <= max(margin, 0.04)
+    if margin == nav.narrow_margin:
+        assert cfg.safety_margin == nav.hard_margin
+    else:
+        assert cfg.safety_margin == nav.normal_config.safety_margin
+    # Stuck: relaxed to the hard margin, back to the path's margins for the next goal.
+    nav.tight(True)
+    assert nav.dwa.config.safety_margin == nav.hard_margin
+    nav.tight(False)
+    assert nav.dwa.config == cfg
+    # A map update: the path is checked against the cost map of its own margin.
+    nav.estimator.map_version = 1
+    assert not nav.blocked()
+
+
+def test_the_dwa_never_comes_closer_than_the_hard_margin_through_a_narrow_gap():
+    world = room_with(Wall((0, 3), (2.71, 3)), Wall((3.29, 3), (6, 3)))  # a 0.58 m gap
+    nav, ctx = navigator(world, (3.0, 1.5, math.pi / 2))
+    ok, why = nav.plan(np.array([3.0, 4.5]), None)
+    assert ok, why
+    status = DwaStatus.MOVING
+    for _ in range(1600):
+        status = nav.drive()
+        if status is not DwaStatus.MOVING:
+            break
+        ctx.step()
+    assert status is DwaStatus.GOAL_REACHED, nav.last_message
+    assert ctx.min_clearance >= nav.hard_margin - 0.01
+
+
+def test_the_approach_pose_leaves_room_to_turn_in_a_dead_end_corridor():
+    # A place location 0.2 m from the corridor's side wall: straight from the robot (below
+    # it) the whole-robot motion would leave the base with its side 0.2 m from the wall,
+    # too close to turn in place. The approach pose has room to turn there and after.
+    nav, ctx = navigator(CORRIDOR, (0.45, 0.6, math.pi / 2))
+    target = np.array([0.2, 3.0])
+    reach = 0.33
+    base, heading, final = nav.standoff(target, 0.5)
+    assert final
+    u = np.array([math.cos(heading), math.sin(heading)])
+    assert np.allclose(base + np.linalg.norm(target - base) * u, target, atol=1e-6)
+    end = target - reach * u
+    room = FP.turn_radius + nav.hard_margin
+    for xy in (base, end):
+        assert wall_distance(CORRIDOR, xy[None])[0] >= room
+    # The straight approach would have had no room.
+    assert wall_distance(CORRIDOR, (target - [0.0, reach])[None])[0] < room
+    # And the base gets there and turns to face the target.
+    ok, why = nav.plan(base, heading)
+    assert ok, why
+    status = DwaStatus.MOVING
+    for _ in range(1600):
+        status = nav.drive()
+        if status is not DwaStatus.MOVING:
+            break
+        ctx.step()
+    assert status is DwaStatus.GOAL_REACHED, nav.last_message
+    assert ctx.min_clearance > 0.0
+
+
+def test_boxed_in_at_a_dead_end_the_base_backs_out_the_way_it_came():
+    # A corridor 0.58 m wide (too narrow to turn in: the platform sweeps 0.25 m round)
+    # ending at y = 3; the base drove in to 0.25 m of its end, and the next goal is behind
+    # it. The DWA (forwards only) is stuck; the recovery backs out along the trail into the
+    # room, where the base turns and reaches the goal, never closer than the hard margin.
+    world = room_with(Wall((2.71, 1.2), (2.71, 3.0)), Wall((3.29, 1.2), (3.29, 3.0)),
+                      Wall((2.71, 3.0), (3.29, 3.0)))
+    nav, ctx = navigator(world, (3.0, 0.6, math.pi / 2))
+    ok, why = nav.plan(np.array([3.0, 2.55]), math.pi / 2)  # drive in
+    assert ok, why
+    for _ in range(1600):
+        status = nav.drive()
+        if status is not DwaStatus.MOVING:
+            break
+        ctx.step()
+    assert status is DwaStatus.GOAL_REACHED, nav.last_message
+    assert nav.boxed_in(ctx.base_pose, ctx.scan_obstacles())
+    ok, why = nav.plan(np.array([1.0, 0.6]), None)  # the next goal, behind the base
+    assert ok, why
+    for _ in range(3000):
+        status = nav.drive()
+        if status is not DwaStatus.MOVING:
+            break
+        ctx.step()
+    assert any("backing out" in e for e in ctx.events), ctx.events
+    assert status is DwaStatus.GOAL_REACHED, (nav.last_message, ctx.events)
+    assert ctx.min_clearance >= nav.hard_margin - 0.01
+
+
+def test_boxed_in_without_a_way_back_the_stuck_stands():
+    # Boxed in on every side (a closed cell just larger than the footprint): no trail to
+    # reverse along that is clear, so the DWA's stuck is reported, and nothing is hit.
+    world = World(walls=(Wall((2.7, 2.6), (3.3, 2.6)), Wall((3.3, 2.6), (3.3, 3.3)),
+                         Wall((3.3, 3.3), (2.7, 3.3)), Wall((2.7, 3.3), (2.7, 2.6)),
+                         *room_with().walls))
+    nav, ctx = navigator(world, (3.0, 3.05, math.pi / 2))
+    nav.trail = []
+    nav.path = np.array([[3.0, 3.05], [3.0, 2.0], [1.0, 1.0]])
+    nav.dwa.set_path(nav.path)
+    status = DwaStatus.MOVING
+    for _ in range(1000):
+        status = nav.drive()
+        if status is not DwaStatus.MOVING:
+            break
+        ctx.step()
+    assert status is DwaStatus.STUCK
+    assert ctx.min_clearance > 0.0
