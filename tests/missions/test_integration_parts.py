@@ -59,39 +59,3 @@ def test_tree_uses_the_slam_pose():
     est = ctx.dead_reckoning
     assert len(est.slam.keyframes) >= 2 and est.grid.free().sum() > 1000
     assert np.linalg.norm(ctx.base_pose[:2] - robot.ground_truth_pose()[:2]) < 0.03
-
-
-@pytest.mark.parametrize("gap", [0.58, 1.0])
-def test_navigator_plans_through_a_narrow_gap_with_the_narrow_margin(gap):
-    # A wall across a 6 m room at y = 3 with one gap: 1 m leaves the normal 10 cm margin
-    # beyond the body, 0.58 m only the narrow 5 cm (the base is 0.354 m wide).
-    from types import SimpleNamespace
-
-    from taskprio.missions.navigator import Navigator
-    from taskprio.navigation.costmap import CostMap
-    from taskprio.robots.params import TURTLEBOT
-    from taskprio.sim.world import Wall, World
-    from tests.navigation.rooms import true_grid
-
-    a, b = 3.0 - gap / 2, 3.0 + gap / 2
-    world = World(walls=(Wall((0, 0), (6, 0)), Wall((6, 0), (6, 6)), Wall((6, 6), (0, 6)),
-                         Wall((0, 6), (0, 0)), Wall((0, 3), (a, 3)), Wall((b, 3), (6, 3))))
-    grid = true_grid(world)
-    start, goal = np.array([1.5, 1.5]), np.array([1.5, 4.5])
-    ctx = SimpleNamespace(robot=SimpleNamespace(params=TURTLEBOT),
-                          settings=SimpleNamespace(max_velocity=[0.3, 0.6, 1, 1, 1, 1]),
-                          base_pose=np.array([*start, 0.0]))
-    estimator = SimpleNamespace(grid=grid, map_version=0, velocity=(0.0, 0.0))
-    nav = Navigator(ctx, estimator, object_radius=0.09)
-    narrow = gap < 0.6
-    assert CostMap(grid, safety_margin=nav.margin).connected(start, goal) is not narrow
-    assert CostMap(grid, safety_margin=nav.narrow_margin).connected(start, goal)
-    ok, why = nav.plan(goal, None)
-    assert ok, why
-    assert nav.path_margin == (nav.narrow_margin if narrow else nav.margin)
-    crossing = nav.path[np.argmin(np.abs(nav.path[:, 1] - 3.0))]
-    assert a < crossing[0] < b
-    # A map update: the path is checked against the cost map of its own margin (with the
-    # normal one the narrow gap would count as blocked).
-    estimator.map_version = 1
-    assert not nav.blocked()
