@@ -14,7 +14,6 @@ from taskprio.missions.behaviours import (
     GoToLocation,
     PickObject,
     PlaceObject,
-    SendFlag,
     SimTimeout,
 )
 from taskprio.missions.context import Goal, MissionContext
@@ -95,16 +94,6 @@ def test_pick_fails_cleanly_when_nothing_is_under_the_cup(ctx):
 def test_place_without_an_object_fails(ctx):
     assert tick_until_done(ctx, PlaceObject("place", ctx)) == Status.FAILURE
     assert "held no object" in ctx.failure_reason
-
-
-def test_send_flag_switches_weighting(ctx):
-    on, off = SendFlag("on", ctx, True), SendFlag("off", ctx, False)
-    on.tick_once()
-    np.testing.assert_allclose(ctx.weights, ctx.settings.lift_weights)
-    controller, _ = ctx.make_controller(Goal((1.0, 0.0, -0.2)))
-    np.testing.assert_allclose(controller.weights, ctx.settings.lift_weights)
-    off.tick_once()
-    assert ctx.weights is None
 
 
 def test_sim_timeout_counts_robot_time_not_wall_time(ctx):

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from taskprio.missions import MISSIONS, ScenarioError, default_scenario_path, load_scenario
+from taskprio.missions import ScenarioError, default_scenario_path, load_scenario, mission_names
 
 
-@pytest.mark.parametrize("mission", sorted(MISSIONS))
+@pytest.mark.parametrize("mission", mission_names())
 def test_shipped_scenarios_load(mission):
     sc = load_scenario(mission=mission)
     assert sc.name == mission

@@ -56,6 +56,20 @@ def test_a_failing_pick_leaves_the_obstacle_task_off(ctx):
     assert not ctx.robot.suction_on
 
 
+def test_controllers_made_inside_the_weighting_scope_get_the_lift_weights(ctx):
+    made = []
+
+    class MakeController(py_trees.behaviour.Behaviour):
+        def update(self):
+            made.append(ctx.make_controller(Goal((1.0, 0.0, -0.2)))[0].weights)
+            return Status.SUCCESS
+
+    assert run(ctx, weighting(ctx, [MakeController("make")])) == Status.SUCCESS
+    np.testing.assert_allclose(made[0], ctx.settings.lift_weights)
+    assert ctx.weights is None
+    assert ctx.make_controller(Goal((1.0, 0.0, -0.2)))[0].weights is None
+
+
 def test_an_interrupted_subtree_restores_weighting(ctx):
     far = ctx.ee_position() + np.array([0.5, 0.0, 0.0])
     seen = []

@@ -14,24 +14,22 @@ from .registry import (
     Mission,
     UnknownMissionError,
     get_mission,
+    mission_names,
     missions,
     register_mission,
     unregister_mission,
 )
 from .runner import MissionResult, default_run_dir, run_mission
 from .scenario import (
-    MISSIONS,
     ControllerSettings,
     Scenario,
     ScenarioError,
     default_scenario_path,
     load_scenario,
 )
-from .trees import TREES, build_tree
+from .trees import build_tree
 
 __all__ = [
-    "MISSIONS",
-    "TREES",
     "ControllerSettings",
     "Goal",
     "Mission",
@@ -46,6 +44,7 @@ __all__ = [
     "default_scenario_path",
     "get_mission",
     "load_scenario",
+    "mission_names",
     "missions",
     "register_mission",
     "run_mission",

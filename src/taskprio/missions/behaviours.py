@@ -28,10 +28,8 @@ __all__ = [
     "GetLocation",
     "GoToLocation",
     "MissionBehaviour",
-    "ObstacleAvoidance",
     "PickObject",
     "PlaceObject",
-    "SendFlag",
     "SetGoal",
     "SimTimeout",
     "TurnArm",
@@ -261,52 +259,6 @@ class SetGoal(MissionBehaviour):
         except ValueError as exc:
             return self.failure(str(exc))
         self.blackboard.set(self.key, goal)
-        return Status.SUCCESS
-
-
-class SendFlag(MissionBehaviour):
-    """Switch solution weighting of the whole-robot controller on (``lift_weights``) or
-    off. Takes effect for the motions that start afterwards.
-
-    The missions' trees use the scoped :class:`~taskprio.missions.switches.WeightingScope`
-    instead, which cannot be left on by a failure."""
-
-    records_subtask = False
-
-    def __init__(self, name: str, ctx: MissionContext, weighting: bool) -> None:
-        super().__init__(name, ctx)
-        self.weighting = weighting
-
-    def update(self) -> Status:
-        self.ctx.weights = np.array(self.ctx.settings.lift_weights) if self.weighting else None
-        self.ctx.say(f"solution weighting {'on' if self.weighting else 'off'}")
-        return Status.SUCCESS
-
-
-class ObstacleAvoidance(MissionBehaviour):
-    """Switch the set-based obstacle task on the base on (around ``centre()``, a world
-    point computed when the behaviour runs) or off (``centre=None``). While on, it is the
-    top-priority task of every whole-robot motion that starts afterwards.
-
-    The missions' trees use the scoped
-    :class:`~taskprio.missions.switches.ObstacleAvoidanceScope` instead, which cannot be
-    left on by a failure; this one-shot switch is kept for trees of the user's."""
-
-    records_subtask = False
-
-    def __init__(self, name: str, ctx: MissionContext,
-                 centre: Callable[[], np.ndarray] | None) -> None:
-        super().__init__(name, ctx)
-        self.centre = centre
-
-    def update(self) -> Status:
-        ctx = self.ctx
-        if self.centre is None:
-            ctx.obstacle = None
-            ctx.say("obstacle avoidance off")
-            return Status.SUCCESS
-        ctx.obstacle = ctx.controllers.obstacle_around(self.centre())
-        ctx.say(ctx.controllers.describe_obstacle(ctx.obstacle))
         return Status.SUCCESS
 
 

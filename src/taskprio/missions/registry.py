@@ -24,7 +24,7 @@ and then loads a scenario with ``[mission] name = "wave"`` and runs it with
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -203,62 +203,6 @@ def _add(mission: Mission) -> None:
     _REGISTRY[mission.name] = mission
     for alias in mission.aliases:
         _ALIASES[alias] = mission.name
-
-
-class MissionFiles(Mapping[str, str]):
-    """``{name: default scenario file name}`` of the registered missions, read live (the
-    ``MISSIONS`` table of older versions)."""
-
-    def __getitem__(self, key: str) -> str:
-        record = _REGISTRY.get(key) if isinstance(key, str) else None
-        if record is None:
-            _builtin()
-            record = _REGISTRY.get(key) if isinstance(key, str) else None
-        if record is None:
-            raise KeyError(key)
-        return "" if record.scenario_file is None else Path(record.scenario_file).name
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(mission_names())
-
-    def __len__(self) -> int:
-        return len(missions())
-
-    def __repr__(self) -> str:
-        return f"MissionFiles({dict(self)!r})"
-
-
-class MissionAliases(Mapping[str, str]):
-    """``{alias: mission name}`` of the registered missions, read live."""
-
-    def __getitem__(self, key: str) -> str:
-        _builtin()
-        return _ALIASES[key]
-
-    def __iter__(self) -> Iterator[str]:
-        _builtin()
-        return iter(list(_ALIASES))
-
-    def __len__(self) -> int:
-        _builtin()
-        return len(_ALIASES)
-
-
-class MissionTrees(Mapping[str, TreeBuilder]):
-    """``{name: tree builder}`` of the registered missions, read live (the ``TREES`` table
-    of older versions)."""
-
-    def __getitem__(self, key: str) -> TreeBuilder:
-        try:
-            return get_mission(key).build_tree
-        except UnknownMissionError:
-            raise KeyError(key) from None
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(mission_names())
-
-    def __len__(self) -> int:
-        return len(missions())
 
 
 # ----------------------------------------------------------------------------- built-in

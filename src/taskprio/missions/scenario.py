@@ -33,24 +33,16 @@ from taskprio.sim.world import Box, CylinderObstacle, Wall, World
 from taskprio.validation import short_repr
 
 from . import targets as _targets
-from .registry import MissionAliases, MissionFiles, UnknownMissionError, get_mission
+from .registry import UnknownMissionError, get_mission
 from .scenario_checks import check_scenario
 
 __all__ = [
-    "MISSIONS",
     "ControllerSettings",
     "Scenario",
     "ScenarioError",
     "default_scenario_path",
     "load_scenario",
 ]
-
-#: Mission names and the default scenario file of each, read live from the
-#: :mod:`~taskprio.missions.registry` (where missions are registered).
-MISSIONS: Mapping[str, str] = MissionFiles()
-
-#: Other names of missions (``taskprio mission integration``), from the registry.
-ALIASES: Mapping[str, str] = MissionAliases()
 
 #: ``targets.approach_side`` values (see :mod:`~taskprio.missions.targets`).
 APPROACH_SIDES = _targets.APPROACH_SIDES

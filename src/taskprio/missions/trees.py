@@ -7,8 +7,6 @@ scoped switches of :mod:`~taskprio.missions.switches`; each mission's record in
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
-
 import numpy as np
 import py_trees
 from py_trees.behaviours import SetBlackboardVariable
@@ -18,7 +16,7 @@ from taskprio.navigation.footprint import Disc
 from .behaviours import AdjustEE, AtLocation, GetLocation, GoToLocation
 from .context import Goal, MissionContext
 from .navigate import DriveBase, configuration_base_pose, home_ee_offset
-from .registry import MissionTrees, get_mission
+from .registry import get_mission
 from .subtrees import (
     approach_point,
     carry_and_place,
@@ -39,7 +37,7 @@ from .subtrees import (
     return_to_start,
 )
 
-__all__ = ["TREES", "build_tree", "locations_tree", "task_e", "task_f", "task_g", "task_h"]
+__all__ = ["build_tree", "locations_tree", "task_e", "task_f", "task_g", "task_h"]
 
 # Names older code imports from here (the subtrees now live in .subtrees).
 __all__ += ["approach_point", "drive_home", "drive_to_approach", "move", "pick_sequence",
@@ -56,10 +54,6 @@ def build_tree(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         UnknownMissionError: (a ``ValueError``) no such mission; the known ones listed.
     """
     return get_mission(ctx.scenario.name).build_tree(ctx)
-
-
-#: ``{mission name: tree builder}``, read live from the registry.
-TREES: Mapping[str, Callable[[MissionContext], py_trees.behaviour.Behaviour]] = MissionTrees()
 
 
 # ----------------------------------------------------------------------------- D*, D
