@@ -10,6 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from taskprio.missions.integration_metrics import footprint_wall_clearance
 from taskprio.missions.navigator import Navigator
 from taskprio.navigation.costmap import CostMap
 from taskprio.navigation.dwa import DwaStatus
@@ -26,11 +27,9 @@ FP = Footprint(TURTLEBOT)
 
 
 def footprint_clearance(world: World, pose: np.ndarray) -> float:
-    """True distance of the footprint (body and platform discs) to the walls, m."""
-    c, s = math.cos(pose[2]), math.sin(pose[2])
-    centres = np.array([[pose[0] + c * x - s * y, pose[1] + s * x + c * y]
-                        for x, y, _ in FP.circles()])
-    return float(np.min(wall_distance(world, centres) - FP.circles()[:, 2]))
+    """True distance of the footprint (body and platform) to the walls, m: the metric of
+    the summary's ``min_wall_clearance_m``."""
+    return float(footprint_wall_clearance(world, np.asarray(pose)[None, :3], TURTLEBOT)[0])
 
 
 class SimContext:
