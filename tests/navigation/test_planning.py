@@ -238,3 +238,22 @@ def test_dwa_straight_clearance_backwards_sees_the_platform():
     assert dwa.straight_clearance(pose, wall, 0.5) == pytest.approx(now, abs=1e-9)
     with pytest.raises(ValueError, match="distance"):
         dwa.straight_clearance(pose, wall, math.inf)
+
+
+def test_dwa_arc_clearance_backwards_matches_the_straight_check_and_sees_a_turn():
+    # The same wall 0.40 m behind: reversing at 0.1 m/s for 1 s is the straight 0.1 m
+    # back; reversing while turning swings the platform (behind the body, to its right)
+    # round, so the clearance differs from the straight one; forwards keeps it.
+    dwa = DynamicWindow(TURTLEBOT)
+    wall = np.column_stack([np.full(41, -0.40), np.linspace(-1.0, 1.0, 41)])
+    pose = np.array([0.0, 0.0, 0.0])
+    now = dwa.straight_clearance(pose, wall, 0.0)
+    assert dwa.arc_clearance(pose, wall, -0.1, 0.0, 1.0) == pytest.approx(
+        dwa.straight_clearance(pose, wall, -0.1), abs=2e-3)
+    assert dwa.arc_clearance(pose, wall, 0.1, 0.0, 1.0) == pytest.approx(now, abs=1e-9)
+    assert dwa.arc_clearance(pose, wall, -0.1, 0.5, 1.0) != pytest.approx(
+        dwa.arc_clearance(pose, wall, -0.1, 0.0, 1.0), abs=5e-3)
+    assert dwa.arc_clearance(pose, wall, -0.3, 0.0, 1.0) < 0.0
+    assert dwa.arc_clearance(pose, None, -0.3, 0.0, 1.0) == math.inf
+    with pytest.raises(ValueError, match="w must be finite"):
+        dwa.arc_clearance(pose, wall, -0.1, math.nan, 1.0)

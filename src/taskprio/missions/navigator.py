@@ -397,8 +397,7 @@ class Navigator:
         floor = min(self.hard_margin, now) - 1e-3
         for w in (float(np.clip(1.5 * err, -w_max, w_max)), 0.0):
             v = -self.backoff_speed * max(0.2, math.cos(err)) if abs(err) < 1.2 else -0.02
-            arc = _arc(pose, v, w, 1.0)
-            if self.dwa.poses_clearance(pose, obstacles, arc) >= floor:
+            if self.dwa.arc_clearance(pose, obstacles, v, w, 1.0) >= floor:
                 return v, w
         return None
 
@@ -435,19 +434,6 @@ class Navigator:
         self._command = (0.0, 0.0)
         self.dwa.reset_velocity()
         self.ctx.halt()
-
-
-def _arc(pose: np.ndarray, v: float, w: float, duration: float, steps: int = 10) -> np.ndarray:
-    """Poses (steps x 3) along the constant-(v, w) arc from ``pose`` over ``duration`` s."""
-    t = np.arange(1, steps + 1) * (duration / steps)
-    th = pose[2] + w * t
-    if abs(w) < 1e-6:
-        x = pose[0] + v * t * math.cos(pose[2])
-        y = pose[1] + v * t * math.sin(pose[2])
-    else:
-        x = pose[0] + v / w * (np.sin(th) - math.sin(pose[2]))
-        y = pose[1] - v / w * (np.cos(th) - math.cos(pose[2]))
-    return np.column_stack([x, y, th])
 
 
 # ----------------------------------------------------------------------------- behaviours

@@ -300,7 +300,7 @@ class DynamicWindow:
         n = max(1, math.ceil(abs(sweep) / step))
         th = x[2] + sweep * np.arange(n + 1) / n
         poses = np.column_stack([np.full(n + 1, x[0]), np.full(n + 1, x[1]), th])
-        return self.poses_clearance(x, scan, poses)
+        return self._poses_clearance(x, scan, poses)
 
     def straight_clearance(self, pose: object, scan: LaserScan | np.ndarray | None,
                            distance: float, step: float = 0.02) -> float:
@@ -315,15 +315,25 @@ class DynamicWindow:
         d = distance * np.arange(n + 1) / n
         poses = np.column_stack([x[0] + d * math.cos(x[2]), x[1] + d * math.sin(x[2]),
                                  np.full(n + 1, x[2])])
-        return self.poses_clearance(x, scan, poses)
+        return self._poses_clearance(x, scan, poses)
 
-    def poses_clearance(self, pose: object, scan: LaserScan | np.ndarray | None,
-                        poses: np.ndarray) -> float:
-        """Smallest distance of the footprint at ``poses`` (k x 3, map frame) to the scan
-        (a :class:`LaserScan` taken at ``pose`` or map points ``n x 2``), m; ``inf``
-        without obstacles. A caller checks a manoeuvre of its own with it (backing out)."""
+    def arc_clearance(self, pose: object, scan: LaserScan | np.ndarray | None,
+                      v: float, w: float, duration: float, steps: int = 10) -> float:
+        """Smallest distance of the footprint to the scan (as in :meth:`turn_clearance`)
+        while the base drives the arc of constant ``(v, w)`` (m/s, rad/s; ``v < 0``:
+        backwards) from ``pose`` for ``duration`` s, m; ``inf`` without obstacles. The
+        controller itself only drives forwards; a caller backing out checks its way with
+        this."""
         x = check_vector("pose", pose, 3, ("x", "y", "theta"))
-        poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+        for name, value in (("v", v), ("w", w), ("duration", duration)):
+            if not math.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value!r}")
+        poses = _rollout(x, np.array([float(v)]), np.array([float(w)]), float(duration),
+                         max(1, int(steps)))[0]
+        return self._poses_clearance(x, scan, np.vstack([x, poses]))
+
+    def _poses_clearance(self, x: np.ndarray, scan: LaserScan | np.ndarray | None,
+                         poses: np.ndarray) -> float:
         obstacles = self._obstacles(x, scan)
         if len(obstacles) == 0:
             return math.inf
