@@ -289,8 +289,10 @@ class Navigator:
         return True, ""
 
     def blocked(self) -> bool:
-        """Whether the map changed under the rest of the path so that it is now blocked."""
-        if self.estimator.map_version == self.path_map_version or len(self.path) == 0:
+        """Whether the map changed under the rest of the path so that it is now blocked
+        (never while backing out: that plans again from where it gets out)."""
+        if (self.estimator.map_version == self.path_map_version or len(self.path) == 0
+                or self._backing is not None):
             return False
         self.path_map_version = self.estimator.map_version
         cm = self.costmap(margin=self.path_margin)
