@@ -174,14 +174,15 @@ def test_the_approach_pose_leaves_room_to_turn_in_a_dead_end_corridor():
 
 
 def test_boxed_in_at_a_dead_end_the_base_backs_out_the_way_it_came():
-    # A corridor 0.58 m wide (too narrow to turn in: the platform sweeps 0.25 m round)
-    # ending at y = 3; the base drove in to 0.25 m of its end, and the next goal is behind
-    # it. The DWA (forwards only) is stuck; the recovery backs out along the trail into the
-    # room, where the base turns and reaches the goal, never closer than the hard margin.
-    world = room_with(Wall((2.71, 1.2), (2.71, 3.0)), Wall((3.29, 1.2), (3.29, 3.0)),
-                      Wall((2.71, 3.0), (3.29, 3.0)))
-    nav, ctx = navigator(world, (3.0, 0.6, math.pi / 2))
-    ok, why = nav.plan(np.array([3.0, 2.55]), math.pi / 2)  # drive in
+    # A dead-end corridor 0.58 m wide (too narrow to turn in: the platform sweeps 0.25 m
+    # round) and 1 m long; the base drove in to 0.2 m of its end, and the next goal is
+    # behind it. The DWA (forwards only) is stuck; the recovery backs out along the trail
+    # into the room, where the base turns and reaches the goal, never closer than the hard
+    # margin.
+    world = room_with(Wall((2.71, 1.6), (2.71, 2.6)), Wall((3.29, 1.6), (3.29, 2.6)),
+                      Wall((2.71, 2.6), (3.29, 2.6)))
+    nav, ctx = navigator(world, (3.0, 1.1, math.pi / 2))
+    ok, why = nav.plan(np.array([3.0, 2.15]), math.pi / 2)  # drive in
     assert ok, why
     for _ in range(1600):
         status = nav.drive()
@@ -190,7 +191,7 @@ def test_boxed_in_at_a_dead_end_the_base_backs_out_the_way_it_came():
         ctx.step()
     assert status is DwaStatus.GOAL_REACHED, nav.last_message
     assert nav.boxed_in(ctx.base_pose, ctx.scan_obstacles())
-    ok, why = nav.plan(np.array([1.0, 0.6]), None)  # the next goal, behind the base
+    ok, why = nav.plan(np.array([2.0, 1.1]), None)  # the next goal, behind the base
     assert ok, why
     for _ in range(3000):
         status = nav.drive()
