@@ -112,9 +112,9 @@ def encode_string(text: str) -> bytes:
 _FMA: dict[tuple[str, int], tuple[bytes, struct.Struct]] = {}
 
 
-def encode_float64_multi_array(label: str, data: Sequence[float]) -> bytes:
-    """std_msgs/Float64MultiArray with one layout dimension (size = stride = len(data))."""
-    n = len(data)
+def _float_array_layout(label: str, n: int) -> tuple[bytes, struct.Struct]:
+    """The bytes of a one-dimension Float64MultiArray of ``n`` values before its data
+    (encapsulation header included), and the struct of the data."""
     cached = _FMA.get((label, n))
     if cached is None:
         buf = bytearray(_HEADER)
@@ -129,7 +129,12 @@ def encode_float64_multi_array(label: str, data: Sequence[float]) -> bytes:
         cached = (bytes(buf), struct.Struct(f"<{n}d"))
         if len(_FMA) < 1024:
             _FMA[(label, n)] = cached
-    prefix, doubles = cached
+    return cached
+
+
+def encode_float64_multi_array(label: str, data: Sequence[float]) -> bytes:
+    """std_msgs/Float64MultiArray with one layout dimension (size = stride = len(data))."""
+    prefix, doubles = _float_array_layout(label, len(data))
     return prefix + doubles.pack(*data)
 
 
@@ -149,26 +154,31 @@ def _strings_block(offset: int, strings: Sequence[str], align_after: int) -> byt
 _POSE: dict[str, tuple[bytes, struct.Struct]] = {}
 
 
-def encode_pose_stamped(sec: int, nanosec: int, frame_id: str,
-                        pose: Sequence[float]) -> bytes:
-    """geometry_msgs/PoseStamped; ``pose`` is ``(x, y, z, qx, qy, qz, qw)``."""
+def _pose_layout(frame_id: str) -> tuple[bytes, struct.Struct]:
+    """The frame id block of a PoseStamped and the struct of everything after the
+    encapsulation header (stamp, block, 7 doubles)."""
     cached = _POSE.get(frame_id)
     if cached is None:
         block = _strings_block(8, (frame_id,), 8)
         cached = (block, struct.Struct(f"<iI{len(block)}s7d"))
         if len(_POSE) < 256:
             _POSE[frame_id] = cached
-    block, packer = cached
+    return cached
+
+
+def encode_pose_stamped(sec: int, nanosec: int, frame_id: str,
+                        pose: Sequence[float]) -> bytes:
+    """geometry_msgs/PoseStamped; ``pose`` is ``(x, y, z, qx, qy, qz, qw)``."""
+    block, packer = _pose_layout(frame_id)
     return _HEADER + packer.pack(sec, nanosec, block, *pose)
 
 
 _ODOM: dict[tuple[str, str], tuple[bytes, struct.Struct]] = {}
 
 
-def encode_odometry(sec: int, nanosec: int, frame_id: str, child_frame_id: str,
-                    pose: Sequence[float], twist: Sequence[float]) -> bytes:
-    """nav_msgs/Odometry with zero covariances; ``pose`` is ``(x, y, z, qx, qy, qz, qw)``,
-    ``twist`` is ``(vx, vy, vz, wx, wy, wz)``."""
+def _odometry_layout(frame_id: str, child_frame_id: str) -> tuple[bytes, struct.Struct]:
+    """The frame ids block of an Odometry and the struct of everything after the
+    encapsulation header."""
     key = (frame_id, child_frame_id)
     cached = _ODOM.get(key)
     if cached is None:
@@ -177,7 +187,14 @@ def encode_odometry(sec: int, nanosec: int, frame_id: str, child_frame_id: str,
         cached = (block, struct.Struct(f"<iI{len(block)}s7d{zeros}x6d{zeros}x"))
         if len(_ODOM) < 256:
             _ODOM[key] = cached
-    block, packer = cached
+    return cached
+
+
+def encode_odometry(sec: int, nanosec: int, frame_id: str, child_frame_id: str,
+                    pose: Sequence[float], twist: Sequence[float]) -> bytes:
+    """nav_msgs/Odometry with zero covariances; ``pose`` is ``(x, y, z, qx, qy, qz, qw)``,
+    ``twist`` is ``(vx, vy, vz, wx, wy, wz)``."""
+    block, packer = _odometry_layout(frame_id, child_frame_id)
     return _HEADER + packer.pack(sec, nanosec, block, *pose, *twist)
 
 
@@ -188,27 +205,35 @@ def encode_joint_state(sec: int, nanosec: int, frame_id: str, names: Sequence[st
                        position: Sequence[float], velocity: Sequence[float] = (),
                        effort: Sequence[float] = ()) -> bytes:
     """sensor_msgs/JointState."""
-    key = (frame_id, tuple(names), len(position), len(velocity), len(effort))
+    block, packer = _joint_state_layout(frame_id, names, len(position), len(velocity),
+                                        len(effort))
+    return _HEADER + packer.pack(sec, nanosec, block, len(position), *position, len(velocity),
+                                 *velocity, len(effort), *effort)
+
+
+def _joint_state_layout(frame_id: str, names: Sequence[str], n_position: int,
+                        n_velocity: int, n_effort: int) -> tuple[bytes, struct.Struct]:
+    """The bytes of a JointState between its stamp and its position count, and the struct
+    of everything after the encapsulation header."""
+    key = (frame_id, tuple(names), n_position, n_velocity, n_effort)
     cached = _JS.get(key)
     if cached is None:
         # Everything after the stamp is fixed by the key: one struct format packs it all.
         block = _names_block(frame_id, names)
         fmt = f"<iI{len(block)}s"
         offset = 8 + len(block)  # from the end of the encapsulation header
-        for seq in (position, velocity, effort):
+        for count in (n_position, n_velocity, n_effort):
             pad = -offset % 4
             fmt += "x" * pad + "I"
             offset += pad + 4
-            if len(seq):
+            if count:
                 pad = -offset % 8
-                fmt += "x" * pad + f"{len(seq)}d"
-                offset += pad + 8 * len(seq)
+                fmt += "x" * pad + f"{count}d"
+                offset += pad + 8 * count
         cached = (block, struct.Struct(fmt))
         if len(_JS) < 256:
             _JS[key] = cached
-    block, packer = cached
-    return _HEADER + packer.pack(sec, nanosec, block, len(position), *position, len(velocity),
-                                 *velocity, len(effort), *effort)
+    return cached
 
 
 def _names_block(frame_id: str, names: Sequence[str]) -> bytes:

@@ -31,7 +31,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from os import PathLike
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from mcap.records import Channel, Message, Metadata, Schema
@@ -40,8 +40,11 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap_ros2.decoder import DecoderFactory
 
 from . import cdr, topics
-from .mcap_writer import McapFileWriter
+from .mcap_writer import McapFileWriter, PackedLayout, packed_layout
 from .msgdefs import full_definition, schema_name
+
+if TYPE_CHECKING:
+    from .step import FixedMessage
 
 __all__ = [
     "LogContents",
@@ -174,6 +177,7 @@ class RunLogger:
         self._last_flush = time.monotonic()
         self._closed = False
         self._stamp_cache: tuple[float, tuple[int, int, int]] = (math.nan, (0, 0, 0))
+        self._layouts: dict[tuple[FixedMessage, ...], PackedLayout] = {}
         atexit.register(self.close)
 
     # --- lifecycle ----------------------------------------------------------------------
@@ -280,6 +284,51 @@ class RunLogger:
             if (writer.chunk_bytes >= self._chunk_size
                     or time.monotonic() - self._last_flush >= self._flush_interval):
                 self.flush()
+
+    def write_step(self, t: float, messages: tuple[FixedMessage, ...],
+                   values: Sequence[Any]) -> None:
+        """Write messages of fixed layout (see :mod:`~taskprio.logging.step`) that share
+        the robot time ``t`` (s), in order, packed in one ``struct`` call: the same records
+        as :meth:`write_batch` of ``message.encode(sec, nanosec, value)`` each.
+
+        :param messages: the messages, a tuple of the (cached) objects of
+            :mod:`~taskprio.logging.step`; each new combination is compiled once.
+        :param values: one value per message, as its constructor describes.
+        """
+        ns, sec, nsec = self._stamp(t)
+        with self._lock:
+            if self._closed:
+                raise RuntimeError(f"RunLogger for {self.path} is closed")
+            layout = self._layouts.get(messages)
+            if layout is None:
+                layout = self._layout(messages)
+            if layout is None:  # a topic not seen before: register it in order, once
+                self.write_batch(t, [(m.topic, m.msg_type, m.encode(sec, nsec, v))
+                                     for m, v in zip(messages, values, strict=True)])
+                return
+            writer = self._writer
+            writer.add_packed_messages(ns, layout, [
+                m.args(sec, nsec, v) for m, v in zip(messages, values, strict=True)])
+            if (writer.chunk_bytes >= self._chunk_size
+                    or time.monotonic() - self._last_flush >= self._flush_interval):
+                self.flush()
+
+    def _layout(self, messages: tuple[FixedMessage, ...]) -> PackedLayout | None:
+        """The packed layout of ``messages`` on their channels (kept), or ``None`` while a
+        channel is missing."""
+        ids = []
+        for m in messages:
+            entry = self._channels.get(m.topic)
+            if entry is None:
+                return None
+            if entry[1] != m.msg_type:
+                raise ValueError(f"topic {m.topic} already carries {entry[1]}, not "
+                                 f"{m.msg_type}")
+            ids.append(entry[0])
+        layout = packed_layout(ids, [m.fmt for m in messages])
+        if len(self._layouts) < 256:
+            self._layouts[messages] = layout
+        return layout
 
     def write(self, t: float, topic: str, msg_type: str, message: Mapping[str, Any]) -> None:
         """Write one message given as a (nested) dict; ``msg_type`` is ``pkg/Type``.

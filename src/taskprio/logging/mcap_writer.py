@@ -21,6 +21,7 @@ import os
 import struct
 import zlib
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import zstandard
@@ -40,7 +41,7 @@ from mcap.records import (
     SummaryOffset,
 )
 
-__all__ = ["MAGIC", "McapFileWriter"]
+__all__ = ["MAGIC", "McapFileWriter", "PackedLayout", "packed_layout"]
 
 MAGIC = b"\x89MCAP0\r\n"
 _MESSAGE = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
@@ -56,6 +57,35 @@ def _message_index(channel_id: int, records: list[tuple[int, int]]) -> bytes:
     flat = [v for pair in records for v in pair]
     return struct.pack(f"<BQHI{2 * n}Q", Opcode.MESSAGE_INDEX, 2 + 4 + 16 * n, channel_id,
                        16 * n, *flat)
+
+
+@dataclass(frozen=True)
+class PackedLayout:
+    """Message records of fixed sizes packed by one ``struct`` (see :func:`packed_layout`)."""
+
+    channel_ids: tuple[int, ...]
+    #: opcode, record length and channel of each record: bytes that never change.
+    heads: tuple[bytes, ...]
+    #: where each record starts in the packed bytes.
+    offsets: tuple[int, ...]
+    packer: struct.Struct
+
+
+_HEAD = struct.Struct("<BQH")  # opcode, record length, channel
+_HEAD_REST = "IQQ"  # sequence, log time, publish time
+
+
+def packed_layout(channel_ids: Sequence[int], payload_formats: Sequence[str]) -> PackedLayout:
+    """The layout of Message records on ``channel_ids`` whose payloads have the fixed
+    ``struct`` formats ``payload_formats`` (no byte-order character; little endian)."""
+    heads, offsets, fmt, offset = [], [], "<", 0
+    for channel_id, payload in zip(channel_ids, payload_formats, strict=True):
+        size = struct.calcsize("<" + payload)
+        heads.append(_HEAD.pack(_OP_MESSAGE, _MESSAGE_FIXED + size, channel_id))
+        offsets.append(offset)
+        fmt += f"{_HEAD.size}s{_HEAD_REST}{payload}"
+        offset += _MESSAGE.size + size
+    return PackedLayout(tuple(channel_ids), tuple(heads), tuple(offsets), struct.Struct(fmt))
 
 
 def _record(record: object) -> bytes:
@@ -167,6 +197,37 @@ class McapFileWriter:
             self._chunk_start = log_time
         self._chunk_messages += len(messages)
         self.message_count += len(messages)
+
+    def add_packed_messages(self, log_time: int, layout: PackedLayout,
+                            payload_args: Sequence[Sequence[object]]) -> None:
+        """Append one message per channel of ``layout`` (see :func:`packed_layout`), all
+        at one log and publish time (ns), packed in one ``struct`` call; ``payload_args``
+        holds, per message, the arguments of its payload format. The same records as
+        :meth:`add_messages` of the payloads."""
+        chunk = self._chunk
+        counts = self._channel_counts
+        index_of = self._index
+        args: list[object] = []
+        start = len(chunk)
+        for channel_id, head, offset, payload in zip(layout.channel_ids, layout.heads,
+                                                     layout.offsets, payload_args,
+                                                     strict=True):
+            count = counts.get(channel_id, 0)
+            counts[channel_id] = count + 1
+            index = index_of.get(channel_id)
+            if index is None:
+                index = index_of[channel_id] = []
+            index.append((log_time, start + offset))
+            args += (head, count, log_time, log_time)
+            args += payload
+        chunk += layout.packer.pack(*args)
+        if log_time > self._chunk_end:
+            self._chunk_end = log_time
+        if log_time < self._chunk_start:
+            self._chunk_start = log_time
+        n = len(layout.channel_ids)
+        self._chunk_messages += n
+        self.message_count += n
 
     def add_metadata(self, name: str, metadata: Mapping[str, str]) -> None:
         """A metadata record (written, with its index, at the next :meth:`flush`)."""

@@ -18,6 +18,19 @@ import py_trees
 from py_trees.common import Status
 
 from taskprio.logging import RunLogger, topics
+from taskprio.logging.mcap_log import _floats, _task_topics
+from taskprio.logging.step import (
+    FixedMessage,
+    bool_message,
+    float64_message,
+    float_array_message,
+    joint_state_message,
+    odometry_message,
+    pose_message,
+    pose_values,
+    tf_message,
+    transform_values,
+)
 
 from .outcome import ObjectMonitor, placed_targets
 
@@ -31,6 +44,18 @@ __all__ = ["Recorder", "RunReport", "SubtaskRecord", "crash_reason", "log_detect
 
 
 _JOINT_NAMES = (*topics.ARM_JOINTS, *topics.WHEEL_JOINTS)
+# The fixed messages of a logged state step (see taskprio.logging.step).
+_JOINT_STATE_MSG = joint_state_message(topics.JOINT_STATES, "", _JOINT_NAMES)
+_ODOM_MSG = odometry_message(topics.ODOM)
+_ODOM_TRUTH_MSG = odometry_message(topics.ODOM_GROUND_TRUTH,
+                                   child_frame_id="turtlebot/kobuki/base_footprint_ground_truth")
+_TF_MSG = tf_message(topics.TF, ((topics.WORLD_FRAME, topics.BASE_FRAME),
+                                 (topics.WORLD_FRAME, topics.EE_FRAME)))
+_EE_POSE_MSG = pose_message(topics.EE_POSE)
+_EE_TARGET_MSG = pose_message(topics.EE_TARGET)
+_PUMP_MSG = bool_message(topics.PUMP_STATE)
+_EE_ERROR_MSG = float64_message(topics.EE_ERROR_NORM)
+_OBSTACLE_MSG = float64_message(topics.OBSTACLE_DISTANCE)
 
 
 @dataclass
@@ -164,6 +189,14 @@ def _log_status_changes(ctx: MissionContext, logger: RunLogger,
     seen[:] = now
 
 
+def _yaw_transform(x: float, y: float, z: float, yaw: float) -> tuple[float, ...]:
+    """The logged transform values of a frame at ``(x, y, z)`` (m) yawed by ``yaw`` (rad)
+    about z: the matrix that ``TurtlebotSwiftPro.base_pose`` and ``ee_pose`` build, as
+    floats (no 4 x 4 array a logged step)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return transform_values([[c, -s, 0.0, x], [s, c, 0.0, y], [0.0, 0.0, 1.0, z]])
+
+
 class Recorder:
     """Writes the state to the log at the log rate, camera images at the camera rate and
     video frames; keeps the run's statistics."""
@@ -215,47 +248,59 @@ class Recorder:
                 self.frames.append(render(480, 360))
 
     def log_state(self) -> None:
-        """One logged state step: every state topic at ``ctx.time``, written in one
-        :meth:`~taskprio.logging.RunLogger.write_batch` call."""
-        ctx, log = self.ctx, self.logger
+        """One logged state step: every state topic at ``ctx.time``, packed and written in
+        one :meth:`~taskprio.logging.RunLogger.write_step` call (the same bytes as the
+        typed helpers of :class:`~taskprio.logging.RunLogger`, one a topic)."""
+        ctx = self.ctx
         t, robot = ctx.time, ctx.robot
-        batch: list[tuple[str, str, bytes]] = []
-        log.joint_states(t, _JOINT_NAMES,
-                         [*robot.arm_joint_positions().tolist(),
-                          *robot.wheel_joint_positions().tolist()],
-                         [*robot.arm_joint_velocities().tolist(),
-                          *robot.wheel_joint_velocities().tolist()], into=batch)
+        messages: list[FixedMessage] = [_JOINT_STATE_MSG, _ODOM_MSG]
+        values: list[Any] = [
+            ([*robot.arm_joint_positions().tolist(), *robot.wheel_joint_positions().tolist()],
+             [*robot.arm_joint_velocities().tolist(),
+              *robot.wheel_joint_velocities().tolist()])]
         q = ctx.q  # the estimated configuration, once for every topic below
-        log.odometry(t, topics.ODOM, q[:3], ctx.dead_reckoning.velocity, into=batch)
+        x, y, th = q.tolist()[:3]
+        v, w = _floats(ctx.dead_reckoning.velocity)[:2]
+        values.append((pose_values(x, y, 0.0, th), (v, 0.0, 0.0, 0.0, 0.0, w)))
         if robot.is_simulated:
-            log.odometry(t, topics.ODOM_GROUND_TRUTH, robot.ground_truth_pose(),
-                         child_frame_id="turtlebot/kobuki/base_footprint_ground_truth",
-                         into=batch)
+            gx, gy, gth = _floats(robot.ground_truth_pose())[:3]
+            messages.append(_ODOM_TRUTH_MSG)
+            values.append((pose_values(gx, gy, 0.0, gth), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)))
         whole = ctx.whole
-        T_base = whole.base_pose(q)
-        T_ee = whole.ee_pose(q)
-        log.transforms(t, [(topics.WORLD_FRAME, topics.BASE_FRAME, T_base),
-                           (topics.WORLD_FRAME, topics.EE_FRAME, T_ee)], into=batch)
-        log.float_array(t, topics.CMD_ZETA, ctx.last_zeta, into=batch)
-        log.float_array(t, topics.CMD_WHEELS, robot.last_wheel_command, into=batch)
-        log.float_array(t, topics.CMD_ARM, robot.last_arm_command, into=batch)
-        log.pose(t, topics.EE_POSE, T_ee[:3, 3], whole.ee_yaw(q), into=batch)
-        log.flag(t, topics.PUMP_STATE, robot.suction_on, into=batch)
+        ee_yaw = float(whole.ee_yaw(q))  # checks q for the unchecked kernel below
+        ee = whole._ee_position(q).tolist()
+        zeta = _floats(ctx.last_zeta)
+        wheels = _floats(robot.last_wheel_command)
+        arm = _floats(robot.last_arm_command)
+        messages += (_TF_MSG, float_array_message(topics.CMD_ZETA, len(zeta)),
+                     float_array_message(topics.CMD_WHEELS, len(wheels)),
+                     float_array_message(topics.CMD_ARM, len(arm)), _EE_POSE_MSG, _PUMP_MSG)
+        values += ((_yaw_transform(x, y, 0.0, th), _yaw_transform(*ee, ee_yaw)), zeta, wheels,
+                   arm, pose_values(*ee, ee_yaw), robot.suction_on)
         motion = ctx.motion
         if motion is not None:
             rec = motion.controller.last
             if rec is not None:
-                log.tasks(t, rec.names, rec.errors, rec.activations, into=batch)
-            log.pose(t, topics.EE_TARGET, motion.goal.position, motion.goal.yaw or 0.0,
-                     into=batch)
+                if not len(rec.names) == len(rec.errors) == len(rec.activations):
+                    raise ValueError("names, errors and activations must have the same length")
+                for name, err, act in zip(rec.names, rec.errors, rec.activations, strict=True):
+                    error_topic, activation_topic = _task_topics(name)
+                    e = _floats(err)
+                    messages += (float_array_message(error_topic, len(e), "error"),
+                                 float64_message(activation_topic))
+                    values += (e, float(act))
+            px, py, pz = _floats(motion.goal.position)[:3]
+            messages.append(_EE_TARGET_MSG)
+            values.append(pose_values(px, py, pz, float(motion.goal.yaw or 0.0)))
             if math.isfinite(motion.position_error):
-                log.scalar(t, topics.EE_ERROR_NORM, motion.position_error, into=batch)
+                messages.append(_EE_ERROR_MSG)
+                values.append(float(motion.position_error))
         if ctx.obstacle is not None:
             from taskprio import Configuration
 
-            d = ctx.obstacle.distance(Configuration(whole, q))
-            log.scalar(t, topics.OBSTACLE_DISTANCE, d, into=batch)
-        log.write_batch(t, batch)
+            messages.append(_OBSTACLE_MSG)
+            values.append(float(ctx.obstacle.distance(Configuration(whole, q))))
+        self.logger.write_step(t, tuple(messages), values)
 
     def log_camera(self) -> None:
         try:
