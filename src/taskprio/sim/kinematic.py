@@ -48,6 +48,7 @@ from taskprio.interface import CameraInfo, LaserScan, NotAvailableError, RobotIn
 from taskprio.kinematics.unicycle import (
     _integrate_unicycle,
     body_velocity,
+    wheel_speeds,
     wrap_angle,
 )
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
@@ -190,6 +191,13 @@ class KinematicSim(RobotInterface):
         plat = math.hypot(abs(p.platform_x) + 0.5 * p.platform_size[0],
                           abs(p.platform_y) + 0.5 * p.platform_size[1])
         self._push_reach = max(float(p.body_radius), plat)
+        # command_zeta's shortcut only where the command methods are RobotInterface's own
+        cls = type(self)
+        self._plain_commands = all(
+            getattr(cls, name) is getattr(KinematicSim, name)
+            for name in ("command_base_velocity", "command_wheel_velocities",
+                         "command_arm_velocities", "command_zeta", "_apply_wheel_velocities",
+                         "_apply_arm_velocities"))
 
     # ------------------------------------------------------------------ clock
     @property
@@ -260,6 +268,31 @@ class KinematicSim(RobotInterface):
         return np.concatenate([self._pose, self._q_arm])
 
     # ------------------------------------------------------------------ commands
+    def command_zeta(self, zeta: np.ndarray) -> None:
+        """Command the quasi-velocities ``[v, w, dq1..dq4]`` (see
+        :meth:`RobotInterface.command_zeta`).
+
+        Every tick: six finite floats whose wheel speeds and joint rates are within the
+        limits give the very commands of :meth:`RobotInterface.command_zeta` with a third
+        of the work (no clipping to count, nothing to refuse); anything else, or a subclass
+        that overrides a command method, goes the general way.
+        """
+        if (type(zeta) is np.ndarray and zeta.dtype == np.float64 and zeta.shape == (6,)
+                and self._plain_commands):
+            v, w, *dq = zeta.tolist()
+            p = self.params
+            left, right = wheel_speeds(v, w, p.wheel_radius, p.wheel_separation)
+            wheel_limit, joint_limit = self.max_wheel_speed, self.max_joint_speed
+            if (math.isfinite(v + w + left + right + sum(dq))
+                    and abs(left) <= wheel_limit and abs(right) <= wheel_limit
+                    and all(abs(rate) <= joint_limit for rate in dq)):
+                self._last_wheel_command = np.array([left, right])
+                self._wheel_cmd = np.array([left, right])
+                self._last_arm_command = np.array(dq)
+                self._arm_cmd = np.array(dq)
+                return
+        super().command_zeta(zeta)
+
     def _apply_wheel_velocities(self, wheel_speeds: np.ndarray) -> None:
         self._wheel_cmd = np.array(wheel_speeds, dtype=float)
 
