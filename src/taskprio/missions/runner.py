@@ -135,8 +135,8 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
         tree.setup()
         (run_dir / "tree.txt").write_text(py_trees.display.unicode_tree(root) + "\n")
         (run_dir / "tree.dot").write_text(py_trees.display.dot_tree(root).to_string())
-        if compiled.available():  # load (or compile) the controller kernels before the loop
-            compiled.load_kernels()
+        if compiled.available():  # load (or compile) the controller's step before the loop
+            compiled.load_step()
         guard.check()
         where = f"in the {sim} simulator" if given_robot is None else f"on {sim}"
         ctx.say(f"mission {scenario.name} {where}, seed {scenario.world.seed}, "

@@ -9,7 +9,9 @@ kernels) and are cached on disk: in ``__pycache__`` beside the sources when the 
 folder is writable, otherwise under the user's cache folder
 (``$XDG_CACHE_HOME/taskprio/numba``, by default ``~/.cache/taskprio/numba``); set
 ``NUMBA_CACHE_DIR`` to choose another place. ``python -m taskprio.priority.compiled``
-compiles ahead (``make setup`` does). Batches above ``PARALLEL_MIN`` robots run on numba's
+compiles ahead (``make setup`` does), and builds the single step as an extension module
+too (:mod:`.aot`), which a new process loads without numba (``TASKPRIO_AOT=0``: use the
+JIT kernel anyway). Batches above ``PARALLEL_MIN`` robots run on numba's
 threads, with ``OMP_WAIT_POLICY=PASSIVE`` unless the environment sets it.
 """
 
@@ -19,6 +21,7 @@ import importlib.util
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
 
@@ -32,11 +35,13 @@ __all__ = [
     "available",
     "cache_dir",
     "load_kernels",
+    "load_step",
     "unsupported_reason",
 ]
 
 _HERE = Path(__file__).resolve().parent
 _kernels: ModuleType | None = None
+_step: Callable[..., int] | None = None
 
 
 def available() -> bool:
@@ -119,3 +124,16 @@ def load_kernels() -> ModuleType:
                   file=sys.stderr, flush=True)
         _kernels = module
     return _kernels
+
+
+def load_step() -> Callable[..., int]:
+    """The single-step kernel ``step_one(q, zeta, buf)``: the one compiled ahead of time
+    (:mod:`.aot`, built by ``python -m taskprio.priority.compiled``) when it is built for
+    the current sources, which loads in about a millisecond without numba; otherwise the
+    JIT kernel (:func:`load_kernels`). Both are the same code and give the same bits."""
+    global _step
+    if _step is None:
+        from taskprio.priority.compiled import aot
+
+        _step = aot.load(cache_dir()) or load_kernels().step_one
+    return _step

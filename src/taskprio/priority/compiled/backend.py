@@ -165,7 +165,7 @@ class CompiledStep:
     def __init__(self, controller: TaskPriority, strict: bool = False) -> None:
         from taskprio.priority import compiled
 
-        self._kernel = compiled.load_kernels().step_one
+        self._kernel = compiled.load_step()
         self._controller = controller
         self._strict = strict
         self._revision = -1
