@@ -399,19 +399,20 @@ class KinematicSim(RobotInterface):
     def _push_boxes(self) -> None:
         """Shove floor boxes out of the base's body disc and its platform rectangle."""
         p = self.params
-        x, y, th = self._pose
-        centre = np.array([x, y])
-        plat_local = np.array([p.platform_x, p.platform_y])
-        plat_centre = centre + _rotate(plat_local, th)
-        plat_half = 0.5 * np.asarray(p.platform_size, dtype=float)
+        x, y, th = self._pose.tolist()
         floor_top = -p.platform_height  # boxes lower than the platform's top are hit
         reach = self._push_reach + 1e-6
+        centre = None  # the base's shapes, built for the first box within reach
         for st in self._boxes.values():
             if st.parent != "world" or st.bottom_z < floor_top:
                 continue
             bx, by = st.position[:2].tolist()
             if math.hypot(bx - x, by - y) > reach + st.footprint_radius:
                 continue  # out of reach of the disc and the platform: no push
+            if centre is None:
+                centre = np.array([x, y])
+                plat_centre = centre + _rotate(np.array([p.platform_x, p.platform_y]), th)
+                plat_half = 0.5 * np.asarray(p.platform_size, dtype=float)
             move = _disc_rectangle_push(centre, p.body_radius, st.position[:2], st.half[:2],
                                         st.yaw)
             st.position[:2] += move
