@@ -392,3 +392,51 @@ def test_box_pushes_agree_with_the_exact_contact_everywhere_around_the_base() ->
         assert sim.object_position(b.name)[:2].tolist() == p.tolist(), b.name
         moved += bool(np.any(p != before[b.name][:2]))
     assert 20 < moved < 280  # both cases occur
+
+
+# --------------------------------------------------------------- command_zeta's shortcut
+def _command_state(sim: KinematicSim) -> tuple:
+    return (sim.last_wheel_command.tobytes(), sim.last_arm_command.tobytes(),
+            sim._wheel_cmd.tobytes(), sim._arm_cmd.tobytes(), sim.clipped_commands)
+
+
+@pytest.mark.parametrize("zeta", [
+    [0.1, 0.2, 0.3, -0.4, 0.5, -0.6],  # within the limits: the shortcut
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [1.5, 0.2, 0.3, -0.4, 0.5, -0.6],  # wheel speeds over the limit: clipped
+    [0.1, 0.2, 3.0, -0.4, 0.5, -9.0],  # joint rates over the limit: clipped
+    [1e300, 1e300, 0.0, 0.0, 0.0, 0.0],  # overflowing wheel speeds: refused
+    [0.1, math.nan, 0.0, 0.0, 0.0, 0.0],  # not finite: refused
+    [0.1, 0.2, math.inf, 0.0, 0.0, 0.0],
+])
+@pytest.mark.parametrize("kind", ["float64", "float32", "list"])
+def test_command_zeta_shortcut_sends_what_the_interface_sends(zeta, kind) -> None:
+    from taskprio.interface import CommandError
+
+    fast, general = KinematicSim(World()), KinematicSim(World())
+    general._plain_commands = False  # RobotInterface.command_zeta
+    with np.errstate(over="ignore"):  # 1e300 as float32 is inf: refused as well
+        value = {"float64": np.array(zeta), "float32": np.array(zeta, dtype=np.float32),
+                 "list": list(zeta)}[kind]
+    outcomes = []
+    for sim in (fast, general):
+        try:
+            sim.command_zeta(value)
+            outcomes.append(_command_state(sim))
+        except CommandError as exc:
+            outcomes.append(("refused", str(exc), _command_state(sim)))
+    assert outcomes[0] == outcomes[1]
+    for sim in (fast, general):
+        sim.advance(0.1)
+    assert fast.configuration().tobytes() == general.configuration().tobytes()
+
+
+def test_command_zeta_shortcut_leaves_overridden_command_methods_in_charge() -> None:
+    class Recording(KinematicSim):
+        def command_wheel_velocities(self, left: float, right: float) -> None:
+            self.sent = (left, right)
+            super().command_wheel_velocities(left, right)
+
+    sim = Recording(World())
+    sim.command_zeta(np.array([0.1, 0.0, 0.0, 0.0, 0.0, 0.0]))
+    assert sim.sent[0] == pytest.approx(sim.sent[1]) and sim.sent[0] > 0
