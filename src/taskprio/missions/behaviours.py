@@ -19,6 +19,8 @@ import numpy as np
 import py_trees
 from py_trees.common import Access, Status
 
+from taskprio.configuration import Configuration
+
 from .context import Goal, MissionContext, MotionState, SubtaskRecord
 
 __all__ = [
@@ -171,8 +173,6 @@ class GoToLocation(MissionBehaviour):
         """Distance of the base from the obstacle of task H, if there is one."""
         if self.ctx.obstacle is None or self.goal is None or self.goal.controller != "whole":
             return None
-        from taskprio import Configuration
-
         return self.ctx.obstacle.distance(Configuration(self.ctx.whole, self.ctx.q))
 
     def terminate(self, new_status: Status) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
+from taskprio.configuration import Configuration
 from taskprio.logging import RunLogger, topics
 from taskprio.logging.mcap_log import _floats, _task_topics
 from taskprio.logging.step import (
@@ -296,8 +297,6 @@ class Recorder:
                 messages.append(_EE_ERROR_MSG)
                 values.append(float(motion.position_error))
         if ctx.obstacle is not None:
-            from taskprio import Configuration
-
             messages.append(_OBSTACLE_MSG)
             values.append(float(ctx.obstacle.distance(Configuration(whole, q))))
         self.logger.write_step(t, tuple(messages), values)
