@@ -106,3 +106,38 @@ def test_a_process_on_the_aot_step_does_not_import_numba(aot_step):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=300, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_the_module_name_follows_the_kernel_sources(monkeypatch, tmp_path: Path):
+    import shutil
+
+    for name in aot._SOURCES:
+        shutil.copy(aot._HERE / name, tmp_path / name)
+    aot.module_name.cache_clear()
+    monkeypatch.setattr(aot, "_HERE", tmp_path)
+    try:
+        same = aot.module_name()
+        aot.module_name.cache_clear()
+        (tmp_path / "kernels.py").write_text((tmp_path / "kernels.py").read_text() + "\n# edit\n")
+        edited = aot.module_name()
+    finally:
+        aot.module_name.cache_clear()
+    monkeypatch.undo()
+    assert same == aot.module_name() and edited != same
+
+
+@pytest.mark.slow
+def test_build_makes_a_module_that_loads_and_matches_the_jit_kernel(tmp_path: Path):
+    """What ``python -m taskprio.priority.compiled`` does (about 15-30 s: a C compile)."""
+    path = aot.build(tmp_path)
+    assert path == aot.module_path(tmp_path) and path.is_file()
+    step = aot.load(tmp_path)
+    assert step is not None
+    jit = compiled.load_kernels().step_one
+    c = _controller(np.random.default_rng(5))
+    c.step(np.zeros(7))
+    q = np.array([0.3, -0.2, 0.4, 0.5, -0.3, -0.2, 0.1])
+    z1, z2 = np.empty(6), np.empty(6)
+    b1, b2 = c._compiled._buf.copy(), c._compiled._buf.copy()
+    assert jit(q, z1, b1) == step(q, z2, b2)
+    assert z1.tobytes() == z2.tobytes() and b1.tobytes() == b2.tobytes()

@@ -10,6 +10,10 @@ Its file name carries a hash of the kernel sources, numba's version and the Pyth
 version, so a module built from other sources is never loaded (the JIT kernels then run
 until it is built again). :func:`load` wraps it in the type check that numba's dispatcher
 does (the extension itself converts nothing: it must get a 1-D float64 ``q``).
+
+``pycc`` has been "pending deprecation" since numba 0.57 (still there in 0.68); should a
+numba come without it, the build says so and the JIT kernel serves, as it does without a C
+compiler.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import os
 import platform
 import sys
 import tempfile
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -65,7 +70,10 @@ def module_path(folder: Path) -> Path:
 def build(folder: Path) -> Path:
     """Compile ``step_one`` ahead of time into ``folder`` (about 15-30 s; needs a C
     compiler); returns the module's path. Older modules of other sources are removed."""
-    from numba.pycc import CC
+    with warnings.catch_warnings():  # pycc is "pending deprecation" since numba 0.57
+        warnings.simplefilter("ignore", category=PendingDeprecationWarning)
+        warnings.filterwarnings("ignore", message=".*pycc.*")
+        from numba.pycc import CC
 
     from taskprio.priority.compiled import kernels
 
