@@ -395,9 +395,17 @@ def test_box_pushes_agree_with_the_exact_contact_everywhere_around_the_base() ->
 
 
 # --------------------------------------------------------------- command_zeta's shortcut
-def _command_state(sim: KinematicSim) -> tuple:
-    return (sim.last_wheel_command.tobytes(), sim.last_arm_command.tobytes(),
-            sim._wheel_cmd.tobytes(), sim._arm_cmd.tobytes(), sim.clipped_commands)
+def _command_state(sim: KinematicSim) -> dict:
+    """Every plain attribute of the simulator (arrays as bytes): what a command changed."""
+    state = {}
+    for name, value in vars(sim).items():
+        if name == "_plain_commands":
+            continue
+        if isinstance(value, np.ndarray):
+            state[name] = (value.dtype.str, value.shape, value.tobytes())
+        elif value is None or isinstance(value, bool | int | float | str):
+            state[name] = value
+    return state
 
 
 @pytest.mark.parametrize("zeta", [
