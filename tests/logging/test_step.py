@@ -111,3 +111,19 @@ def test_write_step_refuses_a_topic_of_another_type_and_a_closed_logger(tmp_path
 def test_fixed_messages_are_cached() -> None:
     assert odometry_message(topics.ODOM) is odometry_message(topics.ODOM)
     assert float_array_message(topics.CMD_ZETA, 6) is not float_array_message(topics.CMD_ZETA, 5)
+
+
+def test_a_topic_twice_in_a_step_and_bad_values_that_change_nothing(tmp_path: Path) -> None:
+    x = float64_message("/x")
+    with RunLogger(tmp_path / "a.mcap") as a, RunLogger(tmp_path / "b.mcap") as b:
+        for k in range(3):
+            t = 0.1 * k
+            a.write_batch(t, [("/x", x.msg_type, x.encode(0, 0, v)) for v in (1.0 * k, 2.0)])
+            b.write_step(t, (x, x), [1.0 * k, 2.0])  # k = 0: registers /x; then packed
+            with pytest.raises(ValueError, match=r"do not fit the messages \['/x', '/x'\]"):
+                b.write_step(t, (x, x), [1.0, "not a number"])
+            with pytest.raises(ValueError, match=r"do not fit the messages \['/p'\]"):
+                b.write_step(t, (pose_message("/p"),), [(0.0,) * 6])  # a value short
+    ra = _records(tmp_path / "a.mcap")
+    rb = _records(tmp_path / "b.mcap")
+    assert [r[4] for r in ra] == [0, 1, 2, 3, 4, 5] and ra == rb  # nothing else written

@@ -25,6 +25,7 @@ import contextlib
 import functools
 import json
 import math
+import struct
 import threading
 import time
 from collections.abc import Iterable, Mapping, Sequence
@@ -302,13 +303,17 @@ class RunLogger:
             layout = self._layouts.get(messages)
             if layout is None:
                 layout = self._layout(messages)
-            if layout is None:  # a topic not seen before: register it in order, once
-                self.write_batch(t, [(m.topic, m.msg_type, m.encode(sec, nsec, v))
-                                     for m, v in zip(messages, values, strict=True)])
-                return
             writer = self._writer
-            writer.add_packed_messages(ns, layout, [
-                m.args(sec, nsec, v) for m, v in zip(messages, values, strict=True)])
+            try:
+                if layout is None:  # a topic not seen before: register it in order, once
+                    self.write_batch(t, [(m.topic, m.msg_type, m.encode(sec, nsec, v))
+                                         for m, v in zip(messages, values, strict=True)])
+                    return
+                writer.add_packed_messages(ns, layout, [
+                    m.args(sec, nsec, v) for m, v in zip(messages, values, strict=True)])
+            except (struct.error, TypeError) as exc:  # nothing was written
+                raise ValueError(f"values do not fit the messages "
+                                 f"{[m.topic for m in messages]}: {exc}") from None
             if (writer.chunk_bytes >= self._chunk_size
                     or time.monotonic() - self._last_flush >= self._flush_interval):
                 self.flush()

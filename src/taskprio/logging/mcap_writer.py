@@ -68,6 +68,8 @@ class PackedLayout:
     heads: tuple[bytes, ...]
     #: where each record starts in the packed bytes.
     offsets: tuple[int, ...]
+    #: how many records before each one are on its channel (its sequence number's offset).
+    nth: tuple[int, ...]
     packer: struct.Struct
 
 
@@ -78,14 +80,18 @@ _HEAD_REST = "IQQ"  # sequence, log time, publish time
 def packed_layout(channel_ids: Sequence[int], payload_formats: Sequence[str]) -> PackedLayout:
     """The layout of Message records on ``channel_ids`` whose payloads have the fixed
     ``struct`` formats ``payload_formats`` (no byte-order character; little endian)."""
-    heads, offsets, fmt, offset = [], [], "<", 0
+    heads, offsets, nth, fmt, offset = [], [], [], "<", 0
+    seen: dict[int, int] = {}
     for channel_id, payload in zip(channel_ids, payload_formats, strict=True):
         size = struct.calcsize("<" + payload)
         heads.append(_HEAD.pack(_OP_MESSAGE, _MESSAGE_FIXED + size, channel_id))
         offsets.append(offset)
+        nth.append(seen.get(channel_id, 0))
+        seen[channel_id] = nth[-1] + 1
         fmt += f"{_HEAD.size}s{_HEAD_REST}{payload}"
         offset += _MESSAGE.size + size
-    return PackedLayout(tuple(channel_ids), tuple(heads), tuple(offsets), struct.Struct(fmt))
+    return PackedLayout(tuple(channel_ids), tuple(heads), tuple(offsets), tuple(nth),
+                        struct.Struct(fmt))
 
 
 def _record(record: object) -> bytes:
@@ -203,24 +209,25 @@ class McapFileWriter:
         """Append one message per channel of ``layout`` (see :func:`packed_layout`), all
         at one log and publish time (ns), packed in one ``struct`` call; ``payload_args``
         holds, per message, the arguments of its payload format. The same records as
-        :meth:`add_messages` of the payloads."""
-        chunk = self._chunk
+        :meth:`add_messages` of the payloads. Arguments that do not fit the formats raise
+        ``struct.error`` and change nothing."""
         counts = self._channel_counts
-        index_of = self._index
         args: list[object] = []
+        for channel_id, head, nth, payload in zip(layout.channel_ids, layout.heads,
+                                                  layout.nth, payload_args, strict=True):
+            args += (head, counts.get(channel_id, 0) + nth, log_time, log_time)
+            args += payload
+        data = layout.packer.pack(*args)  # before any bookkeeping: it may raise
+        chunk = self._chunk
+        index_of = self._index
         start = len(chunk)
-        for channel_id, head, offset, payload in zip(layout.channel_ids, layout.heads,
-                                                     layout.offsets, payload_args,
-                                                     strict=True):
-            count = counts.get(channel_id, 0)
-            counts[channel_id] = count + 1
+        for channel_id, offset in zip(layout.channel_ids, layout.offsets, strict=True):
+            counts[channel_id] = counts.get(channel_id, 0) + 1
             index = index_of.get(channel_id)
             if index is None:
                 index = index_of[channel_id] = []
             index.append((log_time, start + offset))
-            args += (head, count, log_time, log_time)
-            args += payload
-        chunk += layout.packer.pack(*args)
+        chunk += data
         if log_time > self._chunk_end:
             self._chunk_end = log_time
         if log_time < self._chunk_start:
