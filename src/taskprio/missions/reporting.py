@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import operator
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -45,6 +46,7 @@ __all__ = ["Recorder", "RunReport", "SubtaskRecord", "crash_reason", "log_detect
 
 
 _JOINT_NAMES = (*topics.ARM_JOINTS, *topics.WHEEL_JOINTS)
+_STATUS = operator.attrgetter("status")
 # The fixed messages of a logged state step (see taskprio.logging.step).
 _JOINT_STATE_MSG = joint_state_message(topics.JOINT_STATES, "", _JOINT_NAMES)
 _ODOM_MSG = odometry_message(topics.ODOM)
@@ -181,7 +183,7 @@ def _log_status_changes(ctx: MissionContext, logger: RunLogger,
                         seen: list[Status | None]) -> None:
     """Log each node whose status changed since the last call (``seen``: the statuses
     then, one per node, updated)."""
-    now = [node.status for node in nodes]
+    now = list(map(_STATUS, nodes))  # every tick: map with attrgetter beats a comprehension
     if now == seen:  # most ticks change nothing: one comparison of two lists
         return
     for node, status, before in zip(nodes, now, seen, strict=True):
