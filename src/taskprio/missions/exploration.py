@@ -12,10 +12,15 @@ from py_trees.common import Status
 
 from taskprio.interface import NotAvailableError
 from taskprio.navigation import (
-    CostMap,
+    CameraCoverage,
+    CameraView,
+    CoverageSearch,
     DwaStatus,
     FrontierExplorer,
+    Viewpoint,
+    floor_targets,
 )
+from taskprio.navigation.footprint import Footprint
 
 from .behaviours import MissionBehaviour
 from .context import MissionContext
@@ -27,25 +32,43 @@ __all__ = ["DetectAgain", "Explore", "WatchForObjects", "detect_objects"]
 
 class Explore(MissionBehaviour):
     """Frontier exploration on the SLAM map, then (if wanted objects are still missing) a
-    camera sweep: turn once around at viewpoints spread over the known free space.
+    camera coverage search: next-best viewpoints (:class:`~taskprio.navigation.CoverageSearch`)
+    that bring the most floor the camera has not seen yet into view, each with the turn in
+    place that sweeps the camera over it, until the viewable floor is covered.
+
+    The coverage grid is the ``watcher``'s (:attr:`WatchForObjects.coverage`: what its
+    images saw); without a watcher (or a camera) there is no search.
 
     SUCCESS when both are done (``state.explored``); RUNNING meanwhile; FAILURE only on a
-    time-out. Unreachable frontiers are blacklisted and exploration goes on.
+    time-out. Unreachable frontiers are blacklisted and exploration goes on; unreachable
+    viewpoints are rejected and the search goes on.
+
+    Args:
+        coverage_threshold: the search ends once this fraction of the viewable floor is
+            seen (or no viewpoint brings ``min_view_gain`` unseen cells into view).
     """
 
     moves_robot = True
 
     def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
                  state: IntegrationState, spin_rate: float = 0.6,
-                 viewpoint_spacing: float = 1.2, progress_period: float = 15.0) -> None:
+                 progress_period: float = 15.0, watcher: WatchForObjects | None = None,
+                 coverage_threshold: float = 0.97, min_view_gain: int = 4) -> None:
         super().__init__(name, ctx)
-        self.nav, self.state = nav, state
+        self.nav, self.state, self.watcher = nav, state, watcher
         self.explorer = FrontierExplorer(min_cluster_size=6, reach=0.6)
-        self.spin_rate, self.spacing = spin_rate, viewpoint_spacing
+        self.spin_rate = spin_rate
         self.progress_period = progress_period
+        self.coverage_threshold, self.min_view_gain = coverage_threshold, min_view_gain
         self.goal: np.ndarray | None = None
-        self.viewpoints: list[np.ndarray] | None = None
+        self.kind = "frontier"
+        #: The camera coverage search once frontier exploration is complete (None before).
+        self.search: CoverageSearch | None = None
+        self.viewpoint: Viewpoint | None = None
+        #: Viewpoints looked from, for the summary and the markers.
+        self.viewpoints_visited: list[np.ndarray] = []
         self.spinning: float | None = None
+        self.sweep = 2 * math.pi
         self._spin_check = -math.inf
         self.last_progress = -math.inf
         self.timeout = ctx.scenario.timeout_s
@@ -61,6 +84,9 @@ class Explore(MissionBehaviour):
         super().initialise()
         self.goal = None
         self.spinning = None
+        self.viewpoint = None
+        # After a fetch the map may have grown: frontiers first again, then a new search.
+        self.search = None
 
     def update(self) -> Status:
         ctx, nav = self.ctx, self.nav
@@ -69,7 +95,7 @@ class Explore(MissionBehaviour):
             return self._spin()
         if self.goal is not None:
             if nav.blocked():
-                ok, _ = nav.plan(self.goal, None)
+                ok, _ = nav.plan(self.goal, self._goal_yaw())
                 if not ok:
                     self._drop_goal("blocked")
                 return Status.RUNNING
@@ -85,16 +111,17 @@ class Explore(MissionBehaviour):
                     # from there: after max_strikes visits it is blacklisted.
                     self._strike(self.goal)
                 self.goal = None
-                if self.viewpoints is not None:
+                if self.viewpoint is not None:
                     self.spinning = 0.0
+                    self.sweep = self.viewpoint.sweep
                     self._spin_check = -math.inf
             elif status is DwaStatus.STUCK:
                 self._drop_goal(f"stuck: {nav.last_message}")
                 nav.tight(True)  # the next goal with the tight tuning
             return Status.RUNNING
-        # Choose the next goal: a frontier, else a viewpoint of the sweep.
+        # Choose the next goal: a frontier, else a viewpoint of the coverage search.
         pose = ctx.base_pose
-        if self.viewpoints is None:
+        if self.search is None:
             # The second pass also goes through gaps that only the narrow margin leaves.
             cm = nav.costmap(margin=nav.narrow_margin if self.second_pass else None)
             frontier = self.explorer.select_goal(nav.estimator.grid, cm, pose[:2])
@@ -112,35 +139,76 @@ class Explore(MissionBehaviour):
                         f"({nav.narrow_margin:.2f} m), retrying {n} blacklisted frontier "
                         "goal(s)")
                 return Status.RUNNING
+            missing = self.state.missing()
             ctx.say("frontier exploration complete"
-                    + (f"; missing markers {self.state.missing()}" if self.state.missing()
-                       else ""))
-            self.viewpoints = (self._viewpoints(cm, pose) if self.state.missing() else [])
-        if self.state.missing() and self.viewpoints:
-            vp = self.viewpoints.pop(0)
-            self._go(vp, "viewpoint")
-            return Status.RUNNING
-        nav.stop()
+                    + (f"; missing markers {missing}" if missing else ""))
+            if not missing or self.watcher is None or self.watcher.coverage is None:
+                return self._finish()
+            self.search = self._new_search()
+            ctx.say(f"{self.name}: camera coverage search: "
+                    f"{self.search.fraction() * 100:.1f} % of the viewable floor seen, "
+                    f"{int(self.search.unseen().sum())} cell(s) unseen, "
+                    f"{len(self.search.candidates)} candidate viewpoint(s)")
+        if self.state.missing():
+            vp = self.search.next_viewpoint(nav.costmap(), pose[:2])
+            if vp is not None:
+                self.viewpoint = vp
+                yaw = None if vp.sweep >= 2 * math.pi - 1e-9 else vp.heading
+                if not self._go(vp.xy, "viewpoint", yaw):
+                    self.search.reject(vp)
+                    self.viewpoint = None
+                return Status.RUNNING
+        return self._finish()
+
+    def _finish(self) -> Status:
+        self.nav.stop()
         self.state.explored = True
+        if self.search is not None:
+            self.ctx.say(f"{self.name}: camera coverage search done: "
+                         f"{self.search.fraction() * 100:.1f} % of the viewable floor seen "
+                         f"from {len(self.viewpoints_visited)} viewpoint(s)")
         self._progress(force=True)
         return Status.SUCCESS
 
-    def _go(self, goal: np.ndarray, kind: str) -> None:
-        ok, why = self.nav.plan(goal, None)
+    def _new_search(self) -> CoverageSearch:
+        assert self.watcher is not None and self.watcher.coverage is not None
+        nav = self.nav
+        search = CoverageSearch(self.watcher.coverage, threshold=self.coverage_threshold,
+                                min_gain=self.min_view_gain, turn_rate=self.spin_rate,
+                                turn_radius=Footprint(self.ctx.robot.params).turn_radius,
+                                target_clearance=0.5 * min(self.watcher.object_size[:2]))
+        search.prepare(nav.estimator.grid, nav.costmap(), self.ctx.base_pose[:2])
+        return search
+
+    def _goal_yaw(self) -> float | None:
+        """The heading to arrive with: a viewpoint's sweep start (none for a full turn)."""
+        vp = self.viewpoint
+        if self.kind != "viewpoint" or vp is None or vp.sweep >= 2 * math.pi - 1e-9:
+            return None
+        return vp.heading
+
+    def _go(self, goal: np.ndarray, kind: str, goal_yaw: float | None = None) -> bool:
+        self.kind = kind
+        ok, why = self.nav.plan(goal, goal_yaw)
         if ok:
             self.goal = np.asarray(goal)
-            self.kind = kind
             self.goal_time = self.ctx.time
         else:
-            self.explorer.blacklist(goal)
+            if kind == "frontier":
+                self.explorer.blacklist(goal)
             self.ctx.say(f"{self.name}: {kind} {np.round(goal, 2).tolist()} skipped ({why})")
+        return ok
 
     def _drop_goal(self, why: str) -> None:
         """Give up the current goal; a frontier is blacklisted after ``max_strikes`` drops
-        near the same place (a stuck DWA or a slow approach is often passing)."""
+        near the same place (a stuck DWA or a slow approach is often passing), a viewpoint
+        is rejected at once."""
         self.nav.stop()
         if self.goal is not None and self.kind == "frontier":
             self._strike(self.goal)
+        if self.kind == "viewpoint" and self.viewpoint is not None and self.search is not None:
+            self.search.reject(self.viewpoint)
+            self.viewpoint = None
         self.ctx.say(f"{self.name}: {self.kind} {np.round(self.goal, 2).tolist()} dropped "
                      f"({why})")
         self.goal = None
@@ -158,7 +226,7 @@ class Explore(MissionBehaviour):
         ctx = self.ctx
         assert self.spinning is not None
         self.spinning += self.spin_rate * ctx.dt
-        done = self.spinning >= 2 * math.pi or not self.state.missing()
+        done = self.spinning >= self.sweep or not self.state.missing()
         if not done and ctx.time - self._spin_check >= self.nav.dwa_period - 1e-9:
             # The platform sweeps round behind the body: stop the sweep before the next
             # half second of turning would bring the footprint within the DWA's margin.
@@ -175,36 +243,26 @@ class Explore(MissionBehaviour):
                 done = True
         if done:
             self.spinning = None
+            if self.viewpoint is not None:
+                if self.search is not None:
+                    self.search.visited(self.viewpoint)
+                self.viewpoints_visited.append(self.viewpoint.xy.copy())
+                self.viewpoint = None
             ctx.halt()
             return Status.RUNNING
         ctx.command_whole(np.array([0.0, self.spin_rate, 0.0, 0.0, 0.0, 0.0]))
         return Status.RUNNING
 
-    def _viewpoints(self, cm: CostMap, pose: np.ndarray) -> list[np.ndarray]:
-        """Reachable traversable points on a ``spacing`` lattice, nearest-first tour."""
-        step = max(1, round(self.spacing / cm.resolution))
-        comp = cm.components
-        start = pose[:2]
-        if not cm.is_traversable(start)[0]:  # pressed to an obstacle: its free neighbourhood
-            near = cm.nearest_traversable(start, 0.5)
-            start = start if near is None else near
-        here = cm.cells(start)[0]
-        label = comp[tuple(np.clip(here, 0, np.array(cm.shape) - 1))]
-        pts = []
-        for i in range(step // 2, cm.shape[0], step):
-            for j in range(step // 2, cm.shape[1], step):
-                window = comp[max(i - step // 2, 0): i + step // 2 + 1,
-                              max(j - step // 2, 0): j + step // 2 + 1]
-                cells = np.argwhere(window == label) if label else np.zeros((0, 2))
-                if len(cells):
-                    c = cells[len(cells) // 2] + [max(i - step // 2, 0), max(j - step // 2, 0)]
-                    pts.append(cm.cell_centre(c))
-        tour, cur = [], pose[:2]
-        while pts:
-            k = int(np.argmin([np.linalg.norm(p - cur) for p in pts]))
-            cur = pts.pop(k)
-            tour.append(cur)
-        return tour
+    def coverage_fraction(self) -> float | None:
+        """Fraction of the floor the camera has seen: of the viewable floor during the
+        coverage search, of the known floor before; ``None`` without a coverage grid."""
+        if self.search is not None:
+            return self.search.fraction()
+        if self.watcher is None or self.watcher.coverage is None:
+            return None
+        target = floor_targets(self.nav.estimator.grid,
+                               0.5 * min(self.watcher.object_size[:2]))
+        return self.watcher.coverage.fraction(target)
 
     def _progress(self, force: bool = False) -> None:
         ctx = self.ctx
@@ -214,8 +272,13 @@ class Explore(MissionBehaviour):
         grid = self.nav.estimator.grid
         known = float((~grid.unknown()).sum()) * grid.resolution ** 2
         st = self.state
+        coverage = self.coverage_fraction()
+        seen = "" if coverage is None else f", camera coverage {coverage * 100:.0f} %"
+        if coverage is not None:
+            ctx.extra_summary["camera_coverage"] = round(coverage, 4)
+            ctx.extra_summary["camera_viewpoints"] = len(self.viewpoints_visited)
         ctx.say(f"progress: map {known:.1f} m^2 known, {len(self.explorer.frontiers)} "
-                f"frontier(s), objects found {len(st.found)}/{len(st.wanted)}, placed "
+                f"frontier(s){seen}, objects found {len(st.found)}/{len(st.wanted)}, placed "
                 f"{len(st.placed)}/{len(st.wanted)}, SLAM loop closures "
                 f"{len(self.nav.estimator.slam.loop_closures)}")
 
@@ -240,6 +303,8 @@ class WatchForObjects(MissionBehaviour):
         self.marker_size, self.object_size = marker_size, tuple(object_size)
         self.max_range, self.period = max_range, period
         self.detector = None
+        #: The floor cells the images taken so far saw (set up with the camera).
+        self.coverage: CameraCoverage | None = None
         self.last = -math.inf
         self.last_pose: np.ndarray | None = None
         #: A new image only once the base moved this far (m) or turned this much (rad)
@@ -254,6 +319,12 @@ class WatchForObjects(MissionBehaviour):
         except NotAvailableError:
             return
         self.detector = MarkerDetector(camera, self.marker_size)
+        # The marker (centred on a side face) must fit in the image, the face's width too.
+        h = self.object_size[2] / 2
+        view = CameraView.from_camera_info(
+            camera, self.max_range, (h - self.marker_size / 2, h + self.marker_size / 2),
+            target_half_width=0.5 * min(self.object_size[:2]))
+        self.coverage = CameraCoverage.for_grid(view, self.nav.estimator.grid)
 
     def update(self) -> Status:
         st = self.state
@@ -287,6 +358,9 @@ class WatchForObjects(MissionBehaviour):
                 return  # the same view as the last image: no new render
         self.last = self.ctx.time
         self.last_pose = pose.copy()
+        if self.coverage is not None:
+            grid = self.nav.estimator.grid
+            self.coverage.observe(pose, grid.occupied() | grid.unknown())
         for marker_id, top in detect_objects(self.ctx, self.detector, self.object_size,
                                              self.max_range):
             if marker_id not in st.wanted:

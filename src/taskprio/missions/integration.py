@@ -12,7 +12,7 @@ context's dead reckoning). Tree::
     |- Adjust_EE
     |- Repeat until explored: Cycle
     |    |- Explore + detect (parallel, first success wins)
-    |    |    |- Explore (frontiers, then a camera sweep from viewpoints)
+    |    |    |- Explore (frontiers, then camera coverage from next-best viewpoints)
     |    |    '- Watch for wanted markers
     |    '- Fetch if an object is waiting
     |         |- Go to pick vicinity (plan + DWA) -> Detect again -> ArUco offset
@@ -318,7 +318,7 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         ], after_placing=[AdjustEE("Arm home after placing", ctx)]),
         MarkPlaced("Mark placed", ctx, nav, state),
     ]
-    cycle = explore_then_fetch(Explore("Explore", ctx, nav, state), watcher,
+    cycle = explore_then_fetch(Explore("Explore", ctx, nav, state, watcher=watcher), watcher,
                                IfCurrent("No object waiting", ctx, state), fetch)
     root = _MissionRoot("Task I", ctx, nav, estimator, state, t["wall_timeout_s"], children=[
         AdjustEE("Adjust_EE", ctx),

@@ -1,5 +1,6 @@
 """Navigation: dead reckoning, scan matching, pose-graph SLAM, occupancy grids, cost maps,
-frontier exploration, OMPL global planning and the DWA local controller.
+frontier exploration, camera coverage and viewpoints, OMPL global planning and the DWA
+local controller.
 
 Pure maths on numpy/scipy, gtsam, OMPL and small-gicp: nothing here knows a simulator,
 ROS or a mission. Each module is usable on its own.
@@ -7,6 +8,7 @@ ROS or a mission. Each module is usable on its own.
 
 from __future__ import annotations
 
+from taskprio.navigation.camera_coverage import CameraCoverage, CameraView, visible_cells
 from taskprio.navigation.costmap import CostMap
 from taskprio.navigation.dead_reckoning import DeadReckoning
 from taskprio.navigation.dwa import DwaCommand, DwaConfig, DwaStatus, DynamicWindow
@@ -22,9 +24,13 @@ from taskprio.navigation.planner import PathPlanner, Plan, PlanStatus, path_bloc
 from taskprio.navigation.pose_graph import PoseGraph, PoseGraphError
 from taskprio.navigation.scan_matching import ScanMatch, ScanMatchError, match_scans, scan_points
 from taskprio.navigation.slam import Keyframe, PoseGraphSlam, SlamConfig
+from taskprio.navigation.viewpoints import CoverageSearch, Viewpoint, floor_targets
 
 __all__ = [
+    "CameraCoverage",
+    "CameraView",
     "CostMap",
+    "CoverageSearch",
     "DeadReckoning",
     "DwaCommand",
     "DwaConfig",
@@ -44,9 +50,12 @@ __all__ = [
     "ScanMatchError",
     "SlamConfig",
     "StateEstimator",
+    "Viewpoint",
     "explored_fraction",
     "find_frontiers",
+    "floor_targets",
     "match_scans",
     "path_blocked",
     "scan_points",
+    "visible_cells",
 ]

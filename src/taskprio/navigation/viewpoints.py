@@ -1,0 +1,277 @@
+"""Next-best viewpoints for camera coverage: where to stand, and which way to turn, to see
+the floor the camera has not seen yet.
+
+:class:`CoverageSearch` works on a :class:`~taskprio.navigation.CameraCoverage`, the
+occupancy grid and its cost map:
+
+* **targets** (:func:`floor_targets`): known free cells at least ``target_clearance`` from
+  an occupied cell, where an object could stand;
+* **candidates**: traversable cells of the robot's region of the cost map on a lattice of
+  ``spacing`` (room for the robot by construction), each with the target cells it sees
+  turning all round (ray casting with the map's occupied and unknown cells blocking; only
+  candidates within reach of an unseen target are cast);
+* **viewable** targets: those seen already or seen by some candidate. Cells no reachable
+  pose can see do not count, so the coverage :meth:`~CoverageSearch.fraction` can reach 1;
+* :meth:`~CoverageSearch.next_viewpoint`: the candidate with the most unseen targets per
+  second of the trip (path length over ``speed`` plus the turn over ``turn_rate`` plus a
+  fixed ``overhead``), preferring places where the base can turn all round; with the
+  heading interval to sweep (the smallest arc holding every unseen target's bearing, less
+  the field of view, plus ``sweep_margin`` at each end). ``None`` when the fraction
+  reached ``threshold`` or no candidate gains ``min_gain`` cells: the search is done.
+
+Every candidate is offered at most once (:meth:`~CoverageSearch.visited` or
+:meth:`~CoverageSearch.reject`), so a search always ends.
+
+Pure numpy/scipy. Frames: the grid's map frame, m and rad.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from taskprio.navigation.camera_coverage import CameraCoverage
+from taskprio.navigation.costmap import CostMap
+from taskprio.navigation.occupancy_grid import OccupancyGrid
+
+__all__ = ["CoverageSearch", "Viewpoint", "floor_targets"]
+
+
+def floor_targets(grid: OccupancyGrid, target_clearance: float) -> np.ndarray:
+    """Known free cells whose centre is at least ``target_clearance`` m from every occupied
+    cell centre: where an object of that half size could stand."""
+    free = grid.free()
+    occ = grid.occupied()
+    if not occ.any():
+        return free.copy()
+    dist = ndimage.distance_transform_edt(~occ) * grid.resolution
+    return free & (dist >= target_clearance)
+
+
+@dataclass(frozen=True)
+class Viewpoint:
+    """A place to look from.
+
+    Attributes:
+        xy: base position, map frame, m.
+        heading: heading to arrive with (the start of the sweep), rad.
+        sweep: turn in place from ``heading`` (positive: theta increasing), rad.
+        gain: unseen target cells expected to come into view.
+        turn_room: whether the base can turn all round there.
+    """
+
+    xy: np.ndarray
+    heading: float
+    sweep: float
+    gain: int
+    turn_room: bool
+
+
+class CoverageSearch:
+    """Chooses viewpoints until the viewable floor is covered (see the module docstring).
+
+    Args:
+        coverage: the camera coverage (updated by the caller as images are taken).
+        spacing: lattice spacing of the candidate viewpoints, m.
+        target_clearance: least distance of a target cell from an occupied cell, m.
+        threshold: coverage fraction of the viewable targets at which the search ends.
+        min_gain: a viewpoint must bring at least this many unseen target cells into view.
+        speed, turn_rate, overhead: trip time model for ranking, m/s, rad/s, s.
+        turn_radius: radius the footprint sweeps turning in place, m; with
+            ``turn_margin`` (m) a candidate's clearance above it gives ``turn_room``.
+        sweep_margin: extra turn at both ends of a sweep, rad (images are taken at
+            intervals, not continuously).
+    """
+
+    def __init__(self, coverage: CameraCoverage, spacing: float = 0.2,
+                 target_clearance: float = 0.05, threshold: float = 0.97,
+                 min_gain: int = 4, speed: float = 0.2, turn_rate: float = 0.6,
+                 overhead: float = 3.0, turn_radius: float = 0.0, turn_margin: float = 0.03,
+                 sweep_margin: float = 0.3) -> None:
+        if not 0.0 < threshold <= 1.0:
+            raise ValueError(f"threshold must be in (0, 1], got {threshold!r}")
+        for name, value in (("spacing", spacing), ("speed", speed), ("turn_rate", turn_rate)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        self.coverage = coverage
+        self.spacing = float(spacing)
+        self.target_clearance = float(target_clearance)
+        self.threshold = float(threshold)
+        self.min_gain = max(1, int(min_gain))
+        self.speed, self.turn_rate, self.overhead = float(speed), float(turn_rate), float(overhead)
+        self.turn_radius, self.turn_margin = float(turn_radius), float(turn_margin)
+        self.sweep_margin = float(sweep_margin)
+        #: Candidates ranked with their exact turn in :meth:`next_viewpoint`.
+        self.shortlist = 30
+        #: Target cells (boolean grid) of the last :meth:`prepare`.
+        self.targets = np.zeros(coverage.shape, dtype=bool)
+        #: Targets some candidate (or an image taken) sees.
+        self.viewable = np.zeros(coverage.shape, dtype=bool)
+        self._candidates = np.zeros((0, 2))
+        self._turn_room = np.zeros(0, dtype=bool)
+        self._sees: list[np.ndarray] = []
+        self._open = np.zeros(0, dtype=bool)
+        self._rejected = np.zeros(0, dtype=bool)
+
+    # ------------------------------------------------------------------ setup
+    def prepare(self, grid: OccupancyGrid, costmap: CostMap, robot_xy: np.ndarray) -> None:
+        """Targets, candidates and what each candidate sees, for the current map (call
+        again when the map has changed much, e.g. after more exploration)."""
+        cov = self.coverage
+        if grid.shape != cov.shape or costmap.shape != cov.shape:
+            raise ValueError(f"grid {grid.shape} / cost map {costmap.shape} do not match the "
+                             f"coverage grid {cov.shape}")
+        blocking = grid.occupied() | grid.unknown()
+        cov.recompute(blocking)
+        self.targets = floor_targets(grid, self.target_clearance)
+        region = self._region(costmap, np.asarray(robot_xy, dtype=float).reshape(2))
+        k = max(1, round(self.spacing / costmap.resolution))
+        lattice = np.zeros(cov.shape, dtype=bool)
+        lattice[k // 2::k, k // 2::k] = True
+        cells = np.argwhere(region & lattice)
+        unseen = self.targets & ~cov.seen
+        reach = cov.view.max_range + math.hypot(*cov.view.offset)
+        if unseen.any() and len(cells):
+            near = ndimage.distance_transform_edt(~unseen) * cov.resolution
+            cells = cells[near[cells[:, 0], cells[:, 1]] <= reach]
+        else:
+            cells = cells[:0]
+        self._candidates = costmap.origin + (cells + 0.5) * costmap.resolution
+        clearance = costmap.distance[cells[:, 0], cells[:, 1]] if len(cells) else np.zeros(0)
+        self._turn_room = clearance >= self.turn_radius + self.turn_margin
+        target_flat = self.targets.reshape(-1)
+        self._sees = [seen[target_flat[seen]] for seen in cov.all_round(cells, blocking)]
+        self._open = np.ones(len(self._candidates), dtype=bool)
+        self._rejected = np.zeros(len(self._candidates), dtype=bool)
+        self._update_viewable()
+
+    def _update_viewable(self) -> None:
+        viewable = self.targets & self.coverage.seen
+        flat = viewable.reshape(-1)
+        for i, s in enumerate(self._sees):
+            if not self._rejected[i]:
+                flat[s] = True
+        self.viewable = viewable
+
+    @staticmethod
+    def _region(costmap: CostMap, robot: np.ndarray) -> np.ndarray:
+        start = robot
+        if not costmap.is_traversable(start)[0]:
+            near = costmap.nearest_traversable(start, 0.5)
+            if near is None:
+                return np.zeros(costmap.shape, dtype=bool)
+            start = near
+        c = costmap.cells(start)[0]
+        label = costmap.components[c[0], c[1]]
+        return costmap.components == label if label else np.zeros(costmap.shape, dtype=bool)
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def candidates(self) -> np.ndarray:
+        """Candidate viewpoints of the last :meth:`prepare` (n x 2, m)."""
+        return self._candidates.copy()
+
+    def fraction(self) -> float:
+        """Fraction of the viewable targets seen (1.0 without viewable targets)."""
+        return self.coverage.fraction(self.viewable) if self.viewable.any() else 1.0
+
+    def unseen(self) -> np.ndarray:
+        """Viewable target cells not seen yet (boolean grid)."""
+        return self.viewable & ~self.coverage.seen
+
+    def gains(self) -> np.ndarray:
+        """Unseen target cells each open candidate would see (0 for closed ones)."""
+        seen = self.coverage.seen.reshape(-1)
+        out = np.zeros(len(self._candidates), dtype=np.int64)
+        for i, s in enumerate(self._sees):
+            if self._open[i]:
+                out[i] = int(np.count_nonzero(~seen[s]))
+        return out
+
+    def done(self) -> bool:
+        """Whether the search is over: coverage reached ``threshold``, or no open
+        candidate gains ``min_gain`` cells."""
+        return (self.fraction() >= self.threshold
+                or not np.any(self.gains() >= self.min_gain))
+
+    def next_viewpoint(self, costmap: CostMap, robot_xy: np.ndarray) -> Viewpoint | None:
+        """The best next viewpoint from ``robot_xy`` over ``costmap``, or ``None`` when
+        :meth:`done`. The candidate stays open until :meth:`visited` or :meth:`reject`."""
+        if self.fraction() >= self.threshold:
+            return None
+        gains = self.gains()
+        ok = gains >= self.min_gain
+        if not ok.any():
+            return None
+        robot = np.asarray(robot_xy, dtype=float).reshape(2)
+        start = robot
+        if not costmap.is_traversable(start)[0]:
+            near = costmap.nearest_traversable(start, 0.5)
+            start = robot if near is None else near
+        dist = costmap.path_distance(start)
+        c = costmap.cells(self._candidates)
+        inside = ((c[:, 0] >= 0) & (c[:, 0] < costmap.shape[0]) & (c[:, 1] >= 0)
+                  & (c[:, 1] < costmap.shape[1]))
+        d = np.full(len(c), np.inf)
+        d[inside] = dist[c[inside, 0], c[inside, 1]]
+        if not np.isfinite(d).any():
+            # Unknown from here (e.g. the robot off the map's traversable region): straight
+            # lines, the planner decides.
+            d = np.linalg.norm(self._candidates - robot, axis=1)
+        seen = self.coverage.seen.reshape(-1)
+        room = np.where(self._turn_room, 1.0, 0.5)
+        usable = np.flatnonzero(ok & np.isfinite(d))
+        # A first ranking without the turn (a full one at most), then the exact turn for
+        # the best few.
+        rough = gains[usable] / (d[usable] / self.speed + self.overhead) * room[usable]
+        best, best_score, best_sweep = -1, -math.inf, (0.0, 0.0)
+        for i in usable[np.argsort(-rough)[:self.shortlist]]:
+            heading, sweep = self._sweep(self._candidates[i], self._sees[i][~seen[self._sees[i]]])
+            t = d[i] / self.speed + abs(sweep) / self.turn_rate + self.overhead
+            score = gains[i] / t * room[i]
+            if score > best_score:
+                best, best_score, best_sweep = int(i), score, (heading, sweep)
+        if best < 0:
+            return None
+        return Viewpoint(self._candidates[best].copy(), best_sweep[0], best_sweep[1],
+                         int(gains[best]), bool(self._turn_room[best]))
+
+    def _sweep(self, xy: np.ndarray, flat: np.ndarray) -> tuple[float, float]:
+        """Heading to start at and the turn (>= 0) that bring the cells ``flat`` into view
+        from ``xy``."""
+        cov = self.coverage
+        rows, cols = np.divmod(flat, cov.shape[1])
+        centres = cov.origin + (np.column_stack([rows, cols]) + 0.5) * cov.resolution
+        b = np.sort(np.mod(np.arctan2(centres[:, 1] - xy[1], centres[:, 0] - xy[0]),
+                           2 * math.pi))
+        gaps = np.diff(np.concatenate([b, [b[0] + 2 * math.pi]]))
+        k = int(np.argmax(gaps))
+        lo = b[(k + 1) % len(b)]  # the arc starts after the largest empty gap
+        width = 2 * math.pi - float(gaps[k])
+        half = cov.view.half_fov * 0.8
+        sweep = max(width - 2 * half, 0.0) + 2 * self.sweep_margin
+        if sweep >= 2 * math.pi - 1e-9:
+            return float(lo), 2 * math.pi
+        start = lo + 0.5 * width - 0.5 * sweep
+        return float(math.remainder(start - cov.view.heading, 2 * math.pi)), float(sweep)
+
+    # ------------------------------------------------------------------ bookkeeping
+    def _close(self, xy: np.ndarray, radius: float) -> np.ndarray:
+        near = np.zeros(len(self._candidates), dtype=bool)
+        if len(self._candidates):
+            near = np.linalg.norm(self._candidates - np.asarray(xy).reshape(2), axis=1) < radius
+            self._open &= ~near
+        return near
+
+    def visited(self, viewpoint: Viewpoint) -> None:
+        """The robot looked from ``viewpoint``: never offer it again."""
+        self._close(viewpoint.xy, 0.5 * self.spacing)
+
+    def reject(self, viewpoint: Viewpoint, radius: float = 0.3) -> None:
+        """``viewpoint`` could not be reached: close candidates within ``radius`` m of it.
+        Targets only those saw stop counting as viewable."""
+        self._rejected |= self._close(viewpoint.xy, max(radius, 0.5 * self.spacing))
+        self._update_viewable()
