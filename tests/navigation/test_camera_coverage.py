@@ -40,8 +40,8 @@ def _grid(walls: list[tuple[tuple[float, float], tuple[float, float]]],
     return g
 
 
-#: A wall at x = 2 (y = 1 to 4, gaps at both ends) with a pocket east of it (walls at y = 1.8 and 2.7 from
-#: x = 2 to 2.8), open to the east.
+#: A wall at x = 2 (y = 1 to 4, gaps at both ends) with a pocket east of it (walls at
+#: y = 1.8 and 2.7 from x = 2 to 2.8), open to the east.
 POCKET_WALLS = [((2.0, 1.0), (2.0, 4.0)), ((2.0, 1.8), (2.8, 1.8)), ((2.0, 2.7), (2.8, 2.7))]
 
 
@@ -224,3 +224,24 @@ def test_floor_targets_keep_clear_of_walls():
     assert not floor_targets(g, 0.05)[0].any()  # the border ring
     with pytest.raises(ValueError, match="threshold"):
         CoverageSearch(CameraCoverage.for_grid(VIEW, g), threshold=0.0)
+
+
+def test_a_small_pocket_is_looked_into_even_past_the_threshold():
+    # A big room seen all but a pocket of about 1 % of its floor: the fraction is past
+    # the threshold, yet the pocket could hide an object.
+    walls = [((6.0, 5.6), (6.0, 6.4)), ((6.0, 5.6), (6.5, 5.6)), ((6.0, 6.4), (6.5, 6.4))]
+    g = _grid(walls, size=10.0)
+    poses = [(x, y, a) for x in (1.5, 3.5, 5.0) for y in (1.5, 3.5, 5.0, 6.5, 8.5)
+             for a in np.arange(0.0, 2 * math.pi, 0.4)]
+    poses += [(x, y, a) for x in (7.5, 9.0) for y in (1.5, 3.5, 8.5)
+              for a in np.arange(0.0, 2 * math.pi, 0.4)]
+    poses += [(x, y, a) for x in (7.5, 9.0) for y in (5.0, 6.0, 7.0) for a in (-0.8, 0.0, 0.8)]
+    search, cm = _search(g, poses)
+    pocket = g.world_to_cell(np.array([6.25, 6.0]))[0]
+    assert search.fraction() >= 0.97
+    assert search.patches()[pocket[0], pocket[1]]
+    vp = search.next_viewpoint(cm, np.array([5.0, 5.0]))
+    assert vp is not None
+    _sweep(search.coverage, g, vp)
+    search.visited(vp)
+    assert search.coverage.seen[pocket[0], pocket[1]]

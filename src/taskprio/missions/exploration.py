@@ -163,18 +163,32 @@ class Explore(MissionBehaviour):
     def _finish(self) -> Status:
         self.nav.stop()
         self.state.explored = True
+        import os
+        if self.search is not None and os.environ.get("I9COVER_DUMP"):
+            g = self.nav.estimator.grid
+            np.savez(os.environ["I9COVER_DUMP"], seen=self.search.coverage.seen,
+                     viewable=self.search.viewable, targets=self.search.targets,
+                     log_odds=g.log_odds, origin=g.origin,
+                     cands=self.search.candidates, poses=np.array(self.search.coverage.poses))
         if self.search is not None:
             self.ctx.say(f"{self.name}: camera coverage search done: "
                          f"{self.search.fraction() * 100:.1f} % of the viewable floor seen "
-                         f"from {len(self.viewpoints_visited)} viewpoint(s)")
+                         f"from {len(self.viewpoints_visited)} viewpoint(s), "
+                         f"{int(self.search.patches().sum())} cell(s) left in unseen patches "
+                         "no reachable viewpoint looks at")
         self._progress(force=True)
         return Status.SUCCESS
 
     def _new_search(self) -> CoverageSearch:
         assert self.watcher is not None and self.watcher.coverage is not None
         nav = self.nav
-        search = CoverageSearch(self.watcher.coverage, threshold=self.coverage_threshold,
-                                min_gain=self.min_view_gain, turn_rate=self.spin_rate,
+        cov = self.watcher.coverage
+        # An unseen patch can hide an object once it holds the object's footprint and a
+        # cell round it (nearer than that, a side of the object would have been seen).
+        side = math.ceil(min(self.watcher.object_size[:2]) / cov.resolution) + 1
+        search = CoverageSearch(cov, threshold=self.coverage_threshold,
+                                min_gain=self.min_view_gain, min_patch=side * side,
+                                turn_rate=self.spin_rate,
                                 turn_radius=Footprint(self.ctx.robot.params).turn_radius,
                                 target_clearance=0.5 * min(self.watcher.object_size[:2]))
         search.prepare(nav.estimator.grid, nav.costmap(), self.ctx.base_pose[:2])

@@ -16,8 +16,11 @@ occupancy grid and its cost map:
   second of the trip (path length over ``speed`` plus the turn over ``turn_rate`` plus a
   fixed ``overhead``), preferring places where the base can turn all round; with the
   heading interval to sweep (the smallest arc holding every unseen target's bearing, less
-  the field of view, plus ``sweep_margin`` at each end). ``None`` when the fraction
-  reached ``threshold`` or no candidate gains ``min_gain`` cells: the search is done.
+  the field of view, plus ``sweep_margin`` at each end);
+* the end: below ``threshold`` every unseen viewable cell is wanted; past it only unseen
+  patches of at least ``min_patch`` cells (where an object could still hide: a fraction
+  alone would let a pocket of a few per cent of the floor go unseen). The search is done
+  (``None``) when no candidate sees ``min_gain`` wanted cells.
 
 Every candidate is offered at most once (:meth:`~CoverageSearch.visited` or
 :meth:`~CoverageSearch.reject`), so a search always ends.
@@ -78,7 +81,9 @@ class CoverageSearch:
         spacing: lattice spacing of the candidate viewpoints, m.
         target_clearance: least distance of a target cell from an occupied cell, m.
         threshold: coverage fraction of the viewable targets at which the search ends.
-        min_gain: a viewpoint must bring at least this many unseen target cells into view.
+        min_gain: a viewpoint must bring at least this many wanted cells into view.
+        min_patch: past ``threshold``, only unseen patches of at least this many cells are
+            wanted (smaller ones cannot hide an object: its sides would have been seen).
         speed, turn_rate, overhead: trip time model for ranking, m/s, rad/s, s.
         turn_radius: radius the footprint sweeps turning in place, m; with
             ``turn_margin`` (m) a candidate's clearance above it gives ``turn_room``.
@@ -88,7 +93,7 @@ class CoverageSearch:
 
     def __init__(self, coverage: CameraCoverage, spacing: float = 0.2,
                  target_clearance: float = 0.05, threshold: float = 0.97,
-                 min_gain: int = 4, speed: float = 0.2, turn_rate: float = 0.6,
+                 min_gain: int = 4, min_patch: int = 9, speed: float = 0.2, turn_rate: float = 0.6,
                  overhead: float = 3.0, turn_radius: float = 0.0, turn_margin: float = 0.03,
                  sweep_margin: float = 0.3) -> None:
         if not 0.0 < threshold <= 1.0:
@@ -101,6 +106,7 @@ class CoverageSearch:
         self.target_clearance = float(target_clearance)
         self.threshold = float(threshold)
         self.min_gain = max(1, int(min_gain))
+        self.min_patch = max(1, int(min_patch))
         self.speed, self.turn_rate, self.overhead = float(speed), float(turn_rate), float(overhead)
         self.turn_radius, self.turn_margin = float(turn_radius), float(turn_margin)
         self.sweep_margin = float(sweep_margin)
@@ -182,26 +188,42 @@ class CoverageSearch:
         """Viewable target cells not seen yet (boolean grid)."""
         return self.viewable & ~self.coverage.seen
 
+    def patches(self) -> np.ndarray:
+        """Unseen viewable cells in 8-connected patches of at least ``min_patch`` cells
+        (boolean grid): where an object could still be hidden."""
+        unseen = self.unseen()
+        if self.min_patch <= 1 or not unseen.any():
+            return unseen
+        labels, _ = ndimage.label(unseen, structure=np.ones((3, 3), dtype=bool))
+        sizes = np.bincount(labels.ravel())
+        big = sizes >= self.min_patch
+        big[0] = False
+        return big[labels]
+
+    def wanted(self) -> np.ndarray:
+        """The unseen cells a viewpoint should bring into view: every unseen viewable cell
+        while the fraction is below ``threshold``, then those in :meth:`patches`."""
+        return self.unseen() if self.fraction() < self.threshold else self.patches()
+
     def gains(self) -> np.ndarray:
-        """Unseen target cells each open candidate would see (0 for closed ones)."""
-        seen = self.coverage.seen.reshape(-1)
+        """Cells of :meth:`wanted` each open candidate would see (0 for closed ones)."""
+        wanted = self.wanted().reshape(-1)
         out = np.zeros(len(self._candidates), dtype=np.int64)
         for i, s in enumerate(self._sees):
             if self._open[i]:
-                out[i] = int(np.count_nonzero(~seen[s]))
+                out[i] = int(np.count_nonzero(wanted[s]))
         return out
 
     def done(self) -> bool:
-        """Whether the search is over: coverage reached ``threshold``, or no open
-        candidate gains ``min_gain`` cells."""
-        return (self.fraction() >= self.threshold
-                or not np.any(self.gains() >= self.min_gain))
+        """Whether the search is over: no open candidate would see ``min_gain`` cells of
+        :meth:`wanted` (past ``threshold``: no unseen patch of ``min_patch`` cells that a
+        reachable viewpoint could still look at)."""
+        return not np.any(self.gains() >= self.min_gain)
 
     def next_viewpoint(self, costmap: CostMap, robot_xy: np.ndarray) -> Viewpoint | None:
         """The best next viewpoint from ``robot_xy`` over ``costmap``, or ``None`` when
         :meth:`done`. The candidate stays open until :meth:`visited` or :meth:`reject`."""
-        if self.fraction() >= self.threshold:
-            return None
+        wanted = self.wanted().reshape(-1)
         gains = self.gains()
         ok = gains >= self.min_gain
         if not ok.any():
@@ -221,7 +243,6 @@ class CoverageSearch:
             # Unknown from here (e.g. the robot off the map's traversable region): straight
             # lines, the planner decides.
             d = np.linalg.norm(self._candidates - robot, axis=1)
-        seen = self.coverage.seen.reshape(-1)
         room = np.where(self._turn_room, 1.0, 0.5)
         usable = np.flatnonzero(ok & np.isfinite(d))
         # A first ranking without the turn (a full one at most), then the exact turn for
@@ -229,7 +250,7 @@ class CoverageSearch:
         rough = gains[usable] / (d[usable] / self.speed + self.overhead) * room[usable]
         best, best_score, best_sweep = -1, -math.inf, (0.0, 0.0)
         for i in usable[np.argsort(-rough)[:self.shortlist]]:
-            heading, sweep = self._sweep(self._candidates[i], self._sees[i][~seen[self._sees[i]]])
+            heading, sweep = self._sweep(self._candidates[i], self._sees[i][wanted[self._sees[i]]])
             t = d[i] / self.speed + abs(sweep) / self.turn_rate + self.overhead
             score = gains[i] / t * room[i]
             if score > best_score:
