@@ -95,3 +95,37 @@ def test_navigator_plans_through_a_narrow_gap_with_the_narrow_margin(gap):
     # normal one the narrow gap would count as blocked).
     estimator.map_version = 1
     assert not nav.blocked()
+
+
+def test_watcher_keeps_the_camera_coverage_that_explore_searches():
+    # The tree wires the watcher's coverage grid (from the robot's own camera) into
+    # Explore; an image marks the floor in front of the camera, not behind it.
+    import math
+
+    from taskprio.missions.exploration import Explore, WatchForObjects
+
+    py_trees.blackboard.Blackboard.clear()
+    sc = load_scenario(mission="I")
+    robot = KinematicSim(sc.world)
+    ctx = MissionContext(robot, sc, out=None)
+    root = build_tree(ctx)
+    root.setup_with_descendants()
+    watcher = next(b for b in root.iterate() if isinstance(b, WatchForObjects))
+    explore = next(b for b in root.iterate() if isinstance(b, Explore))
+    assert explore.watcher is watcher and watcher.coverage is not None
+    view = watcher.coverage.view
+    assert view.max_range == sc.targets["detection_range"]
+    cam = robot.camera_info()
+    assert view.half_fov == pytest.approx(math.atan(cam.width / 2 / cam.K[0, 0]))
+    for _ in range(20):
+        robot.advance(ctx.dt)
+        ctx.update_state()
+    watcher.look()
+    cov = watcher.coverage
+    assert len(cov.poses) == 1 and cov.seen.sum() > 200
+    x, y, th = ctx.base_pose
+    grid = ctx.dead_reckoning.grid
+    ahead = grid.world_to_cell(np.array([x + math.cos(th), y + math.sin(th)]))[0]
+    behind = grid.world_to_cell(np.array([x - 0.5 * math.cos(th), y - 0.5 * math.sin(th)]))[0]
+    assert cov.seen[ahead[0], ahead[1]] and not cov.seen[behind[0], behind[1]]
+    assert 0.0 < explore.coverage_fraction() < 0.5  # of the floor known so far

@@ -70,6 +70,18 @@ def test_frontier_markers_show_cells_clusters_and_goal() -> None:
     assert len(empty["markers"]) == 2  # DELETEALL and an empty cloud: the viewer clears
 
 
+def test_frontier_markers_show_the_camera_coverage_search() -> None:
+    unseen = np.array([[2.0, 2.0], [2.05, 2.0]])
+    msg = frontier_markers(1.0, "world_ned", np.zeros((0, 2)), [], goal_xy=(1.0, 1.0),
+                           unseen_xy=unseen, viewpoints=[(0.5, 0.5), (3.0, 1.0)])
+    markers = _rosbags_decode(cdr.encode("visualization_msgs/MarkerArray", msg)).markers
+    clouds = {m.ns: m for m in markers if m.type == POINTS}
+    assert len(clouds["camera_unseen"].points) == 2
+    assert clouds["camera_unseen"].points[1].x == pytest.approx(2.05)
+    views = [m for m in markers if m.ns == "camera_viewpoints"]
+    assert [m.pose.position.x for m in views] == pytest.approx([0.5, 3.0])
+
+
 def test_markers_of_a_short_mission_i_run_decode_with_standard_readers(tmp_path) -> None:
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory

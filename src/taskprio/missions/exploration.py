@@ -163,13 +163,6 @@ class Explore(MissionBehaviour):
     def _finish(self) -> Status:
         self.nav.stop()
         self.state.explored = True
-        import os
-        if self.search is not None and os.environ.get("I9COVER_DUMP"):
-            g = self.nav.estimator.grid
-            np.savez(os.environ["I9COVER_DUMP"], seen=self.search.coverage.seen,
-                     viewable=self.search.viewable, targets=self.search.targets,
-                     log_odds=g.log_odds, origin=g.origin,
-                     cands=self.search.candidates, poses=np.array(self.search.coverage.poses))
         if self.search is not None:
             self.ctx.say(f"{self.name}: camera coverage search done: "
                          f"{self.search.fraction() * 100:.1f} % of the viewable floor seen "
@@ -268,10 +261,8 @@ class Explore(MissionBehaviour):
         return Status.RUNNING
 
     def coverage_fraction(self) -> float | None:
-        """Fraction of the floor the camera has seen: of the viewable floor during the
-        coverage search, of the known floor before; ``None`` without a coverage grid."""
-        if self.search is not None:
-            return self.search.fraction()
+        """Fraction of the known floor (where an object could stand) that the camera has
+        seen; ``None`` without a coverage grid."""
         if self.watcher is None or self.watcher.coverage is None:
             return None
         target = floor_targets(self.nav.estimator.grid,
@@ -287,10 +278,16 @@ class Explore(MissionBehaviour):
         known = float((~grid.unknown()).sum()) * grid.resolution ** 2
         st = self.state
         coverage = self.coverage_fraction()
-        seen = "" if coverage is None else f", camera coverage {coverage * 100:.0f} %"
+        seen = ""
         if coverage is not None:
-            ctx.extra_summary["camera_coverage"] = round(coverage, 4)
-            ctx.extra_summary["camera_viewpoints"] = len(self.viewpoints_visited)
+            seen = f", camera coverage {coverage * 100:.0f} %"
+            s = ctx.extra_summary
+            s["camera_coverage"] = round(coverage, 4)
+            if self.search is not None:
+                viewable = self.search.fraction()
+                seen += f" ({viewable * 100:.0f} % of the viewable floor)"
+                s["camera_coverage_viewable"] = round(viewable, 4)
+                s["camera_viewpoints"] = len(self.viewpoints_visited)
         ctx.say(f"progress: map {known:.1f} m^2 known, {len(self.explorer.frontiers)} "
                 f"frontier(s){seen}, objects found {len(st.found)}/{len(st.wanted)}, placed "
                 f"{len(st.placed)}/{len(st.wanted)}, SLAM loop closures "

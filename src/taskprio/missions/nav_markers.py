@@ -7,7 +7,8 @@ ends:
 * :data:`~taskprio.logging.topics.FRONTIER_MARKERS`: the frontier cells of the SLAM map
   (cyan points), one sphere per frontier cluster at its centroid (orange, with its size in
   cells as text), the blacklisted goals (grey) and the exploration goal being driven to
-  (magenta);
+  (magenta); during the camera coverage search also the floor cells it still wants to see
+  (yellow points) and the viewpoints looked from (green);
 * :data:`~taskprio.logging.topics.DETECTION_MARKERS`: every detected marked object as a
   cube where the camera put it, wanted ones green (blue once placed, drawn at their place
   location), distractors red, each with a text ``id N (wanted | placed | ignored)``, and the
@@ -46,6 +47,8 @@ PLACED: Colour = (0.1, 0.3, 1.0, 1.0)
 DISTRACTOR: Colour = (0.9, 0.1, 0.1, 1.0)
 PLACE: Colour = (0.1, 0.3, 1.0, 0.35)
 TEXT: Colour = (1.0, 1.0, 1.0, 1.0)
+UNSEEN: Colour = (1.0, 0.9, 0.0, 0.8)
+VIEWPOINT: Colour = (0.2, 0.9, 0.3, 0.9)
 #: At most this many frontier cells are drawn (evenly subsampled), to keep messages small.
 MAX_FRONTIER_POINTS = 4000
 
@@ -102,7 +105,9 @@ def _delete_all(t: float, frame_id: str) -> dict[str, Any]:
 def frontier_markers(t: float, frame_id: str, cells_xy: np.ndarray,
                      clusters: Sequence[tuple[Sequence[float], int]],
                      goal_xy: Sequence[float] | None = None,
-                     blacklisted: Iterable[Sequence[float]] = ()) -> dict[str, Any]:
+                     blacklisted: Iterable[Sequence[float]] = (),
+                     unseen_xy: np.ndarray | None = None,
+                     viewpoints: Iterable[Sequence[float]] = ()) -> dict[str, Any]:
     """The frontier ``visualization_msgs/MarkerArray``.
 
     Args:
@@ -110,6 +115,9 @@ def frontier_markers(t: float, frame_id: str, cells_xy: np.ndarray,
         clusters: ``(centroid xy, size in cells)`` of each frontier cluster.
         goal_xy: the exploration goal being driven to, or ``None``.
         blacklisted: goals given up as unreachable.
+        unseen_xy: ``n x 2`` centres of the floor cells the camera coverage search still
+            wants to see (yellow points), m.
+        viewpoints: the coverage search's viewpoints looked from so far (green), m.
     """
     cells = np.asarray(cells_xy, dtype=float).reshape(-1, 2)
     if len(cells) > MAX_FRONTIER_POINTS:
@@ -126,6 +134,15 @@ def frontier_markers(t: float, frame_id: str, cells_xy: np.ndarray,
     for k, xy in enumerate(blacklisted):
         out.append(marker(t, frame_id, "frontier_blacklisted", k, SPHERE,
                           (float(xy[0]), float(xy[1]), -0.05), (0.12, 0.12, 0.12), BLACKLISTED))
+    if unseen_xy is not None and len(unseen_xy):
+        pts = np.asarray(unseen_xy, dtype=float).reshape(-1, 2)
+        if len(pts) > MAX_FRONTIER_POINTS:
+            pts = pts[np.linspace(0, len(pts) - 1, MAX_FRONTIER_POINTS).astype(int)]
+        out.append(marker(t, frame_id, "camera_unseen", 0, POINTS, scale=(0.04, 0.04, 0.04),
+                          colour=UNSEEN, points=[(x, y, 0.0) for x, y in pts]))
+    for k, xy in enumerate(viewpoints):
+        out.append(marker(t, frame_id, "camera_viewpoints", k, SPHERE,
+                          (float(xy[0]), float(xy[1]), -0.05), (0.12, 0.12, 0.12), VIEWPOINT))
     if goal_xy is not None:
         gx, gy = float(goal_xy[0]), float(goal_xy[1])
         out.append(marker(t, frame_id, "exploration_goal", 0, SPHERE, (gx, gy, -0.1),
@@ -227,7 +244,13 @@ class MarkerTopics:
         clusters = [(f.centroid, f.size) for f in getattr(explorer, "frontiers", [])]
         blacklisted = list(getattr(explorer, "blacklisted", []))
         goal = getattr(self.explore, "goal", None)
-        return frontier_markers(t, frame, cells_xy, clusters, goal, blacklisted)
+        search = getattr(self.explore, "search", None)
+        unseen = None
+        if search is not None:
+            unseen = grid.origin + (np.argwhere(search.wanted()) + 0.5) * grid.resolution
+        viewpoints = list(getattr(self.explore, "viewpoints_visited", []))
+        return frontier_markers(t, frame, cells_xy, clusters, goal, blacklisted, unseen,
+                                viewpoints)
 
 
 def attach(root: Any, ctx: Any, nav: Any, state: Any) -> MarkerTopics:
