@@ -13,7 +13,8 @@ occupancy grid and its cost map:
 * **viewable** targets: those seen already or seen by some candidate. Cells no reachable
   pose can see do not count, so the coverage :meth:`~CoverageSearch.fraction` can reach 1;
 * :meth:`~CoverageSearch.next_viewpoint`: the candidate with the most unseen targets per
-  second of the trip (path length over ``speed`` plus the turn over ``turn_rate`` plus a
+  second of the trip (cells of unseen patches, where an object could hide, count in full,
+  thin slivers a quarter) (path length over ``speed`` plus the turn over ``turn_rate`` plus a
   fixed ``overhead``), preferring places where the base can turn all round; with the
   heading interval to sweep (the smallest arc holding every unseen target's bearing, less
   the field of view, plus ``sweep_margin`` at each end);
@@ -228,6 +229,12 @@ class CoverageSearch:
         ok = gains >= self.min_gain
         if not ok.any():
             return None
+        # Ranked by what could hide an object first: cells of unseen patches count in
+        # full, other wanted cells (thin slivers, below the threshold) a quarter.
+        patches = self.patches().reshape(-1)
+        value = np.array([np.count_nonzero(patches[s]) if self._open[i] else 0
+                          for i, s in enumerate(self._sees)], dtype=float)
+        value += 0.25 * (gains - value).clip(min=0)
         robot = np.asarray(robot_xy, dtype=float).reshape(2)
         start = robot
         if not costmap.is_traversable(start)[0]:
@@ -247,12 +254,12 @@ class CoverageSearch:
         usable = np.flatnonzero(ok & np.isfinite(d))
         # A first ranking without the turn (a full one at most), then the exact turn for
         # the best few.
-        rough = gains[usable] / (d[usable] / self.speed + self.overhead) * room[usable]
+        rough = value[usable] / (d[usable] / self.speed + self.overhead) * room[usable]
         best, best_score, best_sweep = -1, -math.inf, (0.0, 0.0)
         for i in usable[np.argsort(-rough)[:self.shortlist]]:
             heading, sweep = self._sweep(self._candidates[i], self._sees[i][wanted[self._sees[i]]])
             t = d[i] / self.speed + abs(sweep) / self.turn_rate + self.overhead
-            score = gains[i] / t * room[i]
+            score = value[i] / t * room[i]
             if score > best_score:
                 best, best_score, best_sweep = int(i), score, (heading, sweep)
         if best < 0:
