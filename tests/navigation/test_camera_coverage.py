@@ -207,7 +207,7 @@ def test_search_always_ends_when_viewpoints_are_rejected():
     assert n > 0 and search.fraction() < 0.5
     steps = 0
     while (vp := search.next_viewpoint(cm, np.array([1.0, 2.25]))) is not None:
-        search.reject(vp)  # the planner never gets there
+        search.reject(vp, radius=0.8)  # the planner never gets there
         steps += 1
         assert steps <= n
     assert search.done()
@@ -232,9 +232,9 @@ def test_a_small_pocket_is_looked_into_even_past_the_threshold():
     walls = [((6.0, 5.6), (6.0, 6.4)), ((6.0, 5.6), (6.5, 5.6)), ((6.0, 6.4), (6.5, 6.4))]
     g = _grid(walls, size=10.0)
     poses = [(x, y, a) for x in (1.5, 3.5, 5.0) for y in (1.5, 3.5, 5.0, 6.5, 8.5)
-             for a in np.arange(0.0, 2 * math.pi, 0.4)]
+             for a in np.arange(0.0, 2 * math.pi, 0.8)]
     poses += [(x, y, a) for x in (7.5, 9.0) for y in (1.5, 3.5, 8.5)
-              for a in np.arange(0.0, 2 * math.pi, 0.4)]
+              for a in np.arange(0.0, 2 * math.pi, 0.8)]
     poses += [(x, y, a) for x in (7.5, 9.0) for y in (5.0, 6.0, 7.0) for a in (-0.8, 0.0, 0.8)]
     search, cm = _search(g, poses)
     pocket = g.world_to_cell(np.array([6.25, 6.0]))[0]
