@@ -65,6 +65,8 @@ class Explore(MissionBehaviour):
         #: The camera coverage search once frontier exploration is complete (None before).
         self.search: CoverageSearch | None = None
         self.viewpoint: Viewpoint | None = None
+        #: Cost-map margin of the search's candidates (m).
+        self.search_margin = nav.margin
         #: Viewpoints looked from, for the summary and the markers.
         self.viewpoints_visited: list[np.ndarray] = []
         self.spinning: float | None = None
@@ -150,7 +152,7 @@ class Explore(MissionBehaviour):
                     f"{int(self.search.unseen().sum())} cell(s) unseen, "
                     f"{len(self.search.candidates)} candidate viewpoint(s)")
         if self.state.missing():
-            vp = self.search.next_viewpoint(nav.costmap(), pose[:2])
+            vp = self.search.next_viewpoint(nav.costmap(margin=self.search_margin), pose[:2])
             if vp is not None:
                 self.viewpoint = vp
                 yaw = None if vp.sweep >= 2 * math.pi - 1e-9 else vp.heading
@@ -184,7 +186,18 @@ class Explore(MissionBehaviour):
                                 turn_rate=self.spin_rate,
                                 turn_radius=Footprint(self.ctx.robot.params).turn_radius,
                                 target_clearance=0.5 * min(self.watcher.object_size[:2]))
-        search.prepare(nav.estimator.grid, nav.costmap(), self.ctx.base_pose[:2])
+        # The normal margin; where the robot stands outside its free space (pressed to an
+        # obstacle after a stuck drive), the narrow one, as the planner does.
+        for margin in (nav.margin, nav.narrow_margin):
+            self.search_margin = margin
+            search.prepare(nav.estimator.grid, nav.costmap(margin=margin),
+                           self.ctx.base_pose[:2])
+            if len(search.candidates) or not search.targets.any():
+                break
+        if not len(search.candidates):
+            self.ctx.say(f"{self.name}: no viewpoint candidate reachable from "
+                         f"{np.round(self.ctx.base_pose[:2], 2).tolist()} (not in the cost "
+                         "map's free space, or nothing unseen within the camera's range)")
         return search
 
     def _goal_yaw(self) -> float | None:
