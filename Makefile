@@ -51,7 +51,7 @@ $(STAMP): pyproject.toml Makefile
 		echo "rebuilding $(VENV) with --system-site-packages (for rospy)"; rm -rf $(VENV); fi
 	$(PYTHON) -m venv --system-site-packages $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev]'
+	$(PY) -m pip install --quiet --no-compile -e '.[dev]'
 	$(PY) -m taskprio.priority.compiled
 	@touch $(STAMP)
 
@@ -70,13 +70,19 @@ lint: setup
 ROS_REQUIRED := $(shell [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null \
 	&& [ "$(PYTHON)" = /usr/bin/python3 ] && echo 1)
 
+# The tests run on every core (pytest-xdist), at most 8 workers: tests/conftest.py starts
+# the slow mission runs first and --maxschedchunk 1 hands tests out one at a time, so the
+# workers end together. `make test TEST_JOBS=0` runs them all in one process.
+TEST_JOBS ?= $(shell n=$$(nproc 2>/dev/null || echo 2); [ "$$n" -gt 8 ] && n=8; echo $$n)
+PYTEST := TASKPRIO_REQUIRE_ROS=$(ROS_REQUIRED) $(PY) -m pytest -q -n $(TEST_JOBS) --maxschedchunk 1
+
 # Every test, slow MuJoCo missions included.
 test: lint
-	TASKPRIO_REQUIRE_ROS=$(ROS_REQUIRED) $(PY) -m pytest -q
+	$(PYTEST)
 
 # The quick subset (no slow MuJoCo missions).
 test-quick: lint
-	TASKPRIO_REQUIRE_ROS=$(ROS_REQUIRED) $(PY) -m pytest -q -m "not slow"
+	$(PYTEST) -m "not slow"
 
 bench: setup
 	$(PY) -m pip install --quiet -e '.[dev,bench]'

@@ -57,11 +57,12 @@ def test_bad_input_exits_2(tmp_path, capsys):
     assert main(["mission"]) == 2  # argparse usage error
 
 
-def test_plot_redraws_from_the_log(tmp_path, capsys):
+def test_no_plots_then_plot_redraws_from_the_log(tmp_path, capsys):
     run = tmp_path / "g"
-    assert main(["mission", "G", "--sim", "kinematic", "--out", str(run), "--quiet"]) == 0
-    for png in run.glob("*.png"):
-        png.unlink()
+    assert main(["mission", "G", "--sim", "kinematic", "--out", str(run), "--quiet",
+                 "--no-plots"]) == 0
+    assert list(run.glob("*.png")) == []  # --no-plots: the log and summary, no figures
+    assert json.loads((run / "summary.json").read_text())["success"]
     assert main(["plot", str(run)]) == 0
     assert sorted(p.name for p in run.glob("*.png")) == ["errors.png", "velocities.png",
                                                          "xy_path.png"]

@@ -3,7 +3,7 @@
 ::
 
     taskprio mission NAME [--scenario FILE] [--sim mujoco|kinematic] [--seed N] [--out DIR]
-                          [--video] [--quiet] [--log-rate HZ] [--camera-rate HZ]
+                          [--video] [--quiet] [--no-plots] [--log-rate HZ] [--camera-rate HZ]
     taskprio plot RUN_DIR [--out DIR]
     taskprio scenario NAME            # print the default scenario file of a mission
     taskprio mjcf NAME --out DIR      # the MuJoCo model of a mission's world (or --empty)
@@ -99,6 +99,9 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--video", action="store_true",
                    help="record video.mp4 from a camera following the robot (mujoco)")
     m.add_argument("--quiet", action="store_true", help="no progress display")
+    m.add_argument("--no-plots", action="store_true",
+                   help="do not draw the report's three PNG plots (`taskprio plot` redraws "
+                        "them from the log later); a mission's own outputs (map.png) stay")
     m.add_argument("--log-rate", type=float, metavar="HZ",
                    help="rate of the logged state topics (default: the scenario's, 20 Hz)")
     m.add_argument("--camera-rate", type=float, metavar="HZ",
@@ -178,7 +181,8 @@ def _mission(args: argparse.Namespace) -> int:
                   file=sys.stderr)
         try:
             result = run_mission(scenario, sim=args.sim, out_dir=run_dir, seed=args.seed,
-                                 video=args.video, quiet=args.quiet)
+                                 video=args.video, quiet=args.quiet,
+                                 make_plots=not args.no_plots)
         except Interrupted as exc:
             done = ("the log and summary of the run are complete" if exc.summary_written
                     else "no summary was written")

@@ -19,15 +19,18 @@ def test_wall_clock_budget_ends_the_run_with_a_named_reason(tmp_path):
     path = tmp_path / "i.toml"
     text = load_scenario(mission="I").source.read_text()
     path.write_text(text.replace("[targets]\n", "[targets]\nwall_timeout_s = 3\n", 1))
+    # The one mission I run that draws the report's three plots (a short log with every
+    # topic of mission I: lidar, map, paths); the slow runs below skip them (--no-plots).
     result = run_mission(load_scenario(path), sim="kinematic", out_dir=tmp_path / "run",
-                         quiet=True, make_plots=False)
+                         quiet=True, make_plots=True)
     s = result.summary
     assert not s["success"]
     assert "wall-clock" in s["failure_reason"]
     assert s["wall_time_s"] < 60
     assert set(s) >= FIGURES - {"placed_error_m"}  # the figures are written on failure too
     assert s["objects_total"] == 3 and s["objects_placed"] == 0
-    assert (result.run_dir / "map.png").stat().st_size > 0
+    for name in ("map.png", "errors.png", "velocities.png", "xy_path.png"):
+        assert (result.run_dir / name).stat().st_size > 0, name
     # Mission I's own MCAP topics, decoded with their ROS 2 schemas.
     from taskprio.logging import topics
     from taskprio.logging.mcap_log import read_messages
@@ -74,14 +77,15 @@ def _run_in_a_fresh_process(out, layout: str | None, sim: str) -> dict:
     """``taskprio mission I`` in a process of its own, as a user runs it. OMPL has one
     random generator per process, seeded once, so a run inside this test session would
     depend on how many paths the tests before it planned; in a fresh process the run is
-    the one the command line gives, whatever ran before."""
+    the one the command line gives, whatever ran before. ``--no-plots``: the report's three
+    plots are not what these runs check (drawn once, above); map.png is still drawn."""
     import json
     import subprocess
     import sys
     from importlib import resources
 
     cmd = [sys.executable, "-m", "taskprio.cli", "mission", "I", "--sim", sim,
-           "--out", str(out), "--quiet"]
+           "--out", str(out), "--quiet", "--no-plots"]
     if layout is not None:
         cmd += ["--scenario", str(resources.files("taskprio.missions") / "scenarios" / layout)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)

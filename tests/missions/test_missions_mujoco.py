@@ -17,8 +17,12 @@ pytest.importorskip("taskprio.sim.mujoco")
 pytestmark = pytest.mark.slow
 
 
-def run(scenario, tmp_path, name, **kwargs):
-    return run_mission(scenario, sim="mujoco", out_dir=tmp_path / name, quiet=True, **kwargs)
+def run(scenario, tmp_path, name, make_plots=False, **kwargs):
+    """A MuJoCo run; the three PNG plots are drawn only where a test asks (they come from
+    the log alone and cost 1-3 s a run; drawn and checked once here, on H, whose log has
+    the camera images, and on every mission in the kinematic tests)."""
+    return run_mission(scenario, sim="mujoco", out_dir=tmp_path / name, quiet=True,
+                       make_plots=make_plots, **kwargs)
 
 
 @pytest.mark.parametrize("mission", ["E", "F", "G"])
@@ -49,9 +53,11 @@ def test_pick_missions_succeed_in_mujoco(mission, tmp_path):
 
 def test_task_h_picks_places_and_keeps_the_base_away(tmp_path):
     scenario = load_scenario(mission="H")
-    result = run(scenario, tmp_path, "H")
+    result = run(scenario, tmp_path, "H", make_plots=True)
     s = result.summary
     assert s["success"], s["failure_reason"]
+    for name in ("errors.png", "velocities.png", "xy_path.png"):
+        assert (result.run_dir / name).stat().st_size > 0, name
     assert s["placed_error_m"] < 0.02
     assert s["detection_error_m"] < 0.02
     r_alpha = scenario.controller.obstacle_activation
