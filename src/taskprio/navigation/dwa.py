@@ -317,6 +317,21 @@ class DynamicWindow:
                                  np.full(n + 1, x[2])])
         return self._poses_clearance(x, scan, poses)
 
+    def arc_clearance(self, pose: object, scan: LaserScan | np.ndarray | None,
+                      v: float, w: float, duration: float, steps: int = 10) -> float:
+        """Smallest distance of the footprint to the scan (as in :meth:`turn_clearance`)
+        while the base drives the arc of constant ``(v, w)`` (m/s, rad/s; ``v < 0``:
+        backwards) from ``pose`` for ``duration`` s, m; ``inf`` without obstacles. The
+        controller itself only drives forwards; a caller backing out checks its way with
+        this."""
+        x = check_vector("pose", pose, 3, ("x", "y", "theta"))
+        for name, value in (("v", v), ("w", w), ("duration", duration)):
+            if not math.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value!r}")
+        poses = _rollout(x, np.array([float(v)]), np.array([float(w)]), float(duration),
+                         max(1, int(steps)))[0]
+        return self._poses_clearance(x, scan, np.vstack([x, poses]))
+
     def _poses_clearance(self, x: np.ndarray, scan: LaserScan | np.ndarray | None,
                          poses: np.ndarray) -> float:
         obstacles = self._obstacles(x, scan)
