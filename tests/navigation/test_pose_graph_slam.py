@@ -211,8 +211,9 @@ def test_full_covariance_edge_is_loose_in_the_parent_frame_direction_only():
 @pytest.mark.parametrize(("odometry_sigmas", "dragged"), [((0.3, 0.3), False),
                                                            ((0.1, 0.1), True)])
 def test_biased_odometry_does_not_drag_the_scan_matched_chain(odometry_sigmas, dragged):
-    # Half the loop with wheels that turn 0.004 rad per step too far (a steady bias, not
-    # noise) and no loop closure on the way: the keyframes follow the scan matches. The
+    # 80 steps of the loop with wheels that turn 0.004 rad per step too far (a steady
+    # bias, not noise), no loop closure on the way: the keyframes follow the scan matches.
+    # The
     # first loop closure optimises the whole graph; with odometry sigmas that cover its
     # bias (the default) the chain stays where ICP put it, with sigmas a third of that
     # (the old default) the biased odometry edges bend it by centimetres.
