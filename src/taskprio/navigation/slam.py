@@ -69,7 +69,7 @@ class SlamConfig:
     #: mismatch), not by zero-mean noise, so its sigmas must cover the bias: at a third of
     #: these the first loop closure's optimisation let the biased odometry edges of a
     #: whole first visit bend the scan-matched chain (rooms layout: the east room 2 cm
-    #: and 0.006 rad off, marker 5 placed 1.7-2.1 cm off; with these 0.8 cm).
+    #: and 0.006 rad off, marker 5 placed 1.2-2.0 cm off; with these 0.6-0.8 cm).
     odometry_sigma_base: tuple[float, float, float] = (0.01, 0.01, 0.005)
     odometry_sigma_per_m: float = 0.3
     odometry_sigma_per_rad: float = 0.3
