@@ -25,6 +25,19 @@ def room_map():
     return w, g, CostMap(g)
 
 
+def test_planned_paths_pass_the_blocked_check_of_the_same_map(room_map):
+    """Every edge OMPL accepts lies in traversable cells, so path_blocked (which checks at
+    other points) agrees: before the planner's validity square, about 4 % of plans cut a
+    blocked cell's corner between two of OMPL's checked points."""
+    _, _, cm = room_map
+    planner = PathPlanner()
+    goals = [(5.0, 5.4), (1.0, 5.4), (3.0, 3.0), (5.3, 0.6)]
+    for k in range(200):
+        plan = planner.plan(cm, (1.2, 1.4), goals[k % 4])
+        assert plan.ok, plan.message
+        assert path_blocked(cm, plan.path) is None, f"plan {k} to {goals[k % 4]}"
+
+
 @pytest.mark.parametrize("goal", [(5.0, 5.4), (1.0, 5.4), (3.0, 3.0), (5.3, 0.6)])
 def test_paths_keep_the_footprint_clear(room_map, goal):
     w, _, cm = room_map

@@ -4,7 +4,8 @@
 does not change what it collides with) with RRTConnect, shortcuts and smooths it with
 OMPL's path simplifier, and returns it densely interpolated together with the goal heading
 (the local controller turns to it at the end). Validity is the cost map's
-``traversable`` layer, checked along edges at half a cell.
+``traversable`` layer, checked along edges at a quarter cell with a square of a quarter
+cell around each point, so a whole accepted edge lies in traversable cells.
 
 Failures are named, not raised (:class:`PlanStatus`): a start in collision, a goal in
 collision or outside the map, a goal in another traversable region than the start
@@ -203,13 +204,34 @@ class PathPlanner:
         bounds.setHigh(1, y0 + costmap.shape[1] * costmap.resolution)
         space.setBounds(bounds)
         ss = og.SimpleSetup(space)
-        trav, res, shape = costmap.traversable, costmap.resolution, costmap.shape
+        trav, res = costmap.traversable, costmap.resolution
+
+        # OMPL checks an edge at points 0.25 cell apart. A point is valid when the square
+        # of a quarter cell around it lies in traversable cells, so the whole edge does (a
+        # thin cut across a blocked cell's corner between two checked points would
+        # otherwise pass here and fail path_blocked's check later): on a grid of quarter
+        # cells, a quarter cell is safe when it and its 8 neighbours are traversable.
+        # Near the start and the goal (which only need their own cell traversable) the
+        # cell alone counts.
+        sub = 4
+        fine = np.pad(np.repeat(np.repeat(trav, sub, axis=0), sub, axis=1), 1)
+        safe = fine[1:-1, 1:-1].copy()
+        for di in (0, 1, 2):
+            for dj in (0, 1, 2):
+                safe &= fine[di:di + fine.shape[0] - 2, dj:dj + fine.shape[1] - 2]
+        ends = ((float(s[0]), float(s[1])), (float(g[0]), float(g[1])))
+        fres = res / sub
 
         def valid(state: object) -> bool:
+            x, y = state[0], state[1]
             # The same cell arithmetic as CostMap.cells (floor of a true division).
-            i = math.floor((state[0] - x0) / res)
-            j = math.floor((state[1] - y0) / res)
-            return 0 <= i < shape[0] and 0 <= j < shape[1] and bool(trav[i, j])
+            i, j = math.floor((x - x0) / fres), math.floor((y - y0) / fres)
+            if not (0 <= i < safe.shape[0] and 0 <= j < safe.shape[1]):
+                return False
+            if safe[i, j]:
+                return True
+            return bool(trav[i // sub, j // sub]) and any(
+                abs(x - ex) <= res and abs(y - ey) <= res for ex, ey in ends)
 
         ss.setStateValidityChecker(valid)
         # The resolution is a fraction of the space's largest extent (its diagonal).
