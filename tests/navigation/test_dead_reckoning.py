@@ -267,3 +267,39 @@ def test_square_drive_on_mujoco_drifts_a_little() -> None:
     assert 0.0 < yaw_drift < math.radians(0.3)
     # The robot really drove a square: it came back near its start (within the drift).
     assert np.linalg.norm(moved[:2]) < 0.2
+
+
+@pytest.mark.parametrize("method", ["euler", "exact"])
+def test_every_input_form_gives_the_reference_bit_for_bit(method: str) -> None:
+    """A float64 array with a float time (the control tick's fast path), a list, and an
+    int time all give, bit for bit, the reference: body_velocity + integrate_unicycle on
+    numpy arrays (eq. 25 / the arc); the state does not alias the caller's arrays."""
+    from taskprio.kinematics.unicycle import body_velocity, integrate_unicycle
+
+    rng = np.random.default_rng(3)
+    start = (0.3, -1.2, 3.0)
+    fast, slow = (DeadReckoning(initial_pose=start, method=method) for _ in range(2))
+    ref_pose, ref_wheels, ref_t = np.array(start), None, None
+    wheels = np.zeros(2)
+    for k in range(300):
+        t = 0.02 * k + (0.0 if k % 7 else 1e-3)
+        if k % 50 == 49:
+            t -= 0.05  # a reading not after the last one: ignored
+        wheels = wheels + rng.normal(0.0, 0.4, 2)
+        given = wheels.copy()
+        got = fast.update(given, t)
+        given[:] = 1e9  # the estimator must have copied the values it keeps
+        got[:] = -1e9  # and handed back a copy
+        slow.update(wheels.tolist(), int(t) if t.is_integer() else t)
+        if ref_t is None:
+            ref_wheels, ref_t = wheels.copy(), t
+        elif t > ref_t:
+            dt = t - ref_t
+            d = wheels - ref_wheels
+            v, w = body_velocity(d[0] / dt, d[1] / dt, R, B)
+            ref_pose = integrate_unicycle(ref_pose, v, w, dt, method=method)
+            ref_wheels, ref_t = wheels.copy(), t
+            assert fast.velocity.tolist() == [v, w]
+        assert fast.pose.tolist() == ref_pose.tolist()
+        assert slow.pose.tolist() == ref_pose.tolist()
+        assert fast.time == ref_t

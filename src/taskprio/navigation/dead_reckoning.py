@@ -25,7 +25,6 @@ import numpy as np
 from taskprio.kinematics.unicycle import (
     _integrate_unicycle,
     body_velocity,
-    integrate_unicycle,
     wrap_angle,
 )
 from taskprio.navigation.estimator import StateEstimator
@@ -64,21 +63,20 @@ class DeadReckoning(StateEstimator):
             )
         self.params = params
         self.method = method
-        self._pose = _check_pose(initial_pose)
-        self._velocity = np.zeros(2)
-        self._last_wheels: np.ndarray | None = None
-        self._last_time: float | None = None
+        self.reset(initial_pose)
 
     # ------------------------------------------------------------------ state
+    # The state is kept in Python floats (every control tick reads and writes it: numpy's
+    # per-call overhead on 2- and 3-element arrays cost more than the arithmetic).
     @property
     def pose(self) -> np.ndarray:
         """Estimated pose ``[x, y, theta]`` (m, m, rad in (-pi, pi]; world NED)."""
-        return self._pose.copy()
+        return np.array(self._pose)
 
     @property
     def velocity(self) -> np.ndarray:
         """Last estimated ``[v, w]``: forward speed m/s, yaw rate rad/s (about z down)."""
-        return self._velocity.copy()
+        return np.array(self._velocity)
 
     @property
     def time(self) -> float | None:
@@ -92,10 +90,11 @@ class DeadReckoning(StateEstimator):
 
     def reset(self, pose: tuple[float, float, float] | np.ndarray = (0.0, 0.0, 0.0)) -> None:
         """Restart from ``pose``; the next :meth:`update` initialises again."""
-        self._pose = _check_pose(pose)
-        self._velocity = np.zeros(2)
-        self._last_wheels = None
-        self._last_time = None
+        x, y, th = _check_pose(pose).tolist()
+        self._pose: tuple[float, float, float] = (x, y, th)
+        self._velocity: tuple[float, float] = (0.0, 0.0)
+        self._last_wheels: tuple[float, float] | None = None
+        self._last_time: float | None = None
 
     # ------------------------------------------------------------------ update
     def update(self, wheel_positions: object, time: float) -> np.ndarray:
@@ -110,7 +109,12 @@ class DeadReckoning(StateEstimator):
         """
         if (type(wheel_positions) is np.ndarray and wheel_positions.dtype == np.float64
                 and wheel_positions.shape == (2,) and type(time) is float):
-            return self._update_floats(wheel_positions, time)  # every control tick
+            left, right = wheel_positions.tolist()  # every control tick: no more checks
+            if not (math.isfinite(left) and math.isfinite(right) and math.isfinite(time)):
+                if not math.isfinite(time):
+                    raise ValueError(f"time must be finite, got {time!r}")
+                raise ValueError(f"wheel_positions must be finite, got {[left, right]}")
+            return self._advance(left, right, time)
         try:
             wheels = np.array(wheel_positions, dtype=float).reshape(-1)
         except (TypeError, ValueError) as exc:
@@ -130,47 +134,26 @@ class DeadReckoning(StateEstimator):
             raise ValueError(f"time must be a number, got {time!r}") from exc
         if not math.isfinite(t):
             raise ValueError(f"time must be finite, got {time!r}")
-
-        if self._last_time is None or self._last_wheels is None:
-            self._last_wheels, self._last_time = wheels, t
-            return self.pose
-        dt = t - self._last_time
-        if dt <= 0.0:
-            return self.pose
-        d_left, d_right = wheels - self._last_wheels
-        v, w = body_velocity(
-            d_left / dt, d_right / dt, self.params.wheel_radius, self.params.wheel_separation
-        )
-        self._pose = integrate_unicycle(self._pose, v, w, dt, method=self.method)
-        self._velocity = np.array([v, w])
-        self._last_wheels, self._last_time = wheels, t
-        return self.pose
-
-    def _update_floats(self, wheels: np.ndarray, t: float) -> np.ndarray:
-        """:meth:`update` of a float64 ``(2,)`` array and a float time, on Python floats
-        (the same arithmetic, bit for bit, without numpy's per-call overhead)."""
         left, right = wheels.tolist()
-        if not (math.isfinite(left) and math.isfinite(right) and math.isfinite(t)):
-            if not math.isfinite(t):
-                raise ValueError(f"time must be finite, got {t!r}")
-            raise ValueError(f"wheel_positions must be finite, got {[left, right]}")
+        return self._advance(left, right, t)
+
+    def _advance(self, left: float, right: float, t: float) -> np.ndarray:
+        """Integrate checked finite wheel angles (rad) read at ``t`` (s); the pose after."""
         last = self._last_wheels
         if self._last_time is None or last is None:
-            self._last_wheels, self._last_time = wheels.copy(), t
-            return self.pose
+            self._last_wheels, self._last_time = (left, right), t
+            return np.array(self._pose)
         dt = t - self._last_time
         if dt <= 0.0:
-            return self.pose
-        last_left, last_right = last.tolist()
+            return np.array(self._pose)
         p = self.params
-        v, w = body_velocity((left - last_left) / dt, (right - last_right) / dt,
+        v, w = body_velocity((left - last[0]) / dt, (right - last[1]) / dt,
                              p.wheel_radius, p.wheel_separation)
-        x, y, th = self._pose.tolist()
-        self._pose = np.array(_integrate_unicycle(x, y, th, v, w, dt, self.method))
-        self._velocity = np.array([v, w])
-        self._last_wheels, self._last_time = wheels.copy(), t
-        return self._pose.copy()
-
+        x, y, th = self._pose
+        self._pose = _integrate_unicycle(x, y, th, v, w, dt, self.method)
+        self._velocity = (v, w)
+        self._last_wheels, self._last_time = (left, right), t
+        return np.array(self._pose)
 
 def _check_pose(pose: object) -> np.ndarray:
     """``pose`` as a float array ``[x, y, theta]`` with theta in (-pi, pi]."""
