@@ -72,3 +72,27 @@ def test_monitor_platform_target_follows_the_base():
     m = ObjectMonitor(sim, [], TURTLEBOT)
     xy = m.target_xy(PlacedTarget("b", (-0.17, 0.0), 0.02, "base"))
     assert np.allclose(xy, [1.0, 2.0 - 0.17])
+
+
+def test_push_figures_equal_a_numpy_reference_over_moving_and_still_stretches():
+    """The monitor's path length and largest displacement of a pushed box equal, bit for
+    bit, the numpy figures of the box's sampled track, across ticks where it moves and
+    where it stands still (pushed, then left, then pushed again)."""
+    sim = KinematicSim(_world(("box", 0.5, 0.0)))
+    monitor = ObjectMonitor(sim, ["box"], TURTLEBOT)
+    track = [sim.object_position("box")[:2]]
+    for v in [0.2] * 110 + [0.0] * 40 + [-0.1] * 30 + [0.2] * 60:
+        sim.command_base_velocity(v, 0.0)
+        sim.advance(0.02)
+        monitor.sample(sim.time)
+        track.append(sim.object_position("box")[:2])
+    xy = np.array(track)
+    steps = np.hypot(*(xy[1:] - xy[:-1]).T)
+    assert (steps == 0.0).sum() > 50 and (steps > 0.0).sum() > 50  # both kinds of tick
+    path = 0.0
+    for s in steps.tolist():
+        path += s
+    tr = monitor.tracks["box"]
+    assert tr.pushed_path == path
+    assert tr.max_pushed == float(np.hypot(*(xy - xy[0]).T).max()) > 0.1
+    assert tr.periods == [tr.max_pushed]

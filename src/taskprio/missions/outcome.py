@@ -43,10 +43,10 @@ class ObjectTrack:
 
     name: str
     start: np.ndarray
-    anchor: np.ndarray | None = None  #: where the current free period began
+    anchor: tuple[float, float] | None = None  #: where the current free period began
     max_pushed: float = 0.0  #: largest displacement within any free period
     pushed_path: float = 0.0  #: x-y path length while free
-    last: np.ndarray | None = None
+    last: tuple[float, float] | None = None  #: where it was at the last sample
     settle_until: float = -math.inf
     periods: list[float] = field(default_factory=list)
 
@@ -74,9 +74,9 @@ class ObjectMonitor:
         if self.enabled:
             try:
                 for n in names:
-                    p = np.asarray(robot.object_position(n), dtype=float)[:2]
-                    self.tracks[n] = ObjectTrack(n, p.copy(), anchor=p.copy(), last=p.copy(),
-                                                 periods=[0.0])
+                    x, y = np.asarray(robot.object_position(n), dtype=float).tolist()[:2]
+                    self.tracks[n] = ObjectTrack(n, np.array([x, y]), anchor=(x, y),
+                                                 last=(x, y), periods=[0.0])
             except (NotAvailableError, KeyError):  # a robot without object ground truth
                 self.enabled = False
                 self.tracks.clear()
@@ -90,9 +90,15 @@ class ObjectMonitor:
 
     def _on_platform(self, pos: np.ndarray, base_pose: np.ndarray) -> bool:
         """Whether an object at ``pos`` rides on the platform of the base at ``base_pose``."""
+        x, y, th = np.asarray(base_pose, dtype=float).tolist()
+        px, py, pz = np.asarray(pos, dtype=float).tolist()
+        return self._on_platform_floats(px, py, pz, x, y, th)
+
+    def _on_platform_floats(self, px: float, py: float, pz: float,
+                            x: float, y: float, th: float) -> bool:
+        """:meth:`_on_platform` of an object at ``(px, py, pz)`` and a base at ``(x, y, th)``
+        (m, rad), on floats: every tick."""
         p = self.params
-        x, y, th = np.asarray(base_pose, dtype=float).tolist()  # floats: every tick
-        px, py, pz = pos.tolist()
         c, s = math.cos(th), math.sin(th)
         dx, dy = px - x, py - y
         lx, ly = c * dx + s * dy, -s * dx + c * dy
@@ -118,26 +124,30 @@ class ObjectMonitor:
         self._was_held = held
         base_pose = None  # read once per sample, and only when needed
         for name, tr in self.tracks.items():
-            # carried(name), with each object's position read once
+            # carried(name), with each object's position read once, on floats
             pos = None
             carried = held == name
             if not carried:
-                pos = np.asarray(self.robot.object_position(name), dtype=float)
+                pos = _floats(self.robot.object_position(name))
                 if base_pose is None:
-                    base_pose = self.robot.ground_truth_pose()
-                carried = self._on_platform(pos, base_pose)
+                    base_pose = _floats(self.robot.ground_truth_pose())
+                carried = self._on_platform_floats(*pos, *base_pose)
             if carried or time < tr.settle_until:
                 tr.anchor = None
                 tr.last = None
                 continue
-            p = pos[:2]
+            p = (pos[0], pos[1])
+            last = tr.last
+            if last == p:  # it did not move: nothing to add (the common case)
+                continue
             if tr.anchor is None:
-                tr.anchor = p.copy()
+                tr.anchor = p
                 tr.periods.append(0.0)
-            if tr.last is not None:
-                tr.pushed_path += float(np.hypot(*(p - tr.last)))
+            if last is not None:
+                tr.pushed_path += float(np.hypot(p[0] - last[0], p[1] - last[1]))
             tr.last = p
-            d = float(np.hypot(*(p - tr.anchor)))
+            anchor = tr.anchor
+            d = float(np.hypot(p[0] - anchor[0], p[1] - anchor[1]))
             tr.max_pushed = max(tr.max_pushed, d)
             if tr.periods:
                 tr.periods[-1] = max(tr.periods[-1], d)
@@ -188,6 +198,14 @@ class ObjectMonitor:
                                f"held (tolerance {push_tolerance * 100:.1f} cm)")
             objects[name] = entry
         return "; ".join(reasons), {"objects": objects, "push_tolerance_m": push_tolerance}
+
+
+def _floats(values: object) -> list[float]:
+    """``values`` (a vector) as Python floats: ``tolist()`` of a float array, the cheap case
+    of every tick."""
+    if type(values) is np.ndarray and values.dtype == np.float64:
+        return values.tolist()
+    return np.asarray(values, dtype=float).tolist()
 
 
 def _object_yaw(robot: RobotInterface, name: str) -> float | None:
