@@ -148,7 +148,11 @@ class GoToLocation(MissionBehaviour):
         else:
             ctx.command_whole(controller.step(ctx.q))
         err = controller.last.error_of(self.ee_task.name)
-        state.position_error = float(np.linalg.norm(err[:3]))
+        e = err[:3]
+        # np.linalg.norm's own arithmetic (sqrt of the dot product), without its checks
+        state.position_error = (math.sqrt(float(e.dot(e)))
+                                if type(e) is np.ndarray and e.dtype == np.float64
+                                else float(np.linalg.norm(e)))
         state.yaw_error = float(abs(err[3])) if err.shape[0] == 4 else 0.0
         self.final_error = state.position_error
         distance = self.obstacle_distance()

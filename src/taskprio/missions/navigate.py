@@ -199,7 +199,7 @@ class DriveBase(MissionBehaviour):
         vmax, wmax = ctx.settings.max_velocity[0], ctx.settings.max_velocity[1]
         while self.legs:
             kind, arg = self.legs[0]
-            x, y, th = (float(v) for v in ctx.base_pose)
+            x, y, th = ctx.base_pose.tolist()  # floats: this runs every tick
             if kind == "turn":
                 heading, way = arg  # type: ignore[misc]
                 err = math.remainder(float(heading) - th, 2 * math.pi)
@@ -214,9 +214,10 @@ class DriveBase(MissionBehaviour):
                 ctx.command_whole(np.array([0.0, w, 0.0, 0.0, 0.0, 0.0]))
                 return Status.RUNNING
             target, reverse = arg  # type: ignore[misc]
-            d = np.asarray(target) - np.array([x, y])
-            h = np.array([math.cos(th), math.sin(th)])
-            along = float(d @ h)
+            tx, ty = np.asarray(target, dtype=float).tolist()
+            dx, dy = tx - x, ty - y
+            # the dot product as numpy computes it (the same bits as before)
+            along = float(np.array([dx, dy]) @ np.array([math.cos(th), math.sin(th)]))
             if reverse:
                 along = -along
             if along < 0.005:
@@ -224,9 +225,9 @@ class DriveBase(MissionBehaviour):
                 continue
             v = max(-vmax, min(vmax, 1.0 * along + 0.02))
             w = 0.0
-            dist = float(np.hypot(*d))
+            dist = float(np.hypot(dx, dy))
             if dist > 0.05:  # steer towards the point (away from it when reversing)
-                aim = math.atan2(d[1], d[0]) + (math.pi if reverse else 0.0)
+                aim = math.atan2(dy, dx) + (math.pi if reverse else 0.0)
                 w = max(-wmax, min(wmax, 2.0 * math.remainder(aim - th, 2 * math.pi)))
             ctx.command_whole(np.array([-v if reverse else v, w, 0.0, 0.0, 0.0, 0.0]))
             return Status.RUNNING
