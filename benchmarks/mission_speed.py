@@ -28,6 +28,7 @@ import textwrap
 _CHILD = textwrap.dedent("""
     import json, sys, time
     from taskprio.missions import load_scenario, run_mission
+    import_cpu = time.process_time()  # the interpreter's start and the package's imports
     scenario = load_scenario(mission=sys.argv[1])
     out = []
     for k in range(2):
@@ -36,7 +37,10 @@ _CHILD = textwrap.dedent("""
                              quiet=True, make_plots=False)
         s = result.summary
         out.append({"success": s["success"], "sim_s": s["sim_time_s"],
-                    "wall_s": s["wall_time_s"], "cpu_s": time.process_time() - c0})
+                    "wall_s": s["wall_time_s"], "cpu_s": time.process_time() - c0,
+                    "import_cpu_s": import_cpu,
+                    "heavy": [m for m in ("gtsam", "ompl", "small_gicp", "scipy.ndimage")
+                              if m in sys.modules]})
     print(json.dumps(out))
 """)
 
@@ -70,6 +74,8 @@ def run(mission: str = "G", sim: str = "kinematic", runs: int = 3) -> dict[str, 
         "warm_cpu_rtf": round(sim_s / med(warm, "cpu_s"), 1),
         "cold_wall_all_s": [r["wall_s"] for r in cold],
         "cold_cpu_all_s": [round(r["cpu_s"], 3) for r in cold],
+        "import_cpu_s": round(med(cold, "import_cpu_s"), 3),
+        "heavy_modules_loaded": sorted({m for r in cold + warm for m in r["heavy"]}),
     }
 
 
@@ -88,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{r['cold_wall_all_s']}, CPU {r['cold_cpu_all_s']}")
     print(f"  second run, same process: wall {r['warm_wall_s']:.3f} s ({r['warm_wall_rtf']}x), "
           f"CPU {r['warm_cpu_s']:.3f} s ({r['warm_cpu_rtf']}x)")
+    print(f"  before the window: {r['import_cpu_s']:.3f} s of CPU (interpreter start, imports);"
+          f" mapping libraries loaded: {r['heavy_modules_loaded'] or 'none'}")
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(r, fh, indent=2)
