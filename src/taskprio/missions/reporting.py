@@ -237,9 +237,13 @@ class Recorder:
     def record(self, step: int) -> None:
         ctx = self.ctx
         q_arm = ctx.robot.arm_joint_positions().tolist()  # floats: this runs every tick
-        self.max_violation = max(self.max_violation,
-                                 *(lo - q for lo, q in zip(self.lo_list, q_arm, strict=True)),
-                                 *(q - hi for q, hi in zip(q_arm, self.hi_list, strict=True)))
+        worst = self.max_violation
+        for lo, q, hi in zip(self.lo_list, q_arm, self.hi_list, strict=True):
+            if lo - q > worst:
+                worst = lo - q
+            if q - hi > worst:
+                worst = q - hi
+        self.max_violation = worst
         if step * self.log_rate >= self.logged * self.control_rate:
             self.logged += 1
             self.log_state()
@@ -262,7 +266,8 @@ class Recorder:
              [*robot.arm_joint_velocities().tolist(),
               *robot.wheel_joint_velocities().tolist()])]
         q = ctx.q  # the estimated configuration, once for every topic below
-        x, y, th = q.tolist()[:3]
+        q_list = q.tolist()
+        x, y, th = q_list[:3]
         v, w = _floats(ctx.dead_reckoning.velocity)[:2]
         values.append((pose_values(x, y, 0.0, th), (v, 0.0, 0.0, 0.0, 0.0, w)))
         if robot.is_simulated:
@@ -270,7 +275,9 @@ class Recorder:
             messages.append(_ODOM_TRUTH_MSG)
             values.append((pose_values(gx, gy, 0.0, gth), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)))
         whole = ctx.whole
-        ee_yaw = float(whole.ee_yaw(q))  # checks q for the unchecked kernel below
+        if len(q_list) != whole.nq or not all(map(math.isfinite, q_list)):
+            whole.check_configuration(q)  # raises, naming the bad entries
+        ee_yaw = float(whole._finite_yaw(q))  # q checked above, for the kernels here
         ee = whole._ee_position(q).tolist()
         zeta = _floats(ctx.last_zeta)
         wheels = _floats(robot.last_wheel_command)
