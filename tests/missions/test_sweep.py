@@ -43,6 +43,13 @@ def test_failure_classes():
         "timeout: GoToLocation"
     assert failure_class("Drive to pick vicinity: no collision-free way for the base") == \
         "no path for the base"
+    # Mission I's failures: the placement miss is not a missing marker.
+    assert failure_class("Every wanted object placed: objects placed off their place "
+                         "locations (tolerance 3.0 cm): marker 47 3.7 cm") == "placed off target"
+    assert failure_class("Every wanted object placed: area explored but objects never "
+                         "found: markers [18]") == "marker not found"
+    assert failure_class("Every wanted object placed: objects found but not placed: "
+                         "markers [4]") == "found, not placed"
 
 
 def test_sweep_writes_results_and_reproducible_failed_layouts(tmp_path, monkeypatch):

@@ -224,7 +224,8 @@ def layout_toml(data: dict[str, Any]) -> str:
 # ----------------------------------------------------------------------------- one run
 _CLASSES = [
     (r"pushed", "object pushed"),
-    (r"from its place target", "placed off target"),
+    (r"from its place target|placed off their place locations", "placed off target"),
+    (r"found but not placed", "found, not placed"),
     (r"no collision-free way", "no path for the base"),
     (r"no free side", "no free approach side"),
     (r"cannot turn in place", "no room to turn"),
