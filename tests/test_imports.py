@@ -52,6 +52,7 @@ def test_navigation_exports_every_name_lazily() -> None:
         assert getattr(importlib.import_module(value.__module__), name) is value
     with pytest.raises(AttributeError, match="no_such_name"):
         nav.no_such_name  # noqa: B018
+    assert nav.footprint is importlib.import_module("taskprio.navigation.footprint")
 
 
 def test_kinematic_mission_g_does_not_load_the_mapping_libraries(tmp_path) -> None:

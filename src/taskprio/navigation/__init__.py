@@ -9,6 +9,7 @@ ROS or a mission. Each module is usable on its own.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -74,9 +75,12 @@ _MODULE_OF = {
 
 
 def __getattr__(name: str) -> Any:
-    """``taskprio.navigation.X``: import ``X``'s module on first use."""
+    """``taskprio.navigation.X``: import ``X``'s module on first use (a submodule's name
+    gives the submodule, as when this package imported them all)."""
     module = _MODULE_OF.get(name)
     if module is None:
+        if not name.startswith("_") and importlib.util.find_spec(f"{__name__}.{name}"):
+            return importlib.import_module(f"{__name__}.{name}")
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
     globals()[name] = value
