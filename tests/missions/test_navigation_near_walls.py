@@ -221,3 +221,25 @@ def test_boxed_in_without_a_way_back_the_stuck_stands():
         ctx.step()
     assert status is DwaStatus.STUCK
     assert ctx.min_clearance > 0.0
+
+
+def test_the_guard_stops_the_base_of_a_whole_robot_motion_short_of_a_wall():
+    # Facing a wall (the body 4 cm from it): a whole-robot command driving on towards it
+    # keeps only the arm's rates; one backing away, or with the wall far, passes as it is.
+    world = room_with()
+    x = 6.0 - TURTLEBOT.body_radius - 0.04
+    nav, ctx = navigator(world, (x, 3.0, 0.0))
+    zeta = np.array([0.2, 0.1, 0.3, -0.2, 0.1, 0.0])
+    guarded = nav.guard(zeta)
+    np.testing.assert_array_equal(guarded[:2], 0.0)
+    np.testing.assert_array_equal(guarded[2:], zeta[2:])
+    assert any("base stopped short" in e for e in ctx.events)
+    away = np.array([-0.2, 0.0, 0.3, -0.2, 0.1, 0.0])
+    np.testing.assert_array_equal(nav.guard(away), away)
+    # Driven by the guarded command at every tick, the footprint never reaches the wall.
+    for _ in range(60):
+        ctx.command_whole(nav.guard(zeta))
+        ctx.step()
+    assert ctx.min_clearance > 0.01
+    free, _ = navigator(world, (3.0, 3.0, 0.0))
+    np.testing.assert_array_equal(free.guard(zeta), zeta)

@@ -146,7 +146,8 @@ class GoToLocation(MissionBehaviour):
         if goal.controller == "arm":
             ctx.command_arm_only(controller.step(ctx.arm_q))
         else:
-            ctx.command_whole(controller.step(ctx.q))
+            zeta = controller.step(ctx.q)
+            ctx.command_whole(zeta if ctx.base_guard is None else ctx.base_guard(zeta))
         err = controller.last.error_of(self.ee_task.name)
         e = err[:3]
         # np.linalg.norm's own arithmetic (sqrt of the dot product), without its checks
@@ -411,7 +412,7 @@ class FaceLocation(MissionBehaviour):
         self.final_error = err
         done = self.settle(err < self.tolerance, lambda: f"heading error {err:.3f} rad")
         if done is None:
-            ctx.command_whole(zeta)
+            ctx.command_whole(zeta if ctx.base_guard is None else ctx.base_guard(zeta))
             return Status.RUNNING
         return done
 

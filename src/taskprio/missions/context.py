@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, TextIO
 
@@ -89,6 +90,10 @@ class MissionContext:
             ``targets.known_objects`` for others), without the one in the cup, with the
             ones it placed.
         last_zeta: the last quasi-velocity command ``[v, w, dq1..dq4]``.
+        base_guard: ``None``, or a function that the whole-robot motions pass their
+            commands through before they are sent (``zeta -> zeta``): mission I's
+            navigator stops the base short of the walls its lidar sees there
+            (:meth:`~taskprio.missions.navigator.Navigator.guard`).
 
     Forwarded (read and write): ``dead_reckoning`` (the estimator), ``weights`` and
     ``obstacle`` (the controllers' scoped switches), ``subtasks``, ``failure_reason``,
@@ -107,6 +112,7 @@ class MissionContext:
     motion: MotionState | None = None
     known_objects: dict[str, Disc] = field(default_factory=dict)
     last_zeta: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    base_guard: Callable[[np.ndarray], np.ndarray] | None = None
 
     # Forwarded to the parts (class attributes, not dataclass fields).
     weights = _Forward("controllers")

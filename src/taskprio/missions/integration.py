@@ -295,6 +295,7 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
 
     attach(root, ctx, nav, state)  # frontier and detection markers in the MCAP log
     ctx.integration = (nav, estimator, state)  # type: ignore[attr-defined]
+    ctx.base_guard = nav.guard  # whole-robot motions stop the base short of walls
 
     def write_map(run_dir: Any) -> None:
         from .integration_metrics import draw_map

@@ -85,6 +85,10 @@ class Navigator:
         #: than the DWA's margins, since it moves a little as it turns).
         self.backoff_speed, self.backoff_distance, self.max_backoffs = 0.1, 2.5, 2
         self.room_margin = 0.08
+        #: :meth:`guard`: the footprint's least clearance from the scan in whole-robot
+        #: motions (m) and how far ahead their base command is checked (s).
+        self.guard_margin, self.guard_horizon = 0.015, 0.3
+        self._guarding = False
         self._backoffs = 0
         self._query: tuple[np.ndarray, float | None, float] | None = None
         self._backing: list[np.ndarray] | None = None
@@ -332,6 +336,34 @@ class Navigator:
                     status = DwaStatus.MOVING
         ctx.command_whole(np.array([self._command[0], self._command[1], 0.0, 0.0, 0.0, 0.0]))
         return status
+
+    def guard(self, zeta: np.ndarray) -> np.ndarray:
+        """``zeta`` of a whole-robot motion (pick, place, turns: the task-priority
+        controller, whose obstacle task keeps the base off the object and the place but
+        knows no walls), with the base stopped (``v = w = 0``, the arm's rates kept) when
+        the next :attr:`guard_horizon` s of its arc would bring the footprint closer than
+        :attr:`guard_margin` to what the lidar sees and closer than it is now. The arm
+        then reaches as far as it can, or the motion times out with a named failure:
+        never a wall touched. The ``ctx.base_guard`` of mission I."""
+        v, w = float(zeta[0]), float(zeta[1])
+        if v == 0.0 and w == 0.0:
+            return zeta
+        pose = self.ctx.base_pose
+        scan = self.estimator.scan_obstacles()
+        ahead = self.dwa.arc_clearance(pose, scan, v, w, self.guard_horizon, steps=6)
+        if ahead >= self.guard_margin:
+            self._guarding = False
+            return zeta
+        now = self.dwa.turn_clearance(pose, scan, 0.0)
+        if ahead >= now - 1e-3:  # moving away from it
+            return zeta
+        if not self._guarding:
+            self._guarding = True
+            self.ctx.say(f"base stopped short of an obstacle: {ahead * 100:.1f} cm ahead "
+                         f"({now * 100:.1f} cm now); the arm goes on alone")
+        out = np.array(zeta, dtype=float)
+        out[:2] = 0.0
+        return out
 
     def obstacles(self) -> np.ndarray:
         """What the DWA keeps clear of: the latest scan and the known objects' rims (map
