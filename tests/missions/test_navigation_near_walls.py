@@ -82,6 +82,17 @@ def navigator(world: World, pose: tuple[float, float, float]) -> tuple[Navigator
     return Navigator(ctx, estimator, object_radius=0.09), ctx  # type: ignore[arg-type]
 
 
+def drive(nav: Navigator, ctx: SimContext, ticks: int) -> DwaStatus:
+    """Tick the navigator's DWA until it stops moving (or ``ticks`` ticks); its status."""
+    status = DwaStatus.MOVING
+    for _ in range(ticks):
+        status = nav.drive()
+        if status is not DwaStatus.MOVING:
+            break
+        ctx.step()
+    return status
+
+
 def room_with(*inner: Wall) -> World:
     return World(walls=(Wall((0, 0), (6, 0)), Wall((6, 0), (6, 6)), Wall((6, 6), (0, 6)),
                         Wall((0, 6), (0, 0)), *inner))
@@ -133,12 +144,7 @@ def test_the_dwa_never_comes_closer_than_the_hard_margin_through_a_narrow_gap():
     nav, ctx = navigator(world, (3.0, 1.5, math.pi / 2))
     ok, why = nav.plan(np.array([3.0, 4.5]), None)
     assert ok, why
-    status = DwaStatus.MOVING
-    for _ in range(1600):
-        status = nav.drive()
-        if status is not DwaStatus.MOVING:
-            break
-        ctx.step()
+    status = drive(nav, ctx, 1600)
     assert status is DwaStatus.GOAL_REACHED, nav.last_message
     assert ctx.min_clearance >= nav.hard_margin - 0.01
 
@@ -163,12 +169,7 @@ def test_the_approach_pose_leaves_room_to_turn_in_a_dead_end_corridor():
     # And the base gets there and turns to face the target.
     ok, why = nav.plan(base, heading)
     assert ok, why
-    status = DwaStatus.MOVING
-    for _ in range(1600):
-        status = nav.drive()
-        if status is not DwaStatus.MOVING:
-            break
-        ctx.step()
+    status = drive(nav, ctx, 1600)
     assert status is DwaStatus.GOAL_REACHED, nav.last_message
     assert ctx.min_clearance > 0.0
 
@@ -184,20 +185,12 @@ def test_boxed_in_at_a_dead_end_the_base_backs_out_the_way_it_came():
     nav, ctx = navigator(world, (3.0, 1.1, math.pi / 2))
     ok, why = nav.plan(np.array([3.0, 2.15]), math.pi / 2)  # drive in
     assert ok, why
-    for _ in range(1600):
-        status = nav.drive()
-        if status is not DwaStatus.MOVING:
-            break
-        ctx.step()
+    status = drive(nav, ctx, 1600)
     assert status is DwaStatus.GOAL_REACHED, nav.last_message
     assert nav.boxed_in(ctx.base_pose, ctx.scan_obstacles())
     ok, why = nav.plan(np.array([2.0, 1.1]), None)  # the next goal, behind the base
     assert ok, why
-    for _ in range(3000):
-        status = nav.drive()
-        if status is not DwaStatus.MOVING:
-            break
-        ctx.step()
+    status = drive(nav, ctx, 3000)
     assert any("backing out" in e for e in ctx.events), ctx.events
     assert status is DwaStatus.GOAL_REACHED, (nav.last_message, ctx.events)
     assert ctx.min_clearance >= nav.hard_margin - 0.01
@@ -213,12 +206,7 @@ def test_boxed_in_without_a_way_back_the_stuck_stands():
     nav.trail = []
     nav.path = np.array([[3.0, 3.05], [3.0, 2.0], [1.0, 1.0]])
     nav.dwa.set_path(nav.path)
-    status = DwaStatus.MOVING
-    for _ in range(1000):
-        status = nav.drive()
-        if status is not DwaStatus.MOVING:
-            break
-        ctx.step()
+    status = drive(nav, ctx, 1000)
     assert status is DwaStatus.STUCK
     assert ctx.min_clearance > 0.0
 

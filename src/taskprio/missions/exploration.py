@@ -256,7 +256,7 @@ class Explore(MissionBehaviour):
                                                 0.5 * self.spin_rate)
             # The tight margin (3 cm; the DWA's 5 cm cut the sweep at the first degree
             # where a viewpoint lies in a corridor).
-            if ahead < self.nav.tight_config.safety_margin:
+            if ahead < self.nav.hard_margin:
                 ctx.say(f"{self.name}: camera sweep cut short after "
                         f"{math.degrees(self.spinning):.0f} deg (the turn would come "
                         f"{ahead:.3f} m from an obstacle)")

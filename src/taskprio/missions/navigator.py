@@ -122,11 +122,6 @@ class Navigator:
                                    comfort_margin=max(min(path_margin, cfg.comfort_margin),
                                                       hard + 0.01))
 
-    @property
-    def tight_config(self) -> DwaConfig:
-        """The DWA's tuning with every margin relaxed to the hard minimum."""
-        return self.dwa_config(self.narrow_margin, relaxed=True)
-
     def _dwa_margin(self, path_margin: float) -> None:
         self.path_margin = float(path_margin)
         self.dwa.config = self.dwa_config(self.path_margin, self._relaxed)
@@ -222,8 +217,7 @@ class Navigator:
                             return cand, math.atan2(-u[1], -u[0]), True
         # Not enough of the map known near the target yet: get as close as the map allows
         # (the lidar then fills it in) and try again from there.
-        reachable = cm.traversable & (cm.components == cm.components[
-            tuple(cm.cells(here)[0])])
+        reachable = cm.region(here)
         cells = np.argwhere(reachable)
         if len(cells) == 0:
             raise ValueError(f"no reachable free space towards {np.round(xy, 2).tolist()}")

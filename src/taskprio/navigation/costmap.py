@@ -120,6 +120,17 @@ class CostMap:
         la, lb = self._lookup(self.components, np.vstack([a, b]), 0)
         return bool(la != 0 and la == lb)
 
+    def region(self, point: np.ndarray, snap_radius: float = 0.0) -> np.ndarray:
+        """Cells of the traversable region of map point ``point`` (bool mask); a point
+        not on a traversable cell (the robot pressed to a wall) takes the region of the
+        nearest traversable cell within ``snap_radius`` m. Empty when there is none."""
+        p = np.asarray(point, dtype=float).reshape(-1)[:2]
+        if not self.is_traversable(p)[0] and snap_radius > 0.0:
+            near = self.nearest_traversable(p, snap_radius)
+            p = p if near is None else near
+        label = self._lookup(self.components, p[None], 0)[0]
+        return self.components == label if label else np.zeros(self.shape, dtype=bool)
+
     def path_distance(self, source: np.ndarray) -> np.ndarray:
         """Length of the shortest 8-connected path over traversable cells from the cell of
         map point ``source`` to every cell, m (``inf``: not reachable, or ``source`` not

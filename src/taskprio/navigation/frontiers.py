@@ -95,14 +95,10 @@ def find_frontiers(
     dist, (ri, ci) = ndimage.distance_transform_edt(labels == 0, return_indices=True)
     nearest_label = labels[ri, ci]
     dist = dist * grid.resolution
-    region = costmap.components[tuple(costmap.cells(robot)[0])] if _inside(
-        costmap, robot) else 0
-    if region == 0:
-        # Robot not on a traversable cell (pressed against a wall): use the nearest one.
-        near = costmap.nearest_traversable(robot, 0.5)
-        region = 0 if near is None else costmap.components[tuple(costmap.cells(near)[0])]
+    # Robot not on a traversable cell (pressed against a wall): the nearest one's region.
+    region = costmap.region(robot, snap_radius=0.5)
     occupied = grid.occupied()
-    candidates = (costmap.components == region) & (region != 0) & (dist <= reach)
+    candidates = region & (dist <= reach)
     out = []
     for k in range(n):
         centroid = grid.origin + (centroids[k] + 0.5) * grid.resolution
@@ -130,11 +126,6 @@ def _line_of_sight(occupied: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.nda
     t = np.linspace(0.0, 1.0, n)[None, :, None]
     pts = np.rint(a[:, None, :] + (b - a)[:, None, :] * t).astype(np.int64)
     return ~occupied[pts[..., 0], pts[..., 1]].any(axis=1)
-
-
-def _inside(costmap: CostMap, point: np.ndarray) -> bool:
-    c = costmap.cells(point)[0]
-    return bool(0 <= c[0] < costmap.shape[0] and 0 <= c[1] < costmap.shape[1])
 
 
 class FrontierExplorer:

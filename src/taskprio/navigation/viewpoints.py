@@ -134,7 +134,7 @@ class CoverageSearch:
         blocking = grid.occupied() | grid.unknown()
         cov.recompute(blocking)
         self.targets = floor_targets(grid, self.target_clearance)
-        region = self._region(costmap, np.asarray(robot_xy, dtype=float).reshape(2))
+        region = costmap.region(np.asarray(robot_xy, dtype=float).reshape(2), snap_radius=0.5)
         k = max(1, round(self.spacing / costmap.resolution))
         lattice = np.zeros(cov.shape, dtype=bool)
         lattice[k // 2::k, k // 2::k] = True
@@ -162,18 +162,6 @@ class CoverageSearch:
             if not self._rejected[i]:
                 flat[s] = True
         self.viewable = viewable
-
-    @staticmethod
-    def _region(costmap: CostMap, robot: np.ndarray) -> np.ndarray:
-        start = robot
-        if not costmap.is_traversable(start)[0]:
-            near = costmap.nearest_traversable(start, 0.5)
-            if near is None:
-                return np.zeros(costmap.shape, dtype=bool)
-            start = near
-        c = costmap.cells(start)[0]
-        label = costmap.components[c[0], c[1]]
-        return costmap.components == label if label else np.zeros(costmap.shape, dtype=bool)
 
     # ------------------------------------------------------------------ queries
     @property
