@@ -33,10 +33,14 @@ import numpy as np
 import py_trees
 from py_trees.common import Status
 
+from taskprio.robots.params import TURTLEBOT
+
 from .behaviours import AdjustEE, MissionBehaviour
 from .context import MissionContext
 from .exploration import DetectAgain, Explore, WatchForObjects
+from .integration_progress import ProgressWatch
 from .integration_state import IntegrationState, true_box
+from .integration_timing import PhaseClock
 from .nav_topics import NavTopics
 from .navigator import NavigateTo, Navigator
 from .slam_estimator import SlamEstimator
@@ -62,7 +66,7 @@ def parse_targets(parser: Any, t: dict, world: Any) -> IntegrationTargets:
     known = {"marker_ids", "places", "object_size", "marker_size", "clearance",
              "place_clearance", "vicinity_distance", "place_distance", "detection_range",
              "map_size", "require_all", "detection_period", "wall_timeout_s",
-             "place_tolerance"}
+             "place_tolerance", "drive_velocity", "stall_timeout_s"}
     parser.unknown(t, s, known)
     ids = t.get("marker_ids")
     if (not isinstance(ids, list) or not ids or len(set(ids)) != len(ids)
@@ -87,7 +91,16 @@ def parse_targets(parser: Any, t: dict, world: Any) -> IntegrationTargets:
         "map_size": parser.number(t, s, "map_size", 16.0, positive=True),
         "wall_timeout_s": parser.number(t, s, "wall_timeout_s", 900.0, positive=True),
         "place_tolerance": parser.number(t, s, "place_tolerance", 0.03, positive=True),
+        "stall_timeout_s": parser.number(t, s, "stall_timeout_s", 240.0, positive=True),
     }
+    if "drive_velocity" in t:
+        drive = parser.vector(t, s, "drive_velocity", 2, (0.5, 1.5), positive=True)
+        p = TURTLEBOT
+        if drive[0] > p.max_linear_velocity + 1e-9 or drive[1] > p.max_angular_velocity + 1e-9:
+            raise parser.fail("targets.drive_velocity", list(drive),
+                              f"must be within the Kobuki's limits ({p.max_linear_velocity} "
+                              f"m/s, {p.max_angular_velocity} rad/s)")
+        out["drive_velocity"] = (float(drive[0]), float(drive[1]))
     require_all = t.get("require_all", True)
     if not isinstance(require_all, bool):
         raise parser.fail("targets.require_all", require_all, "must be true or false")
@@ -245,7 +258,8 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
                                                                 strict=True)})
     ctx.extra_summary["objects_total"] = len(state.wanted)
     ctx.extra_summary["objects_placed"] = 0
-    nav = Navigator(ctx, estimator, object_radius=0.5 * math.hypot(size[0], size[1]) + 0.02)
+    nav = Navigator(ctx, estimator, object_radius=0.5 * math.hypot(size[0], size[1]) + 0.02,
+                    drive_velocity=t["drive_velocity"])
     watcher = WatchForObjects("Watch for wanted markers", ctx, nav, state, t["marker_size"],
                               size, t["detection_range"], t["detection_period"])
     clearance = t["clearance"]
@@ -265,32 +279,47 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
 
     platform = PlatformHeights(ctx, size[2], clearance, t["place_clearance"])
     floor = floor_heights(size[2], clearance, t["place_clearance"])
-    fetch = [
-        NavigateTo("Go to pick vicinity", ctx, nav,
-                   standoff(current_top, t["vicinity_distance"]), what="pick vicinity",
-                   watcher=watcher),
+    go_to_pick = NavigateTo("Go to pick vicinity", ctx, nav,
+                            standoff(current_top, t["vicinity_distance"]),
+                            what="pick vicinity", watcher=watcher)
+    detect = DetectAgain("Detect_ArUco (close)", ctx, nav, state, watcher)
+    go_to_place = NavigateTo("Go to place vicinity", ctx, nav,
+                             standoff(place_xy, t["place_distance"]), what="place location")
+    relocalise = [Relocalise("Re-localise against the map", ctx, nav, state),
+                  Relocalise("Re-localise before moving down", ctx, nav, state,
+                             summary_key="relocalised_before_down_m")]
+    picking = [
         AdjustEE("Arm out of camera view", ctx),
-        DetectAgain("Detect_ArUco (close)", ctx, nav, state, watcher),
+        detect,
         *pick(ctx, current_top, "whole", clearance, obstacle=lambda: current_top()[:2]),
         _Forget("Forget picked object", ctx, nav, state),
-        *carry_and_place(ctx, platform, place_xy, floor, go_to_place=[
-            NavigateTo("Go to place vicinity", ctx, nav,
-                       standoff(place_xy, t["place_distance"]), what="place location"),
-            Relocalise("Re-localise against the map", ctx, nav, state),
-        ], after_placing=[AdjustEE("Arm home after placing", ctx)],
-            before_down=[Relocalise("Re-localise before moving down", ctx, nav, state,
-                                    summary_key="relocalised_before_down_m")]),
-        MarkPlaced("Mark placed", ctx, nav, state),
     ]
-    cycle = explore_then_fetch(Explore("Explore", ctx, nav, state, watcher=watcher), watcher,
+    carrying = carry_and_place(ctx, platform, place_xy, floor,
+                               go_to_place=[go_to_place, relocalise[0]],
+                               after_placing=[AdjustEE("Arm home after placing", ctx)],
+                               before_down=[relocalise[1]])
+    loading = carrying[:carrying.index(go_to_place)]  # onto the platform, arm home
+    placing = carrying[carrying.index(go_to_place) + 1:]
+    fetch = [go_to_pick, *picking, *carrying, MarkPlaced("Mark placed", ctx, nav, state)]
+    explore = Explore("Explore", ctx, nav, state, watcher=watcher)
+    adjust = AdjustEE("Adjust_EE", ctx)
+    clock = PhaseClock(explore, nav, [
+        (go_to_pick, "navigate_to_pick"), (go_to_place, "navigate_to_place"),
+        (detect, "detect_again"), *((r, "relocalise") for r in relocalise),
+        (adjust, "arm_start"), *((b, "pick") for b in picking + loading),
+        *((b, "place") for b in placing)])
+    cycle = explore_then_fetch(explore, watcher,
                                IfCurrent("No object waiting", ctx, state), fetch)
-    root = _MissionRoot("Task I", ctx, nav, estimator, state, t["wall_timeout_s"], children=[
-        AdjustEE("Adjust_EE", ctx),
+    children = [
+        adjust,
         RepeatUntil("Repeat until explored", cycle,
                     lambda: state.explored and state.current is None and not state.waiting()),
         AllPlaced("Every wanted object placed", ctx, state, t["require_all"],
                   t["place_tolerance"]),
-    ])
+    ]
+    progress = ProgressWatch(ctx, estimator.grid, state, watcher, t["stall_timeout_s"])
+    root = _MissionRoot("Task I", ctx, nav, estimator, state, t["wall_timeout_s"], clock,
+                        progress, children=children)
     from .nav_markers import attach
 
     attach(root, ctx, nav, state)  # frontier and detection markers in the MCAP log
@@ -323,9 +352,11 @@ class _MissionRoot(Seq):
 
     def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
                  estimator: SlamEstimator, state: IntegrationState, wall_timeout: float,
+                 clock: PhaseClock, progress: ProgressWatch,
                  children: list[py_trees.behaviour.Behaviour]) -> None:
         super().__init__(name, memory=True, children=children)
         self.ctx, self.nav, self.estimator, self.state = ctx, nav, estimator, state
+        self.clock, self.progress = clock, progress
         self.wall_timeout = float(wall_timeout)
         self.wall_start: float | None = None
         self.topics = NavTopics(ctx, nav, estimator)
@@ -343,11 +374,21 @@ class _MissionRoot(Seq):
             self.stop(Status.FAILURE)
             yield self
             return
+        stalled = self.progress.stalled()
+        if stalled is not None:
+            self.nav.stop()
+            self.ctx.fail(f"mission stalled while in {self.clock.current}: {stalled}")
+            self.stop(Status.FAILURE)
+            yield self
+            return
         self.topics.log()
         yield from super().tick()
+        self.clock.book(self.ctx.time)
 
     def terminate(self, new_status: Status) -> None:
         super().terminate(new_status)
+        self.clock.flush(self.ctx.time)
+        self.ctx.extra_summary.update(self.clock.summary())
         with contextlib.suppress(Exception):  # the log may be closed already
             self.topics.log(force=True)
         from .integration_metrics import report

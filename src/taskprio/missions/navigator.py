@@ -40,13 +40,15 @@ class Navigator:
     """
 
     def __init__(self, ctx: MissionContext, estimator: SlamEstimator,
-                 object_radius: float) -> None:
+                 object_radius: float,
+                 drive_velocity: tuple[float, float] | None = None) -> None:
         self.ctx = ctx
         self.estimator = estimator
         p = ctx.robot.params
         self.planner = PathPlanner(time_limit=1.0)
-        max_v = min(p.max_linear_velocity, ctx.settings.max_velocity[0])
-        max_w = min(p.max_angular_velocity, ctx.settings.max_velocity[1])
+        # The DWA drives within the Kobuki's own limits (or tighter ``drive_velocity``,
+        # m/s and rad/s); the controller's max_velocity is for whole-robot motions.
+        max_v, max_w = drive_velocity or (p.max_linear_velocity, p.max_angular_velocity)
         self.dwa = DynamicWindow(p, max_linear_velocity=max_v, max_angular_velocity=max_w)
         self.dwa_period = self.dwa.config.dt
         self.normal_config = self.dwa.config

@@ -289,6 +289,12 @@ class IntegrationTargets(Targets):
         wall_timeout_s: wall-clock seconds the run may take.
         place_tolerance: how far a placed object may lie from its place, m.
         require_all: fail when a wanted id is never found.
+        drive_velocity: the DWA's speed limits when the base drives on its own (forward
+            m/s, yaw rate rad/s); ``None``: the Kobuki's limits of
+            :mod:`taskprio.robots.params`. The controller's ``max_velocity`` bounds the
+            whole-robot motions (pick, place), not this.
+        stall_timeout_s: simulated seconds without progress (map, camera coverage,
+            objects, finished sub-tasks) that end the run with a named reason.
     """
 
     marker_ids: list[int]
@@ -305,3 +311,5 @@ class IntegrationTargets(Targets):
     wall_timeout_s: float = 900.0
     place_tolerance: float = 0.03
     require_all: bool = True
+    drive_velocity: tuple[float, float] | None = None
+    stall_timeout_s: float = 240.0
