@@ -4,6 +4,7 @@ wanted boxes hidden from the start, and a sweep that writes reproducible failed 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -90,8 +91,8 @@ def test_connectivity_check_sees_a_walled_off_room() -> None:
 
 
 def test_sweep_of_mission_i_writes_reproducible_failed_layouts(tmp_path, monkeypatch) -> None:
-    # A 2 s wall-clock budget: the run fails with a named reason, quickly.
-    monkeypatch.setattr(layout_module, "WALL_TIMEOUT_S", 2.0)
+    # A wall-clock budget of about 2 s: the run fails with a named reason, quickly.
+    monkeypatch.setattr(layout_module, "WALL_TIME_RATIO", 0.001)
     result = run_sweep("I", 1, seed=5, workers=1, out_dir=tmp_path / "sw", progress=None)
     (rec,) = result.records
     assert not rec["success"] and "wall-clock" in rec["failure_reason"]
@@ -124,3 +125,27 @@ def test_failure_class_of_a_stuck_base() -> None:
         "base stuck (DWA)"
     assert failure_class("Every wanted object placed: area explored but objects never "
                          "found: markers [28]") == "marker not found"
+
+
+def test_time_outs_scale_with_area_and_objects(layouts) -> None:
+    from taskprio.missions.layout_i import WALL_TIME_RATIO, mission_timeout_s
+
+    assert mission_timeout_s(36.0, 3) == 2010.0  # the default 6 m x 6 m area
+    assert mission_timeout_s(49.0, 3) > mission_timeout_s(25.0, 3)
+    assert mission_timeout_s(36.0, 4) > mission_timeout_s(36.0, 3)
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError, match="area_m2"):
+            mission_timeout_s(bad, 3)
+    with pytest.raises(ValueError, match="n_objects"):
+        mission_timeout_s(36.0, -1)
+    for data, scenario in layouts:
+        area = data["layout"]["width"] * data["layout"]["height"]
+        assert scenario.timeout_s == pytest.approx(mission_timeout_s(area, 3), abs=10.0)
+        assert scenario.targets["wall_timeout_s"] == pytest.approx(
+            WALL_TIME_RATIO * scenario.timeout_s, abs=0.1)
+    # The shipped scenarios follow the same rule.
+    for name, area in (("task_i", 36.0), ("task_i_rooms", 35.0)):
+        shipped = load_scenario(Path(layout_module.__file__).parent / "scenarios"
+                                / f"{name}.toml", mission="I")
+        assert shipped.timeout_s == mission_timeout_s(area, 3)
+        assert shipped.targets["wall_timeout_s"] == round(WALL_TIME_RATIO * shipped.timeout_s)

@@ -27,8 +27,11 @@
 * odometry error and noise like the shipped scenarios: wheel radius errors of 0.4-1.0 %
   (random signs), track error 1-3 %, encoder noise 0.001-0.003 rad, lidar noise 0-1 cm.
 
-Everything else (controller, timeouts, object size, detection) comes from the shipped
-default scenario ``task_i.toml``. Every layout is loaded with
+The time-outs scale with the layout: ``[mission] timeout_s`` is
+:func:`mission_timeout_s` of the area and the number of wanted objects, and
+``targets.wall_timeout_s`` is :data:`WALL_TIME_RATIO` times that. Everything else
+(controller, object size, detection) comes from the shipped default scenario
+``task_i.toml``. Every layout is loaded with
 :func:`~taskprio.missions.load_scenario` before it is returned (so it passes
 ``check_scenario``); its free floor is flood-filled on a 5 cm grid to check that it is one
 connected region.
@@ -51,8 +54,8 @@ from taskprio.sim.world import Box, CylinderObstacle, Wall
 
 from .integration_checks import FreeFloor, free_floor, reach_problem
 
-__all__ = ["MIN_GAP_M", "MIN_PASSAGE_M", "START_CLEARANCE_M", "WALL_TIMEOUT_S",
-           "free_space_connected", "generate_layout_i", "has_loop"]
+__all__ = ["MIN_GAP_M", "MIN_PASSAGE_M", "START_CLEARANCE_M", "WALL_TIME_RATIO",
+           "free_space_connected", "generate_layout_i", "has_loop", "mission_timeout_s"]
 
 #: Smallest distance between boxes, places and the start, m.
 MIN_GAP_M = 0.6
@@ -61,11 +64,33 @@ MIN_PASSAGE_M = 0.8
 #: Free floor around the start, m.
 START_CLEARANCE_M = 0.45
 BOX = (0.10, 0.10, 0.12)
-#: Wall-clock budget of one run (``targets.wall_timeout_s``), s: a slow run of a sweep
-#: fails with a named reason instead of holding up the sweep.
-WALL_TIMEOUT_S = 480.0
+#: Simulated-time budget of a layout (``[mission] timeout_s``, see
+#: :func:`mission_timeout_s`): a fixed part, s per m^2 of area, s per wanted object.
+TIMEOUT_BASE_S, TIMEOUT_PER_M2_S, TIMEOUT_PER_OBJECT_S = 300.0, 35.0, 150.0
+#: Wall-clock budget of one run (``targets.wall_timeout_s``) per simulated second of its
+#: ``timeout_s``: a run that is slow on the wall clock (a busy machine) fails with a named
+#: reason instead of holding up a sweep, yet MuJoCo (about 0.22 s of wall time per
+#: simulated second on a 2-core machine) stays within it on a machine twice as slow.
+WALL_TIME_RATIO = 0.6
 #: Tries before a draw is given up and the next attempt starts.
 _TRIES = 200
+
+
+def mission_timeout_s(area_m2: float, n_objects: int) -> float:
+    """The simulated-time budget of mission I on an area of ``area_m2`` (m^2) with
+    ``n_objects`` wanted objects, s: ``TIMEOUT_BASE_S + TIMEOUT_PER_M2_S * area +
+    TIMEOUT_PER_OBJECT_S * n_objects``, rounded up to 10 s (300 + 35 s/m^2 + 150 s per
+    object: 2010 s for the default 6 m x 6 m area with three objects). Exploration time
+    grows with the area, each fetch adds a pick, a drive and a place; the budget is about
+    two to five times what healthy runs take, so a slow run that works (recoveries, long
+    detours) is not cut off. A run that stops making progress ends long before it, on
+    ``targets.stall_timeout_s``."""
+    if not (math.isfinite(area_m2) and area_m2 > 0):
+        raise ValueError(f"area_m2 must be a positive area, got {area_m2!r}")
+    if isinstance(n_objects, bool) or not isinstance(n_objects, int) or n_objects < 0:
+        raise ValueError(f"n_objects must be a count >= 0, got {n_objects!r}")
+    t = TIMEOUT_BASE_S + TIMEOUT_PER_M2_S * area_m2 + TIMEOUT_PER_OBJECT_S * n_objects
+    return float(10 * math.ceil(t / 10))
 
 
 def _default_tables() -> dict[str, Any]:
@@ -317,10 +342,11 @@ def _draw(rng: np.random.Generator, defaults: dict[str, Any]) -> dict[str, Any] 
         "kinematic_camera": True,
     })
     targets = {k: v for k, v in t.items() if k not in ("marker_ids", "places")}
+    timeout = mission_timeout_s(w * h, len(wanted))
     targets = {"marker_ids": wanted, "places": places, **targets,
-               "wall_timeout_s": WALL_TIMEOUT_S}
+               "wall_timeout_s": round(WALL_TIME_RATIO * timeout, 1)}
     return {
-        "mission": {**defaults.get("mission", {}), "name": "I"},
+        "mission": {**defaults.get("mission", {}), "name": "I", "timeout_s": timeout},
         "robot": {**defaults.get("robot", {}), "start_pose": list(start)},
         "controller": dict(defaults.get("controller", {})),
         "world": world_t,
