@@ -101,6 +101,10 @@ class DwaConfig:
     #: Turning in place counts as progress when the heading error to the carrot shrinks
     #: by this much, rad.
     min_turn_progress: float = 0.15
+    #: Heading error to the carrot below which the base counts as heading along the path
+    #: (fast arcs then aim past their own end, and the final approach brakes to the
+    #: goal instead of creeping), rad.
+    aligned_heading: float = 0.35
 
 
 class DynamicWindow:
@@ -263,14 +267,37 @@ class DynamicWindow:
 
         carrot = self._carrot(x[:2])
         end = traj[:, -1, :]
-        bearing = np.arctan2(carrot[1] - end[:, 1], carrot[0] - end[:, 0])
+        # Each arc aims at the carrot ``lookahead`` ahead or, if it ends beyond that (a
+        # fast arc), at the path point a little past where it ends: aiming all arcs at the
+        # near carrot scored every arc faster than lookahead / horizon (0.31 m/s) as
+        # pointing away from the path, which held the robot to that speed.
+        # Only once the base heads along the path (turning round to it, the near carrot
+        # keeps it turning in place rather than driving a wide arc).
+        aligned = facing < cfg.aligned_heading
+        aim = (self._carrot(x[:2], np.maximum(cfg.lookahead, vv * cfg.horizon + 0.2))
+               if aligned else np.broadcast_to(carrot, (len(vv), 2)))
+        bearing = np.arctan2(aim[:, 1] - end[:, 1], aim[:, 0] - end[:, 0])
         err = np.abs(_wrap(bearing - end[:, 2]))
-        dist_end = np.linalg.norm(carrot - end[:, :2], axis=1)
+        dist_end = np.linalg.norm(aim - end[:, :2], axis=1)
         if dist_end.min() < 1e-6 or np.linalg.norm(carrot - x[:2]) < cfg.lookahead * 0.5:
             err = np.where(dist_end < 0.02, 0.0, err)
+        # Progress towards a point beyond the fastest arc's end (towards the steering
+        # carrot, arcs that overshoot it would score less).
+        reach = max(self.v_max * cfg.horizon, 1e-9)
+        far = self._carrot(x[:2], max(cfg.lookahead, reach + 0.2)) if aligned else carrot
+        progress = (np.linalg.norm(far - x[:2])
+                    - np.linalg.norm(far - end[:, :2], axis=1)) / reach
+        final = aligned and remaining < reach + 0.2
+        if final:
+            # The final approach: an arc that passes through the goal points the right way
+            # and makes all the progress there is (the robot stops there; the braking
+            # rule below keeps it from overshooting). Judged by where it ends, it would
+            # point away from the goal, and the robot would creep the last stretch at
+            # distance / horizon.
+            closest = np.linalg.norm(traj[:, :, :2] - goal, axis=2).min(axis=1)
+            err = np.where(closest <= cfg.goal_tolerance, 0.0, err)
+            progress = np.maximum(progress, (to_goal - closest) / reach)
         heading = 1.0 - err / math.pi
-        progress = (np.linalg.norm(carrot - x[:2]) - dist_end) / max(self.v_max * cfg.horizon,
-                                                                      1e-9)
         clearance = np.minimum(clear, cfg.clearance_cap) / cfg.clearance_cap
         velocity = vv / self.v_max
         span = max(cfg.comfort_margin - cfg.safety_margin, 1e-9)
@@ -278,8 +305,17 @@ class DynamicWindow:
         score = (cfg.weight_heading * heading + cfg.weight_clearance * clearance
                  + cfg.weight_progress * progress + cfg.weight_velocity * velocity
                  - cfg.weight_comfort * intrusion)
-        # Slow down towards the goal: no arc may overshoot the remaining distance.
+        # Slow down towards the goal: no arc may overshoot the remaining distance. On the
+        # final approach (where arcs through the goal score high) a rule, not a penalty:
+        # the base must be able to stop within half the goal tolerance of the goal.
         stop_dist = vv ** 2 / (2 * self.a_v)
+        if final:
+            brakes = (vv * cfg.dt + stop_dist
+                      <= max(to_goal - 0.5 * cfg.goal_tolerance, 0.0) + 1e-9)
+            if not (brakes & admissible).any():  # too fast already: brake hardest
+                brakes = vv <= vv.min() + 1e-9
+            if (brakes & admissible).any():
+                admissible = admissible & brakes
         score = np.where(stop_dist > to_goal + cfg.goal_tolerance, score - 1.0, score)
         score = np.where(admissible, score, -np.inf)
         best = int(np.argmax(score))
@@ -379,10 +415,14 @@ class DynamicWindow:
         i = self._project(xy)
         return float(np.linalg.norm(self._path[i] - xy) + self._cum[-1] - self._cum[i])
 
-    def _carrot(self, xy: np.ndarray) -> np.ndarray:
-        target = self._cum[self._index] + self.config.lookahead
-        j = int(np.searchsorted(self._cum, target))
-        return self._path[min(j, len(self._path) - 1)]
+    def _carrot(self, xy: np.ndarray, distance: float | np.ndarray | None = None
+                ) -> np.ndarray:
+        """The first path waypoint at least ``distance`` (default ``lookahead``; an array:
+        one point per distance) m along the path beyond the robot's projection on it."""
+        target = self._cum[self._index] + (self.config.lookahead if distance is None
+                                           else distance)
+        j = np.minimum(np.searchsorted(self._cum, target), len(self._path) - 1)
+        return self._path[j]
 
     def _finish(self, pose: np.ndarray, tree: cKDTree | None = None) -> DwaCommand:
         cfg = self.config
@@ -405,6 +445,13 @@ class DynamicWindow:
                 w = float(np.clip(w_des, w0 - self.a_w * cfg.dt, w0 + self.a_w * cfg.dt))
                 self._velocity = np.array([v, w])
                 return DwaCommand(v, w, DwaStatus.MOVING)
+        if v0 > self.a_v * cfg.dt + 1e-9:
+            # Arrived still moving: brake within the acceleration limit first (a box on
+            # the platform must not slide), then report the goal reached.
+            v = max(0.0, v0 - self.a_v * cfg.dt)
+            w = float(np.clip(0.0, w0 - self.a_w * cfg.dt, w0 + self.a_w * cfg.dt))
+            self._velocity = np.array([v, w])
+            return DwaCommand(v, w, DwaStatus.MOVING)
         self._velocity = np.zeros(2)
         return DwaCommand(0.0, 0.0, DwaStatus.GOAL_REACHED)
 
