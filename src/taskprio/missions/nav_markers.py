@@ -210,6 +210,7 @@ class MarkerTopics:
         self.period = float(period)
         self._last = -math.inf
         self._detections: object = None
+        self._frontier_state: object = None
 
     def log(self, force: bool = False) -> None:
         from taskprio.logging import topics
@@ -222,8 +223,13 @@ class MarkerTopics:
             return
         self._last = t
         frame = topics.WORLD_FRAME
-        log.write(t, topics.FRONTIER_MARKERS, "visualization_msgs/MarkerArray",
-                  self._frontiers(t, frame))
+        # Only when what they show may have changed (encoding the frontier cells is the
+        # costly part; during a pick or a place nothing changes for a minute).
+        key = self._frontier_key()
+        if force or key != self._frontier_state:
+            self._frontier_state = key
+            log.write(t, topics.FRONTIER_MARKERS, "visualization_msgs/MarkerArray",
+                      self._frontiers(t, frame))
         st = self.state
         distractors = {int(k.split()[1]): v for k, v in self.nav.objects.items()
                        if k.startswith("other ")}
@@ -233,6 +239,22 @@ class MarkerTopics:
             log.write(t, topics.DETECTION_MARKERS, "visualization_msgs/MarkerArray",
                       detection_markers(t, frame, self.object_size, st.found, st.placed,
                                         st.places, distractors))
+
+    def _frontier_key(self) -> tuple:
+        """What the frontier markers depend on: the map's version, the explorer's
+        clusters and blacklist, the goal, the coverage search and what the camera saw."""
+        ex = self.explore
+        explorer = getattr(ex, "explorer", None)
+        goal = getattr(ex, "goal", None)
+        search = getattr(ex, "search", None)
+        seen = getattr(getattr(search, "coverage", None), "seen", None)
+        return (self.nav.estimator.map_version, id(explorer),
+                tuple((tuple(np.round(f.centroid, 3)), f.size)
+                      for f in getattr(explorer, "frontiers", [])),
+                len(getattr(explorer, "blacklisted", [])),
+                None if goal is None else tuple(np.round(goal, 3)), id(search),
+                None if seen is None else int(np.count_nonzero(seen)),
+                len(getattr(ex, "viewpoints_visited", [])))
 
     def _frontiers(self, t: float, frame: str) -> dict[str, Any]:
         from taskprio.navigation.frontiers import frontier_mask

@@ -154,11 +154,18 @@ class Navigator:
         if self.objects:
             grid = copy.copy(grid)
             grid.log_odds = self.estimator.grid.log_odds.copy()
-            rows, cols = np.indices(grid.shape)
-            centres = grid.origin + (np.stack([rows, cols], axis=-1) + 0.5) * grid.resolution
+            res, r = grid.resolution, self.object_radius
             for xy in self.objects.values():
-                inside = np.linalg.norm(centres - xy, axis=-1) <= self.object_radius
-                grid.log_odds[inside] = grid.clamp
+                # The cells of the disc, in the window round it only.
+                lo = np.maximum(np.floor((xy - r - grid.origin) / res).astype(int), 0)
+                hi = np.minimum(np.ceil((xy + r - grid.origin) / res).astype(int) + 1,
+                                grid.shape)
+                if np.any(hi <= lo):
+                    continue
+                rows, cols = np.mgrid[lo[0]:hi[0], lo[1]:hi[1]]
+                centres = grid.origin + (np.stack([rows, cols], axis=-1) + 0.5) * res
+                inside = np.linalg.norm(centres - xy, axis=-1) <= r
+                grid.log_odds[rows[inside], cols[inside]] = grid.clamp
         cm = CostMap(grid, self.ctx.robot.params.body_radius, safety_margin=margin,
                      unknown_is_free=unknown_is_free)
         if not unknown_is_free:

@@ -294,9 +294,16 @@ class DynamicWindow:
             # rule below keeps it from overshooting). Judged by where it ends, it would
             # point away from the goal, and the robot would creep the last stretch at
             # distance / horizon.
-            closest = np.linalg.norm(traj[:, :, :2] - goal, axis=2).min(axis=1)
+            to = np.linalg.norm(traj[:, :, :2] - goal, axis=2)
+            closest = to.min(axis=1)
             err = np.where(closest <= cfg.goal_tolerance, 0.0, err)
             progress = np.maximum(progress, (to_goal - closest) / reach)
+            if tree is not None:
+                # Clearance (and comfort) up to the goal only: the base stops there, and
+                # what a fast arc would pass beyond it (the object to pick, a wall) is
+                # no reason to creep. Admissibility above still looks at the whole arc.
+                upto = np.arange(to.shape[1])[None, :] <= np.argmin(to, axis=1)[:, None]
+                clear = np.where(upto, steps, np.inf).min(axis=1)
         heading = 1.0 - err / math.pi
         clearance = np.minimum(clear, cfg.clearance_cap) / cfg.clearance_cap
         velocity = vv / self.v_max
