@@ -148,4 +148,6 @@ def test_time_outs_scale_with_area_and_objects(layouts) -> None:
         shipped = load_scenario(Path(layout_module.__file__).parent / "scenarios"
                                 / f"{name}.toml", mission="I")
         assert shipped.timeout_s == mission_timeout_s(area, 3)
-        assert shipped.targets["wall_timeout_s"] == round(WALL_TIME_RATIO * shipped.timeout_s)
+        # The default wall-clock budget: MuJoCo (about 0.22 s per simulated second) at the
+        # full time-out on a machine twice as slow still fits.
+        assert shipped.targets["wall_timeout_s"] >= 2 * 0.22 * shipped.timeout_s

@@ -29,6 +29,7 @@ def test_wall_clock_budget_ends_the_run_with_a_named_reason(tmp_path):
     assert s["wall_time_s"] < 60
     assert set(s) >= FIGURES - {"placed_error_m"}  # the figures are written on failure too
     assert s["objects_total"] == 3 and s["objects_placed"] == 0
+    assert sum(s["time_breakdown_s"].values()) == pytest.approx(s["sim_time_s"], abs=0.5)
     for name in ("map.png", "errors.png", "velocities.png", "xy_path.png"):
         assert (result.run_dir / name).stat().st_size > 0, name
     # Mission I's own MCAP topics, decoded with their ROS 2 schemas.
@@ -71,6 +72,12 @@ def assert_targets(s: dict) -> None:
     # Nothing was pushed while not carried: placed boxes and the distractor are obstacles.
     pushed = {k: o["pushed_m"] for k, o in s["objects"].items()}
     assert max(pushed.values()) <= s["push_tolerance_m"], pushed
+    # Where the time went: every simulated second booked to a phase.
+    phases = s["time_breakdown_s"]
+    assert sum(phases.values()) == pytest.approx(s["sim_time_s"], abs=0.5), phases
+    assert {"explore_frontiers", "navigate_to_pick", "navigate_to_place", "pick",
+            "place"} <= set(phases)
+    assert set(s["wall_breakdown_s"]) <= set(phases)
 
 
 def _run_in_a_fresh_process(out, layout: str | None, sim: str) -> dict:

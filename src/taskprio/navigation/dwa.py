@@ -419,8 +419,24 @@ class DynamicWindow:
         return self._index
 
     def _remaining(self, xy: np.ndarray) -> float:
+        """The way left: from ``xy`` to its projection on the path (on a segment next to
+        the nearest waypoint) and along the path to its end, m. Measured from the nearest
+        waypoint instead, the way left grew while the base drove away from the first
+        waypoint of a long segment (a sparse path), and the DWA reported it stuck."""
         i = self._project(xy)
-        return float(np.linalg.norm(self._path[i] - xy) + self._cum[-1] - self._cum[i])
+        p, cum = self._path, self._cum
+        best = float(np.linalg.norm(p[i] - xy) + cum[-1] - cum[i])
+        for j in (i - 1, i):  # the segments j -> j + 1 on either side of waypoint i
+            if j < 0 or j + 1 >= len(p):
+                continue
+            seg = p[j + 1] - p[j]
+            n2 = float(seg @ seg)
+            if n2 < 1e-12:
+                continue
+            t = min(max(float((xy - p[j]) @ seg) / n2, 0.0), 1.0)
+            along = cum[j] + t * (cum[j + 1] - cum[j])
+            best = min(best, float(np.linalg.norm(p[j] + t * seg - xy) + cum[-1] - along))
+        return best
 
     def _carrot(self, xy: np.ndarray, distance: float | np.ndarray | None = None
                 ) -> np.ndarray:
