@@ -78,7 +78,7 @@ def _watch(stall_s: float = 60.0):
 
 
 def test_stall_watch_ends_a_run_without_progress_and_names_it() -> None:
-    ctx, grid, state, watcher, watch = _watch(60.0)
+    ctx, *_, watch = _watch(60.0)
     ended = None
     while ended is None and ctx.time < 1000:
         ended = watch.stalled()
