@@ -105,6 +105,9 @@ class DwaConfig:
     #: (fast arcs then aim past their own end, and the final approach brakes to the
     #: goal instead of creeping), rad.
     aligned_heading: float = 0.35
+    #: At rest and choosing to stay at rest this long (s), the base is stuck: nothing
+    #: changes while it stands (the same pose, the same scan), so the choice repeats.
+    still_time: float = 1.0
 
 
 class DynamicWindow:
@@ -156,6 +159,7 @@ class DynamicWindow:
         self._best_remaining = math.inf
         self._best_facing = math.inf
         self._best_time = 0.0
+        self._still_since: float | None = None
         self._time = 0.0
         self._turn_sign = 0
 
@@ -177,6 +181,7 @@ class DynamicWindow:
         self._best_facing = math.inf
         self._best_time = self._time
         self._turn_sign = 0
+        self._still_since = None
 
     @property
     def path_index(self) -> int:
@@ -327,6 +332,17 @@ class DynamicWindow:
         score = np.where(admissible, score, -np.inf)
         best = int(np.argmax(score))
         v, w = float(vv[best]), float(ww[best])
+        if v == 0.0 and w == 0.0 and v0 == 0.0 and w0 == 0.0:
+            # At rest and choosing to stay: with the same pose and scan the same choice
+            # comes again, so waiting out stuck_time only loses time.
+            if self._still_since is None:
+                self._still_since = self._time
+            elif self._time - self._still_since >= cfg.still_time - 1e-9:
+                return self._stuck(f"standing still for {cfg.still_time:.1f} s: no motion "
+                                   f"scores above stopping ({remaining:.2f} m left)",
+                                   now_clear)
+        else:
+            self._still_since = None
         self._velocity = np.array([v, w])
         return DwaCommand(v, w, DwaStatus.MOVING, float(clear[best]))
 
