@@ -33,11 +33,11 @@ def test_drive_velocity_and_stall_budget_are_read(tmp_path) -> None:
                                    f"[0.3, {TURTLEBOT.max_angular_velocity + 0.5}]",
                                    "[0.3, -1.0]", "[0.3]", '"fast"'])
 def test_bad_drive_velocity_is_refused_by_name(tmp_path, value) -> None:
-    with pytest.raises(ScenarioError, match="targets.drive_velocity"):
+    with pytest.raises(ScenarioError, match=r"targets\.drive_velocity"):
         _with(tmp_path, f"drive_velocity = {value}")
 
 
 @pytest.mark.parametrize("value", ["0", "-5", '"long"'])
 def test_bad_stall_budget_is_refused_by_name(tmp_path, value) -> None:
-    with pytest.raises(ScenarioError, match="targets.stall_timeout_s"):
+    with pytest.raises(ScenarioError, match=r"targets\.stall_timeout_s"):
         _with(tmp_path, f"stall_timeout_s = {value}")
