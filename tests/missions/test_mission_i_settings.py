@@ -13,14 +13,22 @@ from taskprio.robots.params import TURTLEBOT
 def _with(tmp_path, lines: str):
     path = tmp_path / "i.toml"
     text = load_scenario(mission="I").source.read_text()
+    text = "\n".join(line for line in text.splitlines()
+                     if not any(line.startswith(k) for k in ("drive_velocity", "stall_")))
     path.write_text(text.replace("[targets]\n", f"[targets]\n{lines}\n", 1))
     return load_scenario(path, mission="I")
 
 
-def test_defaults_drive_within_the_kobuki_limits_and_stall_after_240_s() -> None:
-    t = load_scenario(mission="I").targets
+def test_defaults_drive_within_the_kobuki_limits_and_stall_after_240_s(tmp_path) -> None:
+    text = load_scenario(mission="I").source.read_text()
+    path = tmp_path / "plain.toml"
+    path.write_text("\n".join(line for line in text.splitlines()
+                              if not line.startswith("drive_velocity")))
+    t = load_scenario(path, mission="I").targets
     assert t["drive_velocity"] is None  # the Kobuki's own limits
     assert t["stall_timeout_s"] == 240.0
+    # The shipped scenario drives a little slower (SLAM drift along a corridor).
+    assert load_scenario(mission="I").targets["drive_velocity"] == (0.4, 1.5)
 
 
 def test_drive_velocity_and_stall_budget_are_read(tmp_path) -> None:

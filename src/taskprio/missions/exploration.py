@@ -81,6 +81,8 @@ class Explore(MissionBehaviour):
         self.max_strikes = 3
         self.strikes: dict[tuple[float, float], int] = {}
         self.second_pass = False
+        #: Frontier goals (strike keys) the robot reached at least once.
+        self.reached: set[tuple[float, float]] = set()
 
     def initialise(self) -> None:
         super().initialise()
@@ -111,7 +113,7 @@ class Explore(MissionBehaviour):
                 if self.kind == "frontier":
                     # Reached, yet chosen again next time if the lidar cannot uncover it
                     # from there: after max_strikes visits it is blacklisted.
-                    self._strike(self.goal)
+                    self._strike(self.goal, reached=True)
                 self.goal = None
                 if self.viewpoint is not None:
                     self.spinning = 0.0
@@ -134,12 +136,20 @@ class Explore(MissionBehaviour):
                 # Once, at the end: the map has grown since those goals failed, and
                 # frontiers beyond a narrow gap count now.
                 self.second_pass = True
-                n = len(self.explorer.blacklisted)
+                # Frontiers the robot reached and could not uncover stay blacklisted: a
+                # narrower margin does not show more from the same spot (retrying them
+                # took minutes of the second pass on block layouts).
+                seen = [g for g in self.explorer.blacklisted
+                        if any(np.linalg.norm(g - np.array(k)) < self.explorer.blacklist_radius
+                               for k in self.reached)]
+                n = len(self.explorer.blacklisted) - len(seen)
                 self.explorer = FrontierExplorer(min_cluster_size=6, reach=0.6)
+                for g in seen:
+                    self.explorer.blacklist(g)
                 self.strikes = {}
                 ctx.say(f"{self.name}: second pass with the narrow margin "
                         f"({nav.narrow_margin:.2f} m), retrying {n} blacklisted frontier "
-                        "goal(s)")
+                        f"goal(s) ({len(seen)} reached before stay blacklisted)")
                 return Status.RUNNING
             missing = self.state.missing()
             ctx.say("frontier exploration complete"
@@ -233,10 +243,12 @@ class Explore(MissionBehaviour):
                      f"({why})")
         self.goal = None
 
-    def _strike(self, goal: np.ndarray) -> None:
+    def _strike(self, goal: np.ndarray, reached: bool = False) -> None:
         key = next((k for k in self.strikes if np.linalg.norm(np.array(k) - goal)
                     < self.explorer.blacklist_radius), tuple(np.asarray(goal).tolist()))
         self.strikes[key] = self.strikes.get(key, 0) + 1
+        if reached:
+            self.reached.add(key)
         if self.strikes[key] >= self.max_strikes:
             self.explorer.blacklist(np.asarray(goal))
             self.ctx.say(f"{self.name}: frontier {np.round(goal, 2).tolist()} blacklisted "
