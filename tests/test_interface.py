@@ -262,6 +262,70 @@ def test_out_of_limit_commands_are_clipped_and_counted(make: SimFactory) -> None
     assert sim.clipped_commands == n0 + 4
 
 
+def _recording(name: str, apply: Callable[[np.ndarray], None],
+               sent: list[tuple[str, str, bytes]]) -> Callable[[np.ndarray], None]:
+    """``apply``, noting in ``sent`` what it was given."""
+    def record(values: np.ndarray) -> None:
+        sent.append((name, values.dtype.str, values.tobytes()))
+        apply(values)
+
+    return record
+
+
+ZETAS = [
+    [0.1, 0.2, 0.3, -0.4, 0.5, -0.6],  # within the limits: the shortcut
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [1.5, 0.2, 0.3, -0.4, 0.5, -0.6],  # wheel speeds over the limit: clipped
+    [0.1, 0.2, 3.0, -0.4, 0.5, -9.0],  # joint rates over the limit: clipped
+    [1e300, 1e300, 0.0, 0.0, 0.0, 0.0],  # overflowing wheel speeds: refused
+    [0.1, math.nan, 0.0, 0.0, 0.0, 0.0],  # not finite: refused
+    [0.1, 0.2, math.inf, 0.0, 0.0, 0.0],
+]
+
+
+@pytest.mark.parametrize("zeta", ZETAS)
+def test_command_zeta_shortcut_sends_what_the_general_way_sends(
+    make: SimFactory, kind: str, zeta: list[float]
+) -> None:
+    """``RobotInterface.command_zeta`` takes a shortcut for a float64 array: the hooks must
+    get the very commands (bit for bit) that the way through ``command_base_velocity``
+    and ``command_arm_velocities`` gives them, with the same clipping and refusals."""
+    fast, general = make(), make()
+    assert type(fast)._zeta_shortcut  # the simulators take it
+    general._zeta_shortcut = False
+    outcomes = []
+    for sim in (fast, general):
+        sent: list[tuple[str, str, bytes]] = []
+        for hook in ("_apply_wheel_velocities", "_apply_arm_velocities"):
+            setattr(sim, hook, _recording(hook, getattr(sim, hook), sent))
+        try:
+            sim.command_zeta(np.array(zeta))
+            refused = None
+        except CommandError as exc:
+            refused = str(exc)
+        outcomes.append((refused, sent, sim.last_wheel_command.tobytes(),
+                         sim.last_arm_command.tobytes(), sim.clipped_commands))
+    assert outcomes[0] == outcomes[1]
+    for sim in (fast, general):
+        _run(sim, 0.1)
+    assert fast.ground_truth_pose().tobytes() == general.ground_truth_pose().tobytes()
+    assert fast.arm_joint_positions().tobytes() == general.arm_joint_positions().tobytes()
+
+
+def test_command_zeta_shortcut_is_off_where_a_command_method_is_overridden() -> None:
+    from taskprio.sim import KinematicSim
+
+    class Recording(KinematicSim):
+        def command_arm_velocities(self, dq: np.ndarray) -> None:
+            self.sent = np.array(dq)
+            super().command_arm_velocities(dq)
+
+    assert KinematicSim._zeta_shortcut and not Recording._zeta_shortcut
+    sim = Recording(World())
+    sim.command_zeta(np.array([0.1, 0.0, 0.2, 0.0, 0.0, 0.0]))
+    assert sim.sent.tolist() == [0.2, 0.0, 0.0, 0.0]
+
+
 def test_stop_stops(make: SimFactory, kind: str) -> None:
     sim = make()
     sim.command_base_velocity(0.2, 0.3)

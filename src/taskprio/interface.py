@@ -36,6 +36,9 @@ __all__ = [
 _WHEELS = ("left", "right")
 _PLAIN_FLOATS = (float, np.float64)
 _ARM_RATES = ("dq1", "dq2", "dq3", "dq4")
+#: The public command methods that :meth:`RobotInterface.command_zeta` goes through.
+_COMMAND_METHODS = ("command_wheel_velocities", "command_base_velocity",
+                    "command_arm_velocities")
 
 
 class CommandError(ValueError):
@@ -95,6 +98,15 @@ class RobotInterface(ABC):
 
     #: True for simulators: ground truth is available.
     is_simulated: bool = True
+    #: Whether :meth:`command_zeta` may go straight to the ``_apply_*`` hooks: only where
+    #: the public command methods are this class's own (set for every subclass).
+    _zeta_shortcut: bool = True
+
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        cls._zeta_shortcut = all(
+            getattr(cls, name) is getattr(RobotInterface, name)
+            for name in _COMMAND_METHODS)
 
     def __init__(
         self,
@@ -168,7 +180,29 @@ class RobotInterface(ABC):
         self._apply_arm_velocities(cmd)
 
     def command_zeta(self, zeta: np.ndarray) -> None:
-        """Command the quasi-velocities ``[v, w, dq1..dq4]`` of the whole robot at once."""
+        """Command the quasi-velocities ``[v, w, dq1..dq4]`` of the whole robot at once.
+
+        Every tick: a float64 array of six finite values whose wheel speeds and joint rates
+        are within the limits goes straight to the ``_apply_*`` hooks, with the very
+        commands of the general way (nothing to clip or refuse); anything else, or a
+        subclass that overrides a public command method, goes through
+        :meth:`command_base_velocity` and :meth:`command_arm_velocities`.
+        """
+        if type(zeta) is np.ndarray and zeta.dtype == np.float64 and zeta.shape == (6,) \
+                and self._zeta_shortcut:
+            v, w, *dq = zeta.tolist()
+            p = self.params
+            left, right = wheel_speeds(v, w, p.wheel_radius, p.wheel_separation)
+            wheel_limit, joint_limit = self.max_wheel_speed, self.max_joint_speed
+            if (math.isfinite(v + w + left + right + sum(dq))
+                    and abs(left) <= wheel_limit and abs(right) <= wheel_limit
+                    and all(abs(rate) <= joint_limit for rate in dq)):
+                wheels, arm = np.array([left, right]), np.array(dq)
+                self._last_wheel_command = wheels
+                self._apply_wheel_velocities(wheels)
+                self._last_arm_command = arm
+                self._apply_arm_velocities(arm)
+                return
         z = self._check("zeta command", zeta, ("v", "w", *_ARM_RATES), math.inf)
         self.command_base_velocity(z[0], z[1])
         self.command_arm_velocities(z[2:])

@@ -399,7 +399,7 @@ def _command_state(sim: KinematicSim) -> dict:
     """Every plain attribute of the simulator (arrays as bytes): what a command changed."""
     state = {}
     for name, value in vars(sim).items():
-        if name == "_plain_commands":
+        if name == "_zeta_shortcut":
             continue
         if isinstance(value, np.ndarray):
             state[name] = (value.dtype.str, value.shape, value.tobytes())
@@ -422,7 +422,7 @@ def test_command_zeta_shortcut_sends_what_the_interface_sends(zeta, kind) -> Non
     from taskprio.interface import CommandError
 
     fast, general = KinematicSim(World()), KinematicSim(World())
-    general._plain_commands = False  # RobotInterface.command_zeta
+    general._zeta_shortcut = False  # through command_base_velocity and command_arm_velocities
     with np.errstate(over="ignore"):  # 1e300 as float32 is inf: refused as well
         value = {"float64": np.array(zeta), "float32": np.array(zeta, dtype=np.float32),
                  "list": list(zeta)}[kind]

@@ -44,16 +44,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from taskprio.interface import CameraInfo, LaserScan, NotAvailableError, RobotInterface
+from taskprio.interface import CameraInfo, LaserScan, NotAvailableError
 from taskprio.kinematics.unicycle import (
     _integrate_unicycle,
     body_velocity,
-    wheel_speeds,
     wrap_angle,
 )
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 from taskprio.robots.turtlebot_swiftpro import TurtlebotSwiftPro
-from taskprio.sim.odometry import EncoderModel
+from taskprio.sim.simulated import SimulatedRobot
 from taskprio.sim.world import Box, World
 
 __all__ = ["KinematicSim"]
@@ -102,7 +101,7 @@ class _BoxState:
         return bool(np.all(np.abs(local) <= self.half[:2] + margin))
 
 
-class KinematicSim(RobotInterface):
+class KinematicSim(SimulatedRobot):
     """Kinematic simulator implementing :class:`RobotInterface` (see the module docstring).
 
     Args:
@@ -120,8 +119,6 @@ class KinematicSim(RobotInterface):
         max_wheel_speed, max_joint_speed: command limits, rad/s (see ``RobotInterface``).
     """
 
-    is_simulated = True
-
     def __init__(
         self,
         world: World,
@@ -135,7 +132,8 @@ class KinematicSim(RobotInterface):
         max_wheel_speed: float = 20.0,
         max_joint_speed: float = 2.0,
     ) -> None:
-        super().__init__(params, max_wheel_speed=max_wheel_speed, max_joint_speed=max_joint_speed)
+        super().__init__(world, params, max_wheel_speed=max_wheel_speed,
+                         max_joint_speed=max_joint_speed)
         for name, value in (
             ("pick_tolerance", pick_tolerance),
             ("support_tolerance", support_tolerance),
@@ -146,7 +144,6 @@ class KinematicSim(RobotInterface):
             raise ValueError(f"world.wheel_slip must be finite and >= 0, got {world.wheel_slip}")
         if not math.isfinite(world.lidar_noise) or world.lidar_noise < 0:
             raise ValueError(f"world.lidar_noise must be finite and >= 0, got {world.lidar_noise}")
-        self.world = world
         self.model = TurtlebotSwiftPro(params)
         self.has_lidar = bool(lidar)
         self.has_camera = bool(world.kinematic_camera if camera is None else camera)
@@ -173,12 +170,9 @@ class KinematicSim(RobotInterface):
         self._wheel_angles = np.zeros(2)
         self._wheel_cmd = np.zeros(2)
         self._arm_cmd = np.zeros(4)
-        self._suction = False
-        self._held: str | None = None
         # Independent streams, so reading the lidar never changes the motion.
         slip_seq, lidar_seq = np.random.SeedSequence(world.seed).spawn(2)
         self._slip_rng = np.random.default_rng(slip_seq)
-        self._encoders = EncoderModel(world)
         self._encoders.advance(self._wheel_angles)
         self._lidar_rng = np.random.default_rng(lidar_seq)
         self._boxes: dict[str, _BoxState] = {
@@ -191,13 +185,6 @@ class KinematicSim(RobotInterface):
         plat = math.hypot(abs(p.platform_x) + 0.5 * p.platform_size[0],
                           abs(p.platform_y) + 0.5 * p.platform_size[1])
         self._push_reach = max(float(p.body_radius), plat)
-        # command_zeta's shortcut only where the command methods are RobotInterface's own
-        cls = type(self)
-        self._plain_commands = all(
-            getattr(cls, name) is getattr(KinematicSim, name)
-            for name in ("command_base_velocity", "command_wheel_velocities",
-                         "command_arm_velocities", "command_zeta", "_apply_wheel_velocities",
-                         "_apply_arm_velocities"))
 
     # ------------------------------------------------------------------ clock
     @property
@@ -253,11 +240,6 @@ class KinematicSim(RobotInterface):
             for qi, c, lo, hi in zip(q, cmd, self._lower_list, self._upper_list, strict=True)
         ])
 
-    def wheel_joint_positions(self) -> np.ndarray:
-        """Wheel angles ``[left, right]`` from the encoders, rad (accumulated since start;
-        with the world's odometry error applied)."""
-        return self._encoders.positions()
-
     def wheel_joint_velocities(self) -> np.ndarray:
         """Wheel rates ``[left, right]`` from the encoders, rad/s (the command; slip happens
         at the ground; with the world's systematic odometry error applied)."""
@@ -268,31 +250,6 @@ class KinematicSim(RobotInterface):
         return np.concatenate([self._pose, self._q_arm])
 
     # ------------------------------------------------------------------ commands
-    def command_zeta(self, zeta: np.ndarray) -> None:
-        """Command the quasi-velocities ``[v, w, dq1..dq4]`` (see
-        :meth:`RobotInterface.command_zeta`).
-
-        Every tick: six finite floats whose wheel speeds and joint rates are within the
-        limits give the very commands of :meth:`RobotInterface.command_zeta` with a third
-        of the work (no clipping to count, nothing to refuse); anything else, or a subclass
-        that overrides a command method, goes the general way.
-        """
-        if (type(zeta) is np.ndarray and zeta.dtype == np.float64 and zeta.shape == (6,)
-                and self._plain_commands):
-            v, w, *dq = zeta.tolist()
-            p = self.params
-            left, right = wheel_speeds(v, w, p.wheel_radius, p.wheel_separation)
-            wheel_limit, joint_limit = self.max_wheel_speed, self.max_joint_speed
-            if (math.isfinite(v + w + left + right + sum(dq))
-                    and abs(left) <= wheel_limit and abs(right) <= wheel_limit
-                    and all(abs(rate) <= joint_limit for rate in dq)):
-                self._last_wheel_command = np.array([left, right])
-                self._wheel_cmd = np.array([left, right])
-                self._last_arm_command = np.array(dq)
-                self._arm_cmd = np.array(dq)
-                return
-        super().command_zeta(zeta)
-
     def _apply_wheel_velocities(self, wheel_speeds: np.ndarray) -> None:
         self._wheel_cmd = np.array(wheel_speeds, dtype=float)
 
@@ -312,16 +269,6 @@ class KinematicSim(RobotInterface):
         self._suction = False
         if self._held is not None:
             self._release()
-
-    @property
-    def suction_on(self) -> bool:
-        """Whether the pump is on."""
-        return self._suction
-
-    @property
-    def held_object(self) -> str | None:
-        """Name of the box attached to the cup, or ``None``."""
-        return self._held
 
     def ee_position(self) -> np.ndarray:
         """True position of the cup tip in the world (NED, m)."""

@@ -12,13 +12,13 @@ import math
 import mujoco
 import numpy as np
 
-from taskprio.interface import CameraInfo, LaserScan, RobotInterface
+from taskprio.interface import CameraInfo, LaserScan
 from taskprio.perception.camera import camera_info_from_params
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 from taskprio.sim.mujoco import warning_router
 from taskprio.sim.mujoco.frames import FLIP, mj_to_ned, yaw_mj_to_ned, yaw_ned_to_mj
 from taskprio.sim.mujoco.model import ARM_GROUP, ROBOT_GROUP, ModelSettings, build_mjcf
-from taskprio.sim.odometry import EncoderModel
+from taskprio.sim.simulated import SimulatedRobot
 from taskprio.sim.world import World
 
 __all__ = ["MujocoSim"]
@@ -31,7 +31,7 @@ SUCTION_PRESS = 0.01
 MAX_WARNINGS = 1000
 
 
-class MujocoSim(RobotInterface):
+class MujocoSim(SimulatedRobot):
     """Physics simulation of the robot in ``world`` with MuJoCo.
 
     Args:
@@ -58,12 +58,11 @@ class MujocoSim(RobotInterface):
         render: bool = True,
         settings: ModelSettings | None = None,
     ) -> None:
-        super().__init__(params)
+        super().__init__(world, params)
         if not (math.isfinite(timestep) and 0 < timestep <= 0.02):
             raise ValueError(f"timestep must be in (0, 0.02] s, got {timestep}")
         base = settings or ModelSettings()
         self.settings = ModelSettings(**{**base.__dict__, "timestep": float(timestep)})
-        self.world = world
         self.render_enabled = bool(render)
         self._warnings: list[str] = []
         #: MuJoCo warnings dropped because :data:`MAX_WARNINGS` were waiting.
@@ -75,14 +74,11 @@ class MujocoSim(RobotInterface):
         self.model = mujoco.MjModel.from_xml_string(xml, assets)
         self.data = mujoco.MjData(self.model)
         self._rng = np.random.default_rng(world.seed)
-        self._encoders = EncoderModel(world)
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         # Geom groups drawn by the robot's camera (not the base it sits in) and by the
         # follow camera (everything); sites are never drawn.
         self._camera_option = _scene_option(ROBOT_GROUP)
         self._follow_option = _scene_option(None)
-        self._suction = False
-        self._held: str | None = None
         #: True after physics steps: positions derived from qpos (xpos, site_xpos, ...) are
         #: one step old until :meth:`_sync` recomputes them.
         self._dirty = False
@@ -198,11 +194,6 @@ class MujocoSim(RobotInterface):
         v, va = self.data.qvel, self._v_arm
         return np.array([v[va["q1"]], v[va["q2"]], v[va["q2"]] + v[va["j3"]], v[va["q4"]]])
 
-    def wheel_joint_positions(self) -> np.ndarray:
-        """Wheel angles ``[left, right]``, rad (positive rolls forward), as the encoders
-        report them: with the world's odometry error (:mod:`taskprio.sim.odometry`)."""
-        return self._encoders.positions()
-
     def wheel_joint_velocities(self) -> np.ndarray:
         """Wheel rates ``[left, right]``, rad/s (with the systematic odometry error)."""
         return self._encoders.velocities(self.data.qvel[self._v_wheel])
@@ -229,16 +220,6 @@ class MujocoSim(RobotInterface):
         elif self._held is not None:
             self.data.eq_active[self._box_weld[self._held]] = 0
             self._held = None
-
-    @property
-    def suction_on(self) -> bool:
-        """Whether the pump is on."""
-        return self._suction
-
-    @property
-    def held_object(self) -> str | None:
-        """Name of the box attached to the cup, or ``None``."""
-        return self._held
 
     def _touching_box(self, sync: bool = True) -> str | None:
         """The box whose upward face the cup tip is on, or ``None``. With ``sync=False``
