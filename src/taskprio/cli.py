@@ -156,6 +156,7 @@ def _parser() -> argparse.ArgumentParser:
 def _mission(args: argparse.Namespace) -> int:
     from taskprio.missions import ScenarioError, default_run_dir, load_scenario, run_mission
     from taskprio.missions.interrupts import Interrupted, interrupt_guard
+    from taskprio.missions.reporting import print_outcome
 
     # Signals are recorded from here on and acted on at safe points: a Ctrl-C while the
     # scenario loads or the simulator starts still leaves a run folder with a summary. When
@@ -189,13 +190,8 @@ def _mission(args: argparse.Namespace) -> int:
             print(f"taskprio: {exc.reason}; {done} (run folder {exc.run_dir or run_dir})",
                   file=sys.stderr)
             return exc.exit_status
-    s = result.summary
-    print(f"{'SUCCESS' if s['success'] else 'FAILURE'}: mission {s['mission']} in "
-          f"{s['sim_time_s']:.1f} s simulated ({s['wall_time_s']:.1f} s wall); "
-          f"run folder {result.run_dir}")
-    if not s["success"]:
-        print(f"reason: {s['failure_reason']}")
-    return EXIT_OK if s["success"] else EXIT_FAILED
+    print_outcome(result.summary, result.run_dir)
+    return EXIT_OK if result.summary["success"] else EXIT_FAILED
 
 
 def _plot(args: argparse.Namespace) -> int:

@@ -3,8 +3,10 @@ mission`` (and an observer node), each stopped by PID at the end."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import re
 import signal
 import sys
 import time
@@ -65,9 +67,6 @@ def test_mission_g_over_ros_kinematic(procs, master, tmp_path: Path, roscore) ->
              "the mission to start")
 
     # -- what travels: types, publishers, subscribers, the pump service
-    types = dict(master.getTopicTypes())
-    pubs, subs, services = master.getSystemState()
-    pubs, subs = dict(pubs), dict(subs)
     expected = {
         JS: ("sensor_msgs/JointState", "/taskprio_sim", "/taskprio_mission"),
         WHEELS: ("std_msgs/Float64MultiArray", "/taskprio_mission", "/taskprio_sim"),
@@ -80,6 +79,19 @@ def test_mission_g_over_ros_kinematic(procs, master, tmp_path: Path, roscore) ->
         "/taskprio/cmd/zeta": ("std_msgs/Float64MultiArray", "/taskprio_mission", None),
         "/taskprio/ee_pose": ("geometry_msgs/PoseStamped", "/taskprio_mission", None),
     }
+
+    def wiring() -> tuple[dict, dict, dict, list]:
+        pubs, subs, services = master.getSystemState()
+        return dict(master.getTopicTypes()), dict(pubs), dict(subs), services
+
+    def wired() -> bool:  # a loaded machine registers the mission's topics a little late
+        types, pubs, subs, _ = wiring()
+        return all(types.get(t) == m and p in pubs.get(t, []) and (not s or s in subs.get(t, []))
+                   for t, (m, p, s) in expected.items())
+
+    with contextlib.suppress(AssertionError):  # the asserts below say what is missing
+        wait_for(wired, 30, "the mission's topics")
+    types, pubs, subs, services = wiring()
     for topic, (msg_type, publisher, subscriber) in expected.items():
         assert types.get(topic) == msg_type, (topic, types.get(topic))
         assert publisher in pubs.get(topic, []), (topic, pubs.get(topic))
@@ -94,6 +106,8 @@ def test_mission_g_over_ros_kinematic(procs, master, tmp_path: Path, roscore) ->
     assert mission.wait(120) == 0, output(mission)
     text = output(mission)
     assert "Pick_Object: holding 'box'" in text and "mission G: SUCCESS" in text
+    assert re.search(r"^SUCCESS: mission G over ROS in [\d.]+ s \([\d.]+ s wall\); loop "
+                     r"[\d.]+ Hz, p99 jitter [\d.]+ ms; run folder ", text, re.M), text
     types = dict(master.getTopicTypes())
     assert types.get("/taskprio/tasks/ee_position/activation") == "std_msgs/Float64", types
     summary = json.loads((run / "summary.json").read_text())

@@ -42,7 +42,8 @@ if TYPE_CHECKING:
     from .scenario import Scenario
 
 __all__ = ["Recorder", "RunReport", "SubtaskRecord", "crash_reason", "log_detection",
-           "log_sim_warnings", "log_status_changes", "startup_summary", "summarise"]
+           "log_sim_warnings", "log_status_changes", "print_outcome", "startup_summary",
+           "summarise"]
 
 
 _JOINT_NAMES = (*topics.ARM_JOINTS, *topics.WHEEL_JOINTS)
@@ -329,6 +330,26 @@ class Recorder:
             imageio.mimsave(run_dir / "video.mp4", self.frames, fps=10, macro_block_size=8)
         except Exception:  # no ffmpeg: fall back to a GIF
             imageio.mimsave(run_dir / "video.gif", self.frames[::2], duration=0.2)
+
+
+def print_outcome(summary: dict[str, Any], run_dir: Path | str) -> None:
+    """Print the end of a run as ``taskprio mission`` and ``taskprio ros mission`` do:
+    ``SUCCESS``/``FAILURE``, the mission, its simulated and wall time and the run folder on
+    one line, and the failure's reason on a second. A run over ROS (its summary has a
+    ``ros`` section) adds the control loop's rate and p99 jitter (``nan`` if not measured).
+    """
+    head = f"{'SUCCESS' if summary['success'] else 'FAILURE'}: mission {summary['mission']}"
+    times = f"{summary['sim_time_s']:.1f} s"
+    wall = f"({summary['wall_time_s']:.1f} s wall)"
+    if "ros" in summary:
+        timing = summary["ros"].get("timing", {})
+        print(f"{head} over ROS in {times} {wall}; loop "
+              f"{timing.get('rate_hz', math.nan):.1f} Hz, p99 jitter "
+              f"{timing.get('jitter_ms_p99', math.nan):.2f} ms; run folder {run_dir}")
+    else:
+        print(f"{head} in {times} simulated {wall}; run folder {run_dir}")
+    if not summary["success"]:
+        print(f"reason: {summary['failure_reason']}")
 
 
 def _summary(ctx: MissionContext, scenario: Scenario, sim: str, final_status: Status,

@@ -128,6 +128,7 @@ def _sim(args: argparse.Namespace) -> int:
 def _mission(args: argparse.Namespace) -> int:
     from taskprio.missions import ScenarioError, load_scenario
     from taskprio.missions.interrupts import interrupt_guard
+    from taskprio.missions.reporting import print_outcome
 
     from .mission import run_ros_mission
     from .robot import RosTopicError
@@ -152,15 +153,8 @@ def _mission(args: argparse.Namespace) -> int:
             print(f"taskprio: {getattr(exc, 'reason', 'interrupted')}; the robot was "
                   "stopped, the log and summary of the run are complete", file=sys.stderr)
             return getattr(exc, "exit_status", EXIT_INTERRUPTED)
-    s = result.summary
-    timing = s.get("ros", {}).get("timing", {})
-    print(f"{'SUCCESS' if s['success'] else 'FAILURE'}: mission {s['mission']} over ROS in "
-          f"{s['sim_time_s']:.1f} s ({s['wall_time_s']:.1f} s wall); loop "
-          f"{timing.get('rate_hz', float('nan')):.1f} Hz, p99 jitter "
-          f"{timing.get('jitter_ms_p99', float('nan')):.2f} ms; run folder {result.run_dir}")
-    if not s["success"]:
-        print(f"reason: {s['failure_reason']}")
-    return EXIT_OK if s["success"] else EXIT_FAILED
+    print_outcome(result.summary, result.run_dir)
+    return EXIT_OK if result.summary["success"] else EXIT_FAILED
 
 
 def _check(args: argparse.Namespace) -> int:
