@@ -123,6 +123,8 @@ class RobotInterface(ABC):
         self.clipped_commands = 0
         self._last_wheel_command = np.zeros(2)
         self._last_arm_command = np.zeros(4)
+        #: The pump's state: set by :meth:`set_suction` once the switch took effect.
+        self._suction = False
 
     # ------------------------------------------------------------------ clock
     @property
@@ -254,12 +256,12 @@ class RobotInterface(ABC):
     # ------------------------------------------------------------------ suction cup
     @abstractmethod
     def set_suction(self, on: bool) -> None:
-        """Switch the vacuum pump on or off."""
+        """Switch the vacuum pump on or off (and set ``self._suction`` once it is)."""
 
     @property
-    @abstractmethod
     def suction_on(self) -> bool:
-        """Whether the pump is on."""
+        """Whether the pump is on: as :meth:`set_suction` last switched it."""
+        return self._suction
 
     @property
     @abstractmethod

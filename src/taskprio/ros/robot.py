@@ -131,7 +131,6 @@ class RosRobot(RobotInterface):
         #: Asked at the end of every :meth:`advance`: a reason to :meth:`abort` now, or
         #: ``None`` (``taskprio ros mission`` asks for a pending Ctrl-C or SIGTERM).
         self.stop_request: Callable[[], str | None] | None = None
-        self._suction = False
         self._latest: dict[str, object] = {}
         self._events_cond = threading.Condition()
         #: Joint-state messages received (with at least one known joint).
@@ -386,11 +385,6 @@ class RosRobot(RobotInterface):
         if not resp.success:
             raise RuntimeError(f"pump service {name} refused data={bool(on)}: {resp.message}")
         self._suction = bool(on)
-
-    @property
-    def suction_on(self) -> bool:
-        """The pump state last set successfully."""
-        return self._suction
 
     @property
     def held_object(self) -> str | None:

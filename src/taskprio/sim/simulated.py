@@ -1,10 +1,11 @@
 """What every simulator of the robot shares: :class:`SimulatedRobot`.
 
 Both simulators (:class:`~taskprio.sim.kinematic.KinematicSim` and
-``taskprio.sim.mujoco.MujocoSim``) keep the pump's state and the held box the same way
-and report wheel angles through the same encoder model (:mod:`taskprio.sim.odometry`);
-this base class holds that once. How a box is picked, carried and released is each
-simulator's own.
+``taskprio.sim.mujoco.MujocoSim``) keep the held box the same way and report wheel angles
+through the same encoder model (:mod:`taskprio.sim.odometry`); this base class holds that
+once (the pump's state, ``suction_on``, is :class:`~taskprio.interface.RobotInterface`'s,
+for the real robot too). How a box is picked, carried and released is each simulator's
+own.
 """
 
 from __future__ import annotations
@@ -22,8 +23,9 @@ __all__ = ["SimulatedRobot"]
 class SimulatedRobot(RobotInterface):
     """A simulated robot in ``world``: ground truth is available (``is_simulated``).
 
-    Subclasses set ``self._suction`` (the pump is on) and ``self._held`` (the name of the
-    box on the cup, or ``None``) in :meth:`set_suction` and while they simulate, and feed
+    Subclasses set ``self._suction`` (the pump is on, see ``RobotInterface``) and
+    ``self._held`` (the name of the box on the cup, or ``None``) in :meth:`set_suction` and
+    while they simulate, and feed
     the true wheel angles to ``self._encoders`` (:meth:`EncoderModel.advance`) after every
     step.
 
@@ -40,14 +42,8 @@ class SimulatedRobot(RobotInterface):
         super().__init__(params, max_wheel_speed=max_wheel_speed,
                          max_joint_speed=max_joint_speed)
         self.world = world
-        self._suction = False
         self._held: str | None = None
         self._encoders = EncoderModel(world)
-
-    @property
-    def suction_on(self) -> bool:
-        """Whether the pump is on."""
-        return self._suction
 
     @property
     def held_object(self) -> str | None:
