@@ -58,6 +58,15 @@ def write(tmp_path, text):
         ('[mission]\nname = "H"\n[[boxes]]\nname = "b"\nposition = [0.3, 0]\n'
          '[targets]\nobject = "b"\nplace = [1, 1]\n', ["marker_id"]),
         ('[mission\nname = "D*"\n', ["not valid TOML"]),
+        ('walls = 3\n[mission]\nname = "D*"\n[targets]\nlocations = [[1, 2, 3]]\n',
+         ["walls = 3", "must be an array of tables ([[walls]])"]),
+        ('obstacles = [1]\n[mission]\nname = "D*"\n[targets]\nlocations = [[1, 2, 3]]\n',
+         ["obstacles[0] = 1", "must be a table"]),
+        ('[mission]\nname = "E"\n[[boxes]]\nname = "b"\nposition = [0.3, 0]\ncolour = 1\n'
+         '[targets]\nobject = "b"\n', ["boxes[0].colour", "unknown key", "marker_id"]),
+        ('[mission]\nname = "D*"\n[[walls]]\nstart = [0, 0]\nend = [1, 0]\n[[walls]]\n'
+         'start = [0, 1]\nend = [1, 1]\nwidth = 2\n[targets]\nlocations = [[1, 2, 3]]\n',
+         ["walls[1].width", "unknown key", "thickness"]),
     ],
 )
 def test_bad_scenarios_name_file_key_and_value(tmp_path, text, fragments):

@@ -22,7 +22,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -400,17 +400,24 @@ class _Parser:
                             f"({settings.obstacle_activation})")
         return settings
 
-    def boxes(self, items: object) -> list[Box]:
+    def array_of_tables(self, items: object, section: str,
+                        known: set[str]) -> Iterator[tuple[str, dict]]:
+        """``(label, table)`` for each table of ``[[section]]`` (label ``section[i]``), each
+        checked to be a table with only ``known`` keys."""
         if not isinstance(items, list):
-            raise self.fail("boxes", items, "must be an array of tables ([[boxes]])")
-        out = []
+            raise self.fail(section, items, f"must be an array of tables ([[{section}]])")
+        for i, item in enumerate(items):
+            s = f"{section}[{i}]"
+            if not isinstance(item, dict):
+                raise self.fail(s, item, "must be a table")
+            self.unknown(item, s, known)
+            yield s, item
+
+    def boxes(self, items: object) -> list[Box]:
+        out: list[Box] = []
         known = {"name", "position", "size", "yaw", "marker_id", "marker_size", "marker_faces",
                  "mass", "rgba"}
-        for i, b in enumerate(items):
-            s = f"boxes[{i}]"
-            if not isinstance(b, dict):
-                raise self.fail(s, b, "must be a table")
-            self.unknown(b, s, known)
+        for s, b in self.array_of_tables(items, "boxes", known):
             name = b.get("name")
             if not isinstance(name, str) or not name:
                 raise self.fail(f"{s}.name", name, "must be a non-empty string")
@@ -448,14 +455,9 @@ class _Parser:
         return out
 
     def walls(self, items: object) -> list[Wall]:
-        if not isinstance(items, list):
-            raise self.fail("walls", items, "must be an array of tables ([[walls]])")
         out = []
-        for i, w in enumerate(items):
-            s = f"walls[{i}]"
-            if not isinstance(w, dict):
-                raise self.fail(s, w, "must be a table")
-            self.unknown(w, s, {"start", "end", "height", "thickness"})
+        for s, w in self.array_of_tables(items, "walls", {"start", "end", "height",
+                                                           "thickness"}):
             try:
                 out.append(Wall(start=self.vector(w, s, "start", 2, None),
                                 end=self.vector(w, s, "end", 2, None),
@@ -468,14 +470,8 @@ class _Parser:
         return out
 
     def obstacles(self, items: object) -> list[CylinderObstacle]:
-        if not isinstance(items, list):
-            raise self.fail("obstacles", items, "must be an array of tables ([[obstacles]])")
         out = []
-        for i, o in enumerate(items):
-            s = f"obstacles[{i}]"
-            if not isinstance(o, dict):
-                raise self.fail(s, o, "must be a table")
-            self.unknown(o, s, {"centre", "radius", "height"})
+        for s, o in self.array_of_tables(items, "obstacles", {"centre", "radius", "height"}):
             out.append(CylinderObstacle(
                 centre=self.vector(o, s, "centre", 2, None),
                 radius=self.number(o, s, "radius", 0.1, positive=True),

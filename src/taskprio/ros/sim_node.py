@@ -90,8 +90,8 @@ class SimNode:
         self.camera_every = self._every(camera_rate_hz)
         self.out = out
         self._cmd_lock = threading.Lock()
-        self._wheel_cmd = np.zeros(2)
-        self._arm_cmd = np.zeros(4)
+        #: The latest valid commands: wheel speeds and arm joint rates, rad/s.
+        self._cmd = {"wheel": np.zeros(2), "arm": np.zeros(4)}
         self._last_cmd = -math.inf  # monotonic time of the last command
         self._timed_out = True
         self._pump_requests: queue.Queue = queue.Queue()
@@ -135,27 +135,24 @@ class SimNode:
         return 0 if rate <= 0 else max(1, round(1.0 / (rate * self.step)))
 
     # ------------------------------------------------------------------ callbacks
-    def _on_command(self, msg: Float64MultiArray, size: int, what: str) -> np.ndarray | None:
+    def _on_command(self, msg: Float64MultiArray, what: str) -> None:
+        """Keep a ``"wheel"`` or ``"arm"`` command of the right size and finite; warn of
+        (at most once a second) and ignore any other."""
         values = np.asarray(msg.data, dtype=float)
+        size = len(self._cmd[what])
         if values.shape != (size,) or not np.all(np.isfinite(values)):
             rospy.logwarn_throttle(1.0, f"taskprio sim: ignored a {what} command "
                                         f"{values.tolist()} (need {size} finite numbers)")
-            return None
-        return values
+            return
+        with self._cmd_lock:
+            self._cmd[what], self._last_cmd = values, time.monotonic()
+            self.commands_received += 1
 
     def _on_wheels(self, msg: Float64MultiArray) -> None:
-        v = self._on_command(msg, 2, "wheel")
-        if v is not None:
-            with self._cmd_lock:
-                self._wheel_cmd, self._last_cmd = v, time.monotonic()
-                self.commands_received += 1
+        self._on_command(msg, "wheel")
 
     def _on_arm(self, msg: Float64MultiArray) -> None:
-        v = self._on_command(msg, 4, "arm")
-        if v is not None:
-            with self._cmd_lock:
-                self._arm_cmd, self._last_cmd = v, time.monotonic()
-                self.commands_received += 1
+        self._on_command(msg, "arm")
 
     def _on_pump(self, req: object) -> SetBoolResponse:
         done = threading.Event()
@@ -220,7 +217,7 @@ class SimNode:
 
     def _apply_commands(self) -> None:
         with self._cmd_lock:
-            wheel, arm, last = self._wheel_cmd, self._arm_cmd, self._last_cmd
+            wheel, arm, last = self._cmd["wheel"], self._cmd["arm"], self._last_cmd
         if time.monotonic() - last > self.s.command_timeout_s:
             if not self._timed_out and math.isfinite(last):
                 self.say(f"no command for {self.s.command_timeout_s:g} s: wheels and arm "

@@ -107,9 +107,7 @@ class TaskPriorityBatch:
 
     def targets(self, name: str) -> np.ndarray:
         """A copy of the targets of task ``name``, shape ``(n, dim)``."""
-        k = self._index(name)
-        base = k * lay.W_STRIDE + lay.WT_TARGET
-        return self._W[:, base:base + self._dims[k]].copy()
+        return self._task_values(name, lay.WT_TARGET)
 
     @property
     def activations(self) -> np.ndarray:
@@ -118,8 +116,13 @@ class TaskPriorityBatch:
 
     def errors(self, name: str) -> np.ndarray:
         """Errors of task ``name`` at the last step, ``(n, dim)``."""
+        return self._task_values(name, lay.WT_ERR)
+
+    def _task_values(self, name: str, offset: int) -> np.ndarray:
+        """A copy of the ``dim`` values of task ``name`` at ``offset`` in its slot of every
+        robot's work row, ``(n, dim)``."""
         k = self._index(name)
-        base = k * lay.W_STRIDE + lay.WT_ERR
+        base = k * lay.W_STRIDE + offset
         return self._W[:, base:base + self._dims[k]].copy()
 
     @property
