@@ -21,6 +21,7 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
+from .mcap_log import _resolve as _log_path
 from .mcap_writer import MAGIC, McapFileWriter
 
 __all__ = ["RepairResult", "log_is_complete", "repair_log"]
@@ -52,11 +53,8 @@ class RepairResult:
 
 
 def _resolve(path: str | Path) -> Path:
-    p = Path(path)
-    if p.is_dir():
-        p = p / "run.mcap"
-    if not p.is_file():
-        raise FileNotFoundError(f"no MCAP log at {p}")
+    """The log at ``path`` (a run folder or the file), checked to start as an MCAP file."""
+    p = _log_path(path)
     with open(p, "rb") as fh:
         if fh.read(len(MAGIC)) != MAGIC:
             raise ValueError(f"{p} is not an MCAP file (it does not start with the MCAP magic)")

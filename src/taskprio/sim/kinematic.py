@@ -53,7 +53,7 @@ from taskprio.kinematics.unicycle import (
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 from taskprio.robots.turtlebot_swiftpro import TurtlebotSwiftPro
 from taskprio.sim.simulated import SimulatedRobot
-from taskprio.sim.world import Box, World
+from taskprio.sim.world import Box, Wall, World
 
 __all__ = ["KinematicSim"]
 
@@ -440,10 +440,7 @@ class KinematicSim(SimulatedRobot):
             if _ray_rectangle(a, ray, st.position[:2], st.half[:2], st.yaw)[0] < dist:
                 return True
         for wall in self.world.walls:
-            w0, w1 = np.asarray(wall.start), np.asarray(wall.end)
-            wd = w1 - w0
-            half = np.array([0.5 * float(np.hypot(*wd)), 0.5 * wall.thickness])
-            if _ray_rectangle(a, ray, 0.5 * (w0 + w1), half, math.atan2(wd[1], wd[0]))[0] < dist:
+            if _ray_rectangle(a, ray, *_wall_rectangle(wall))[0] < dist:
                 return True
         return any(_ray_circle(a, ray, np.asarray(ob.centre), ob.radius)[0] < dist
                    for ob in self.world.obstacles)
@@ -461,10 +458,7 @@ class KinematicSim(SimulatedRobot):
         for wall in self.world.walls:
             if self.lidar_plane_only and wall.height < self.params.lidar_height:
                 continue
-            a, b = np.asarray(wall.start), np.asarray(wall.end)
-            d = b - a
-            half = np.array([0.5 * float(np.hypot(*d)), 0.5 * wall.thickness])
-            rects.append((0.5 * (a + b), half, math.atan2(d[1], d[0])))
+            rects.append(_wall_rectangle(wall))
         return rects
 
     # ------------------------------------------------------------------ ground truth
@@ -486,6 +480,14 @@ class KinematicSim(SimulatedRobot):
 
 
 # ---------------------------------------------------------------------- geometry helpers
+def _wall_rectangle(wall: Wall) -> tuple[np.ndarray, np.ndarray, float]:
+    """(centre xy, half extents, yaw) of a wall's footprint: its length by its thickness."""
+    a, b = np.asarray(wall.start), np.asarray(wall.end)
+    d = b - a
+    half = np.array([0.5 * float(np.hypot(*d)), 0.5 * wall.thickness])
+    return 0.5 * (a + b), half, math.atan2(d[1], d[0])
+
+
 def _rotate(v: np.ndarray, angle: float) -> np.ndarray:
     """Rotate the 2-D vector ``v`` by ``angle`` (x towards y), rad."""
     c, s = math.cos(angle), math.sin(angle)
