@@ -247,6 +247,28 @@ def test_a_command_array_is_copied_not_kept(make: SimFactory) -> None:
     assert np.all(np.isfinite(sim.last_arm_command))
 
 
+def test_no_command_shares_memory_with_the_callers_array(make: SimFactory) -> None:
+    """The ``_apply_*`` hooks may keep the array they get: it must be the interface's own,
+    also when the caller's is a view or an ndarray subclass (``np.asarray`` keeps those)."""
+    class Tagged(np.ndarray):
+        pass
+
+    sim = make()
+    zeta = np.array([0.1, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0])
+    for send, values in ((sim.command_arm_velocities, zeta[2:6]),
+                         (sim.command_arm_velocities, zeta[2:6].view(Tagged)),
+                         (sim.command_zeta, zeta[:6].view(Tagged)),
+                         (sim.command_zeta, zeta[:6])):
+        send(values)
+        wheels, arm = sim.last_wheel_command, sim.last_arm_command
+        zeta[:] = math.nan  # the caller reuses its array
+        assert np.all(np.isfinite(sim.last_wheel_command)) and np.all(sim.last_arm_command == arm)
+        _run(sim, 0.02)
+        assert np.all(np.isfinite(sim.arm_joint_positions()))
+        np.testing.assert_array_equal(sim.last_wheel_command, wheels)
+        zeta[:] = [0.1, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+
 def test_out_of_limit_commands_are_clipped_and_counted(make: SimFactory) -> None:
     sim = make()
     n0 = sim.clipped_commands

@@ -235,7 +235,7 @@ class RobotInterface(ABC):
             arr = np.array(values)  # a list of finite floats (every tick): no checks needed
         else:
             arr = check_vector(what, values, len(names), names, error=CommandError)
-            if arr is values:
+            if arr is values or arr.base is not None:  # the caller's array, or a view of it
                 arr = arr.copy()
         if math.isfinite(limit):
             # A few values: Python floats are cheaper than numpy reductions (every tick).
@@ -245,6 +245,9 @@ class RobotInterface(ABC):
                 arr = np.clip(arr, -limit, limit)
         return arr
 
+    # The hooks get a new float64 array, finite and within the limits, that no caller
+    # keeps a reference to (it is also :attr:`last_wheel_command`'s or
+    # :attr:`last_arm_command`'s): a hook may keep it, and must not change it.
     @abstractmethod
     def _apply_wheel_velocities(self, wheel_speeds: np.ndarray) -> None:
         """Send checked wheel speeds ``[left, right]`` (rad/s) to the actuators."""

@@ -251,10 +251,10 @@ class KinematicSim(SimulatedRobot):
 
     # ------------------------------------------------------------------ commands
     def _apply_wheel_velocities(self, wheel_speeds: np.ndarray) -> None:
-        self._wheel_cmd = np.array(wheel_speeds, dtype=float)
+        self._wheel_cmd = wheel_speeds  # the interface's own new array: kept, never changed
 
     def _apply_arm_velocities(self, dq: np.ndarray) -> None:
-        self._arm_cmd = np.array(dq, dtype=float)
+        self._arm_cmd = dq
 
     # ------------------------------------------------------------------ suction cup
     def set_suction(self, on: bool) -> None:
