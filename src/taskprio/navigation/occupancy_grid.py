@@ -39,6 +39,9 @@ class OccupancyGrid:
         clamp: log-odds are kept in ``[-clamp, clamp]``.
         occupied_threshold, free_threshold: probabilities above / below which a cell counts
             as occupied / free (between: unknown).
+        min_hits, reflect_ratio: a cell is occupied too when at least ``min_hits`` scans
+            had a return in it and these are at least ``reflect_ratio`` of the scans whose
+            rays reached it (:meth:`reflective`; ``min_hits = 0`` turns this off).
     """
 
     def __init__(
@@ -51,6 +54,8 @@ class OccupancyGrid:
         clamp: float = 5.0,
         occupied_threshold: float = 0.65,
         free_threshold: float = 0.35,
+        min_hits: int = 3,
+        reflect_ratio: float = 0.25,
     ) -> None:
         self.origin = check_vector("grid origin", origin, 2, ("x", "y"))
         ext = check_vector("grid size", size, 2, ("x", "y"))
@@ -68,9 +73,17 @@ class OccupancyGrid:
                 f"need 0 < free_threshold <= 0.5 <= occupied_threshold < 1, got "
                 f"{free_threshold}, {occupied_threshold}"
             )
+        if not (int(min_hits) >= 0 and 0.0 < float(reflect_ratio) <= 1.0):
+            raise ValueError(f"need min_hits >= 0 and 0 < reflect_ratio <= 1, got {min_hits!r}, "
+                             f"{reflect_ratio!r}")
         self.resolution = float(resolution)
         self.shape = (round(ext[0] / resolution), round(ext[1] / resolution))
         self.log_odds = np.zeros(self.shape)
+        #: Per cell: scans with a return in it, and scans with a ray through it
+        #: (see :meth:`reflective`).
+        self.hits = np.zeros(self.shape, dtype=np.int32)
+        self.passes = np.zeros(self.shape, dtype=np.int32)
+        self.min_hits, self.reflect_ratio = int(min_hits), float(reflect_ratio)
         self.l_occ, self.l_free, self.clamp = float(log_odds_occupied), float(log_odds_free), clamp
         self._l_occ_thr = math.log(occupied_threshold / (1 - occupied_threshold))
         self._l_free_thr = math.log(free_threshold / (1 - free_threshold))
@@ -106,20 +119,38 @@ class OccupancyGrid:
         return 1.0 / (1.0 + np.exp(-self.log_odds))
 
     def occupied(self) -> np.ndarray:
-        """Boolean mask of cells believed occupied."""
-        return self.log_odds > self._l_occ_thr
+        """Boolean mask of cells believed occupied: by their log-odds, or
+        :meth:`reflective`."""
+        return (self.log_odds > self._l_occ_thr) | self.reflective()
 
     def free(self) -> np.ndarray:
-        """Boolean mask of cells believed free."""
-        return self.log_odds < self._l_free_thr
+        """Boolean mask of cells believed free (by their log-odds, and not
+        :meth:`reflective`)."""
+        return (self.log_odds < self._l_free_thr) & ~self.reflective()
 
     def unknown(self) -> np.ndarray:
         """Boolean mask of cells neither free nor occupied."""
         return ~(self.occupied() | self.free())
 
+    def reflective(self) -> np.ndarray:
+        """Cells that returned at least ``min_hits`` rays and at least ``reflect_ratio`` of
+        the rays that reached them (ended in them or passed through).
+
+        The count does not depend on the order of the scans, unlike the clamped log-odds:
+        a thin wall seen along its length is crossed by many rays that run on to farther
+        points of it, so a burst of those scans leaves its cells free in the log-odds
+        although a large share of all rays that reached them ended there.
+        """
+        h = self.hits
+        if self.min_hits == 0:
+            return np.zeros(self.shape, dtype=bool)
+        return (h >= self.min_hits) & (h >= self.reflect_ratio * (h + self.passes))
+
     def reset(self) -> None:
         """Forget everything (all cells unknown)."""
         self.log_odds[:] = 0.0
+        self.hits[:] = 0
+        self.passes[:] = 0
         self.scans_integrated = 0
 
     # ------------------------------------------------------------------ updates
@@ -180,7 +211,10 @@ class OccupancyGrid:
         flat_free = np.setdiff1d(np.unique(flat_free), flat_hit, assume_unique=False)
         lo = self.log_odds.reshape(-1)
         lo[flat_free] += self.l_free
-        lo[np.unique(flat_hit)] += self.l_occ
+        self.passes.reshape(-1)[flat_free] += 1
+        flat_hit = np.unique(flat_hit)
+        lo[flat_hit] += self.l_occ
+        self.hits.reshape(-1)[flat_hit] += 1
         np.clip(lo, -self.clamp, self.clamp, out=lo)
 
     def _flat(self, cells: np.ndarray) -> np.ndarray:
