@@ -44,14 +44,68 @@ def test_grid_from_known_poses_matches_the_walls():
     floor = (inside & (wall_distance(w, centres) > 0.05)).reshape(truth.shape)
     assert explored_fraction(g, floor) > 0.9
 
+def test_a_thin_wall_seen_along_its_length_stays_occupied():
+    """Driving alongside a thin wall, the rays to its far stretches graze it and pass through
+    the cells of its near stretch: a burst of such scans leaves those cells free in the
+    clamped log-odds although many rays ended in them. The hit count keeps them occupied,
+    so a plan over unknown-is-free space cannot go through the wall (it did, in a mission I
+    layout with a place behind a long wall)."""
+    from taskprio.sim.world import Wall, World
+
+    w = World(walls=(Wall((0.0, 1.12), (6.0, 1.12), thickness=0.05),))
+    poses = [(x, 1.42, 0.0) for x in np.arange(0.5, 5.6, 0.25)]
+    poses += [(x, 1.42, np.pi) for x in np.arange(5.5, 0.4, -0.25)]
+    scans = [scan_at(w, np.array(p), noise=0.01, seed=i) for i, p in enumerate(poses)]
+    # The wall's face (y = 1.145) lies low in its row of cells ([1.126, 1.176)), and the
+    # poses the scans are put at carry a SLAM-sized error.
+    rng = np.random.default_rng(3)
+    est = [np.array(p) + rng.normal(0.0, [0.005, 0.005, 0.002]) for p in poses]
+    counted = OccupancyGrid((-0.5, -0.524), (7.0, 3.0))
+    log_odds_only = OccupancyGrid((-0.5, -0.524), (7.0, 3.0), min_hits=0)
+    for p, s in zip(est, scans, strict=True):
+        counted.integrate_scan(p, s, LIDAR)
+        log_odds_only.integrate_scan(p, s, LIDAR)
+    xs = np.arange(1.0, 5.0, 0.05) + 0.025
+    wall_cells = np.stack([xs, np.full_like(xs, 1.12)], axis=1)
+
+    def blocked(g: OccupancyGrid) -> np.ndarray:
+        # Each column across the wall holds an occupied cell.
+        c = g.world_to_cell(wall_cells)
+        occ = g.occupied()
+        return occ[c[:, 0], c[:, 1]] | occ[c[:, 0], c[:, 1] - 1] | occ[c[:, 0], c[:, 1] + 1]
+
+    assert not blocked(log_odds_only).all()  # the failure this guards against
+    assert blocked(counted).all()
+    # The free side stays free: no cell 10 cm or more off the wall is occupied.
+    occ_pts = counted.occupied_points()
+    assert np.all(np.abs(occ_pts[:, 1] - 1.12) < 0.08)
+    # Over unknown-is-free space the way to the other side goes round an end of the wall.
+    opt = CostMap(counted, unknown_is_free=True)
+    way = opt.path_distance(np.array([3.0, 1.42]))[tuple(opt.cells(np.array([3.0, 0.6]))[0])]
+    assert way > 5.0
+
+
+def test_reflective_cells_need_enough_hits_and_ratio():
+    g = OccupancyGrid((0.0, 0.0), (1.0, 1.0), min_hits=3, reflect_ratio=0.25)
+    g.hits[2, 2], g.passes[2, 2] = 3, 9      # 25 %: a wall seen at grazing angles
+    g.hits[3, 3], g.passes[3, 3] = 2, 0      # too few returns
+    g.hits[4, 4], g.passes[4, 4] = 3, 10     # under a quarter: noise in front of a wall
+    g.log_odds[2, 2] = -5.0                  # the log-odds says free
+    assert g.occupied()[2, 2] and not g.free()[2, 2]
+    assert not g.occupied()[3, 3] and not g.occupied()[4, 4]
+    with pytest.raises(ValueError, match="reflect_ratio"):
+        OccupancyGrid((0.0, 0.0), (1.0, 1.0), reflect_ratio=0.0)
+
+
 def test_rebuild_equals_fresh_integration_and_reset():
     g, w = _mapped(POSES[:3])
     scans = [scan_at(w, np.array(p), noise=0.01) for p in POSES[:3]]
     other = OccupancyGrid((-0.5, -0.5), (7.0, 7.0))
     other.rebuild(POSES[:3], scans, LIDAR)
     assert np.allclose(g.log_odds, other.log_odds)
+    assert (g.hits == other.hits).all() and (g.passes == other.passes).all()
     other.reset()
-    assert other.unknown().all()
+    assert other.unknown().all() and not other.hits.any() and not other.passes.any()
 
 
 def test_costmap_inflation():
