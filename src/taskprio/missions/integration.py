@@ -319,7 +319,8 @@ class _MissionRoot(Seq):
     ``wall_timeout_s`` seconds of wall-clock time have gone by (the runner's ``timeout_s``
     bounds simulated time; this bounds a run that is slower than expected), and writes the
     mission's figures into the summary whenever it ends (success, failure, time-out or
-    interruption)."""
+    interruption). It fails the mission too, with the base stopped, once the lidar gave no
+    usable scan for the estimator's ``fault_s`` (:attr:`SlamEstimator.lidar_fault`)."""
 
     def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
                  estimator: SlamEstimator, state: IntegrationState, wall_timeout: float,
@@ -336,10 +337,15 @@ class _MissionRoot(Seq):
         now = time.monotonic()
         if self.wall_start is None:
             self.wall_start = now
+        reason = ""
         if now - self.wall_start > self.wall_timeout:
+            reason = (f"mission timed out after {self.wall_timeout:.0f} s of wall-clock time "
+                      f"(at {self.ctx.time:.0f} s simulated)")
+        elif self.estimator.lidar_fault:
+            reason = self.estimator.lidar_fault
+        if reason:
             self.nav.stop()
-            self.ctx.fail(f"mission timed out after {self.wall_timeout:.0f} s of wall-clock "
-                          f"time (at {self.ctx.time:.0f} s simulated)")
+            self.ctx.fail(reason)
             self.stop(Status.FAILURE)
             yield self
             return

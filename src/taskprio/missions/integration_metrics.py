@@ -108,6 +108,7 @@ def report(ctx: Any, nav: Any, estimator: Any, state: Any) -> None:
     s["distance_travelled_m"] = round(nav.distance, 3)
     s["slam_keyframes"] = len(estimator.slam.keyframes)
     s["slam_loop_closures"] = len(estimator.slam.loop_closures)
+    s["lidar_unusable_scans"] = int(getattr(estimator, "unusable_scans", 0))
     if not ctx.robot.is_simulated:
         return
     world = ctx.scenario.world

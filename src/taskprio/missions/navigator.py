@@ -89,6 +89,7 @@ class Navigator:
         #: motions (m) and how far ahead their base command is checked (s).
         self.guard_margin, self.guard_horizon = 0.015, 0.3
         self._guarding = False
+        self._lidar_held = False
         self._backoffs = 0
         self._query: tuple[np.ndarray, float | None, float] | None = None
         self._backing: list[np.ndarray] | None = None
@@ -315,7 +316,10 @@ class Navigator:
         if self._backing is None:
             self._record_trail(pose)
         status = DwaStatus.MOVING
-        if ctx.time - self._last_dwa >= self.dwa_period - 1e-9:
+        if self.lidar_holding():  # driving blind: hold still until scans come back
+            self._command = (0.0, 0.0)
+            self.dwa.reset_velocity()
+        elif ctx.time - self._last_dwa >= self.dwa_period - 1e-9:
             self._last_dwa = ctx.time
             obstacles = self.obstacles()
             if self._backing is not None:
@@ -342,6 +346,10 @@ class Navigator:
         v, w = float(zeta[0]), float(zeta[1])
         if v == 0.0 and w == 0.0:
             return zeta
+        if self.lidar_holding():  # no usable scan: the base holds, the arm goes on
+            out = np.array(zeta, dtype=float)
+            out[:2] = 0.0
+            return out
         pose = self.ctx.base_pose
         scan = self.estimator.scan_obstacles()
         ahead = self.dwa.arc_clearance(pose, scan, v, w, self.guard_horizon, steps=6)
@@ -358,6 +366,16 @@ class Navigator:
         out = np.array(zeta, dtype=float)
         out[:2] = 0.0
         return out
+
+    def lidar_holding(self) -> bool:
+        """Whether the estimator has had no usable lidar scan for a while
+        (:attr:`SlamEstimator.lidar_holding`): the base must not move (said once)."""
+        holding = bool(getattr(self.estimator, "lidar_holding", False))
+        if holding and not self._lidar_held:
+            self.ctx.say(f"base held: no usable lidar scan "
+                         f"({self.estimator.scan_problem or 'none came'})")
+        self._lidar_held = holding
+        return holding
 
     def obstacles(self) -> np.ndarray:
         """What the DWA keeps clear of: the latest scan and the known objects' rims (map

@@ -10,6 +10,16 @@ its optimised pose). The pose it reports is the SLAM pose.
 
 It also keeps the trajectories (SLAM, dead reckoning and, on a simulator, ground truth)
 sampled at ``trajectory_period`` for the run's evaluation.
+
+Lidar health: a scan is *usable* when it has at least :attr:`SlamEstimator.min_returns`
+valid returns (finite, within ``[range_min, range_max]``; NaN, ``inf`` and empty scans are
+not) and a time stamp later than the last usable scan's (a driver that hands out the same
+scan again is stale). Unusable scans never reach SLAM, the map or the DWA's obstacles. When
+no usable scan came for :attr:`~SlamEstimator.hold_s` the navigator holds the base still
+(:attr:`~SlamEstimator.lidar_holding`); after :attr:`~SlamEstimator.fault_s`
+:attr:`~SlamEstimator.lidar_fault` names the problem and mission I fails with it (a robot in
+open space, with nothing within range, fails so too: there is nothing to map or to steer
+by).
 """
 
 from __future__ import annotations
@@ -28,7 +38,7 @@ from taskprio.navigation import (
 )
 from taskprio.robots.params import TurtlebotParams
 
-__all__ = ["SlamEstimator"]
+__all__ = ["SlamEstimator", "scan_problem"]
 
 
 class SlamEstimator(StateEstimator):
@@ -42,7 +52,12 @@ class SlamEstimator(StateEstimator):
         map_size: edge of the square the grid covers, centred on ``initial_pose``, m.
         scan_period: seconds between lidar scans fed to SLAM.
         trajectory_period: seconds between trajectory samples.
+        hold_s: no usable scan for this long (s): the base holds still.
+        fault_s: no usable scan for this long (s): :attr:`lidar_fault` names the problem.
     """
+
+    #: Fewest valid returns of a usable scan (SLAM makes no keyframe of fewer).
+    min_returns = 20
 
     def __init__(
         self,
@@ -53,8 +68,18 @@ class SlamEstimator(StateEstimator):
         scan_period: float = 0.2,
         trajectory_period: float = 0.5,
         config: SlamConfig | None = None,
+        hold_s: float = 0.7,
+        fault_s: float = 3.0,
     ) -> None:
         self.robot = robot
+        self.hold_s, self.fault_s = float(hold_s), float(fault_s)
+        #: Robot time of the last usable scan (or of the first update), s.
+        self.last_usable_scan: float | None = None
+        self._last_stamp = -math.inf  # time stamp of the last usable scan
+        #: What was wrong with the last unusable scan ("" after a usable one).
+        self.scan_problem = ""
+        #: Unusable scans read so far (the summary's ``lidar_unusable_scans``).
+        self.unusable_scans = 0
         self.params = params
         self.odometry = DeadReckoning(params, initial_pose=initial_pose, method="exact")
         cfg = config or SlamConfig(sensor_pose=(params.lidar_x, 0.0, 0.0))
@@ -105,10 +130,12 @@ class SlamEstimator(StateEstimator):
     def update(self, wheel_positions: object, time: float) -> np.ndarray:
         """Integrate the wheel readings; every ``scan_period`` also read and use a scan."""
         odom = self.odometry.update(wheel_positions, time)
+        if self.last_usable_scan is None:
+            self.last_usable_scan = float(time)
         scan = None
         if time - self._last_scan >= self.scan_period - 1e-9:
             self._last_scan = time
-            scan = self.robot.lidar_scan()
+            scan = self._checked(self.robot.lidar_scan(), time)
         pose = self.slam.update(odom, scan)
         if scan is not None:
             self.scan, self.scan_pose = scan, pose
@@ -126,6 +153,41 @@ class SlamEstimator(StateEstimator):
             if self.robot.is_simulated:
                 self.true_path.append(np.array([time, *self.robot.ground_truth_pose()]))
         return pose
+
+    # ------------------------------------------------------------ lidar health
+    def _checked(self, scan: LaserScan, time: float) -> LaserScan | None:
+        """``scan`` if it is usable (see the module), else ``None`` (and why, in
+        :attr:`scan_problem`)."""
+        problem = scan_problem(scan, self._last_stamp, self.min_returns)
+        if problem:
+            self.scan_problem = problem
+            self.unusable_scans += 1
+            return None
+        self.scan_problem = ""
+        self._last_stamp = float(scan.time)
+        self.last_usable_scan = float(time)
+        return scan
+
+    @property
+    def scan_age(self) -> float:
+        """Seconds since the last usable scan (robot clock; 0 before the first update)."""
+        now, last = self.odometry.time, self.last_usable_scan
+        return 0.0 if now is None or last is None else float(now) - last
+
+    @property
+    def lidar_holding(self) -> bool:
+        """Whether no usable scan came for :attr:`hold_s`: the base must not move."""
+        return self.scan_age > self.hold_s
+
+    @property
+    def lidar_fault(self) -> str:
+        """``""`` or, once no usable scan came for :attr:`fault_s`, the failure reason
+        naming what was wrong with the last scan."""
+        age = self.scan_age
+        if age <= self.fault_s:
+            return ""
+        last = self.scan_problem or "never came"
+        return f"lidar: no usable scan for {age:.1f} s (the last one {last}); base stopped"
 
     # ------------------------------------------------------------ map
     def _update_map(self) -> None:
@@ -157,8 +219,11 @@ class SlamEstimator(StateEstimator):
         (:meth:`~taskprio.navigation.PoseGraphSlam.relocalise`) with a fresh scan; the grid
         follows. Returns ``(accepted matches, how far the pose moved in m)``."""
         before = self.pose.copy()
-        scan = self.robot.lidar_scan()
-        self._last_scan = float(self.odometry.time or 0.0)
+        now = float(self.odometry.time or 0.0)
+        scan = self._checked(self.robot.lidar_scan(), now)
+        self._last_scan = now
+        if scan is None:  # nothing to match: the pose stands
+            return 0, 0.0
         accepted = self.slam.relocalise(self.odometry.pose, scan)
         self.scan, self.scan_pose = scan, self.pose
         self._update_map()
@@ -175,3 +240,37 @@ class SlamEstimator(StateEstimator):
         except ScanMatchError:
             return np.zeros((0, 2))
         return transform_points(self.scan_pose, pts)
+
+
+def scan_problem(scan: object, last_stamp: float = -math.inf, min_returns: int = 20) -> str:
+    """``""`` if ``scan`` is a usable :class:`LaserScan` (at least ``min_returns`` valid
+    returns, a finite time stamp later than ``last_stamp``), else what is wrong with it
+    (a phrase: "has 0 valid returns of 360 (NaN: 360)")."""
+    if not isinstance(scan, LaserScan):
+        return f"is not a LaserScan but {type(scan).__name__}"
+    stamp = scan.time
+    if not isinstance(stamp, (int, float)) or not math.isfinite(stamp):
+        return f"has time stamp {stamp!r}"
+    if stamp <= last_stamp:
+        return f"is stale: its time stamp {stamp:.3f} s did not move on"
+    try:
+        ranges = np.asarray(scan.ranges, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return "has ranges that are not numbers"
+    if not (math.isfinite(scan.angle_min) and math.isfinite(scan.angle_increment)):
+        return "has non-finite angles"
+    with np.errstate(invalid="ignore"):
+        valid = int(np.count_nonzero(np.isfinite(ranges) & (ranges >= scan.range_min)
+                                     & (ranges <= scan.range_max)))
+    if valid >= min_returns:
+        return ""
+    if ranges.size == 0:
+        return "was empty (no ranges)"
+    n_nan = int(np.isnan(ranges).sum())
+    n_inf = int(np.isinf(ranges).sum())
+    other = ranges.size - valid - n_nan - n_inf
+    parts = [f"{k}: {n}" for k, n in (("NaN", n_nan), ("no return", n_inf),
+                                      ("out of range", other)) if n]
+    hint = " - nothing within range (open space?)" if n_inf + other == ranges.size else ""
+    return (f"had {valid} valid returns of {ranges.size} ({', '.join(parts)}), "
+            f"{min_returns} needed{hint}")
