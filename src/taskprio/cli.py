@@ -189,6 +189,8 @@ def _mission(args: argparse.Namespace) -> int:
             print(f"taskprio: {exc.reason}; {done} (run folder {exc.run_dir or run_dir})",
                   file=sys.stderr)
             return exc.exit_status
+        except Exception as exc:  # a bug or a simulator error: one line, the trace on file
+            return _run_error(exc, run_dir)
     s = result.summary
     print(f"{'SUCCESS' if s['success'] else 'FAILURE'}: mission {s['mission']} in "
           f"{s['sim_time_s']:.1f} s simulated ({s['wall_time_s']:.1f} s wall); "
@@ -196,6 +198,24 @@ def _mission(args: argparse.Namespace) -> int:
     if not s["success"]:
         print(f"reason: {s['failure_reason']}")
     return EXIT_OK if s["success"] else EXIT_FAILED
+
+
+def _run_error(exc: Exception, run_dir: Path) -> int:
+    """Report a run that stopped on an error (the robot was stopped, the log and summary
+    are complete): one line on stderr, the traceback in ``run_dir/traceback.txt``."""
+    import traceback
+
+    from taskprio.missions.reporting import crash_reason
+
+    where = run_dir / "traceback.txt"
+    try:
+        where.write_text("".join(traceback.format_exception(exc)))
+        trace = f"traceback in {where}"
+    except OSError:
+        trace = "no traceback written"
+    print(f"taskprio: {crash_reason(exc)}; the log and summary are complete (run folder "
+          f"{run_dir}; {trace})", file=sys.stderr)
+    return EXIT_FAILED
 
 
 def _plot(args: argparse.Namespace) -> int:

@@ -29,6 +29,7 @@ __all__ = [
     "CommandError",
     "LaserScan",
     "NotAvailableError",
+    "RobotFaultError",
     "RobotInterface",
 ]
 
@@ -44,6 +45,13 @@ class CommandError(ValueError):
 
 class NotAvailableError(RuntimeError):
     """The robot does not offer this sensor or quantity (e.g. ground truth on a real robot)."""
+
+
+class RobotFaultError(RuntimeError):
+    """The robot reports a fault while it runs: a driver error, a sensor that went away, an
+    emergency stop. An implementation raises it (or a subclass) from any method; a mission
+    run then stops the robot and ends with a named failure, ``"robot fault: <message>"``
+    (:func:`~taskprio.missions.run_mission` returns; it does not raise)."""
 
 
 @dataclass(frozen=True)

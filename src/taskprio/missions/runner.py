@@ -24,7 +24,7 @@ from typing import Any, TextIO
 import py_trees
 from py_trees.common import Status
 
-from taskprio.interface import RobotInterface
+from taskprio.interface import NotAvailableError, RobotFaultError, RobotInterface
 from taskprio.logging import RunLogger, topics
 from taskprio.priority import compiled
 from taskprio.sim import make_sim
@@ -44,7 +44,7 @@ from .reporting import (
 from .scenario import Scenario
 from .trees import build_tree
 
-__all__ = ["MissionResult", "default_run_dir", "run_mission"]
+__all__ = ["MissionResult", "default_run_dir", "fault_reason", "run_mission"]
 
 
 @dataclass(frozen=True)
@@ -99,6 +99,11 @@ def run_mission(
         Interrupted: (a :class:`KeyboardInterrupt`) after Ctrl-C or SIGTERM, also during
             start-up: the robot was halted, the log and ``summary.json`` are complete (see
             :mod:`~taskprio.missions.interrupts`) and the plots are drawn.
+        Exception: any other error of the mission code or the simulator, after the robot
+            was stopped and the log and ``summary.json`` were completed ("the run stopped
+            on an error: ..."). A :class:`~taskprio.interface.RobotFaultError` (or
+            :class:`~taskprio.interface.NotAvailableError`) that the robot raises is not
+            re-raised: the run ends as a failure naming it (:func:`fault_reason`).
     """
     if seed is not None:
         scenario = scenario.with_seed(seed)
@@ -118,6 +123,7 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
     robot = ctx = logger = root = recorder = monitor = None
     interrupted: Interrupted | None = None
     crashed: Exception | None = None
+    faulted: Exception | None = None  # the robot reported a fault: a named failure
     final_status = Status.INVALID
     try:
         guard.check()
@@ -172,6 +178,8 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
         interrupted = exc
     except KeyboardInterrupt:  # raised by code of the user's, or with no guard installed
         interrupted = Interrupted(signal.SIGINT)
+    except (RobotFaultError, NotAvailableError) as exc:  # the robot's own error: a named failure
+        faulted = exc
     except Exception as exc:  # a bug or a simulator error: still finish the log and summary
         crashed = exc
     finally:
@@ -189,6 +197,9 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
         if ctx is not None and crashed is not None:
             ctx.failure_reason = ""
             ctx.fail(_crash_reason(crashed))
+        if ctx is not None and faulted is not None:
+            ctx.failure_reason = ""
+            ctx.fail(fault_reason(faulted))
         if recorder is not None:
             with contextlib.suppress(Exception):
                 _log_sim_warnings(ctx, logger)
@@ -200,6 +211,8 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
     wall = time.monotonic() - wall0
     if ctx is None or recorder is None:  # stopped during start-up
         summary = _startup_summary(scenario, sim, interrupted, crashed, wall)
+        if faulted is not None and interrupted is None and crashed is None:
+            summary["failure_reason"] = fault_reason(faulted) + " during start-up"
     else:
         summary = _summary(ctx, scenario, sim, final_status, recorder, wall, interrupted,
                            crashed, monitor)
@@ -238,3 +251,13 @@ def _run(scenario: Scenario, sim: str, run_dir: Path, video: bool, quiet: bool,
     return MissionResult(summary, run_dir)
 
 
+
+
+def fault_reason(exc: Exception) -> str:
+    """The failure reason of a run that the robot stopped with :class:`RobotFaultError` (or a
+    sensor that went away, :class:`NotAvailableError`): one line naming the error class
+    and its message."""
+    text = " ".join(str(exc).split()) or "no message"
+    if len(text) > 300:
+        text = text[:297] + "..."
+    return f"robot fault ({type(exc).__name__}): {text}; stop commanded"

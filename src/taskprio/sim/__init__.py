@@ -13,6 +13,7 @@ from taskprio.interface import (
     CommandError,
     LaserScan,
     NotAvailableError,
+    RobotFaultError,
     RobotInterface,
 )
 from taskprio.sim.kinematic import KinematicSim
@@ -27,6 +28,7 @@ __all__ = [
     "KinematicSim",
     "LaserScan",
     "NotAvailableError",
+    "RobotFaultError",
     "RobotInterface",
     "Wall",
     "World",

@@ -1,0 +1,321 @@
+"""Mission I under faults and unseen inputs: every run ends in a success that the ground
+truth confirms, or in a prompt failure that names the fault; never a hang, a traceback or
+a non-finite command.
+
+The mission runs in a 3 m x 3 m room with one wanted box (about 80 s simulated, 10-20 s
+wall); a :class:`FaultySim` (the kinematic simulator with hooks on its lidar, camera and
+clock) injects the faults. The audit these tests keep is in ``docs/faults.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+import pytest
+
+from taskprio.interface import LaserScan, RobotFaultError
+from taskprio.missions import load_scenario, run_mission
+from taskprio.missions.slam_estimator import SlamEstimator, scan_problem
+from taskprio.sim.kinematic import KinematicSim
+
+ROOM = """
+[mission]
+name = "I"
+timeout_s = 400
+camera_rate_hz = 0.5
+log_rate_hz = 5
+[robot]
+start_pose = {start}
+[controller]
+max_velocity = [0.3, 0.6, 1.0, 1.0, 1.0, 1.0]
+[world]
+kinematic_camera = true
+lidar_noise = 0.01
+wheel_radius_error = {wheel_radius_error}
+wheel_track_error = {wheel_track_error}
+encoder_noise = 0.002
+[[walls]]
+start = [0.0, 0.0]
+end = [3.0, 0.0]
+[[walls]]
+start = [3.0, 0.0]
+end = [3.0, 3.0]
+[[walls]]
+start = [3.0, 3.0]
+end = [0.0, 3.0]
+[[walls]]
+start = [0.0, 3.0]
+end = [0.0, 0.0]
+{boxes}
+[targets]
+marker_ids = [1]
+places = [[0.8, 2.2]]
+wall_timeout_s = 240
+"""
+
+BOX = """[[boxes]]
+name = "{name}"
+position = [{x}, {y}]
+size = [0.10, 0.10, 0.12]
+marker_id = {marker_id}
+marker_size = 0.075
+"""
+
+
+def room(tmp_path, boxes=(("box1", 2.3, 2.3, 1),), start=(0.6, 0.6, 0.0),
+         wheel_radius_error=(0.008, -0.004), wheel_track_error=0.02):  # type: ignore[no-untyped-def]
+    text = ROOM.format(
+        start=list(start), wheel_radius_error=list(wheel_radius_error),
+        wheel_track_error=wheel_track_error,
+        boxes="".join(BOX.format(name=n, x=x, y=y, marker_id=m) for n, x, y, m in boxes))
+    path = tmp_path / "room.toml"
+    path.write_text(text)
+    return load_scenario(path)
+
+
+class FaultySim(KinematicSim):
+    """The kinematic simulator with fault hooks: ``scan_fault(sim, scan) -> scan``,
+    ``image_fault(sim, image) -> image`` and ``advance_fault(sim, dt)`` (called before each
+    step; it may raise)."""
+
+    scan_fault = None
+    image_fault = None
+    advance_fault = None
+
+    def lidar_scan(self) -> LaserScan:
+        scan = super().lidar_scan()
+        return scan if self.scan_fault is None else self.scan_fault(self, scan)
+
+    def camera_image(self) -> np.ndarray:
+        image = super().camera_image()
+        return image if self.image_fault is None else self.image_fault(self, image)
+
+    def advance(self, dt: float) -> None:
+        if self.advance_fault is not None:
+            self.advance_fault(self, dt)
+        super().advance(dt)
+
+
+def run(tmp_path, scenario, robot=None) -> dict:  # type: ignore[no-untyped-def]
+    """Run mission I; every wheel command sent must be finite."""
+    sent: list[np.ndarray] = []
+    result = run_mission(scenario, sim="kinematic", out_dir=tmp_path / "run", quiet=True,
+                         make_plots=False, robot=robot,
+                         on_tick=lambda ctx: sent.append(ctx.robot.last_wheel_command))
+    assert np.isfinite(np.array(sent)).all()
+    s = result.summary
+    assert s == json.loads((tmp_path / "run" / "summary.json").read_text())
+    return s
+
+
+def placed(s: dict) -> None:
+    assert s["success"], s["failure_reason"]
+    assert s["objects_placed"] == 1 and s["placed_error_m"]["1"] <= 0.03
+
+
+def with_ranges(ranges):  # type: ignore[no-untyped-def]
+    return lambda scan: dataclasses.replace(scan, ranges=np.asarray(ranges, dtype=float))
+
+
+# ----------------------------------------------------------------------------- lidar, unit
+def scan(ranges, time=1.0) -> LaserScan:  # type: ignore[no-untyped-def]
+    ranges = np.asarray(ranges, dtype=float)
+    return LaserScan(-math.pi, 2 * math.pi / max(len(ranges), 1), ranges, 0.15, 12.0, time)
+
+
+@pytest.mark.parametrize(("ranges", "fragment"), [
+    (np.full(360, 2.0), ""),
+    (np.r_[np.full(300, np.nan), np.full(60, 2.0)], ""),  # 60 valid returns are enough
+    (np.zeros(0), "was empty"),
+    (np.full(360, np.nan), "0 valid returns of 360 (NaN: 360)"),
+    (np.full(360, np.inf), "nothing within range"),
+    (np.r_[np.full(350, -np.inf), np.full(10, 2.0)], "10 valid returns"),
+    (np.full(360, 0.05), "out of range: 360"),
+])
+def test_scan_problem_names_what_is_wrong(ranges, fragment):
+    problem = scan_problem(scan(ranges))
+    assert (problem == "") if not fragment else (fragment in problem), problem
+
+
+def test_a_scan_whose_time_stamp_does_not_move_on_is_stale():
+    assert "stale" in scan_problem(scan(np.full(360, 2.0), time=3.0), last_stamp=3.0)
+    assert "time stamp nan" in scan_problem(scan(np.full(360, 2.0), time=math.nan))
+    assert "not a LaserScan" in scan_problem(None)
+
+
+def test_unusable_scans_hold_the_base_then_fail_naming_the_lidar(tmp_path):
+    sc = room(tmp_path)
+    robot = FaultySim(sc.world)
+    est = SlamEstimator(robot, robot.params, sc.world.start_pose)
+    dt = 0.02
+
+    def drive(seconds: float) -> None:
+        for _ in range(round(seconds / dt)):
+            robot.command_base_velocity(0.1, 0.0)
+            robot.advance(dt)
+            est.update(robot.wheel_joint_positions(), robot.time)
+
+    drive(1.0)
+    keyframes = len(est.slam.keyframes)
+    assert not est.lidar_holding and not est.lidar_fault
+    robot.scan_fault = lambda sim, s: dataclasses.replace(s, ranges=np.full(360, np.nan))
+    drive(0.4)
+    assert not est.lidar_holding  # a few bad scans: nothing yet
+    drive(0.5)
+    assert est.lidar_holding and not est.lidar_fault
+    drive(2.2)
+    assert "lidar: no usable scan for 3." in est.lidar_fault
+    assert "NaN: 360" in est.lidar_fault
+    assert len(est.slam.keyframes) == keyframes  # nothing bad reached SLAM
+    assert est.unusable_scans >= 15
+    robot.scan_fault = None
+    drive(0.3)
+    assert not est.lidar_holding and not est.lidar_fault and est.scan_problem == ""
+
+
+# ----------------------------------------------------------------------------- lidar, runs
+def test_scans_with_nan_and_inf_rays_still_succeed(tmp_path):
+    sc = room(tmp_path)
+    robot = FaultySim(sc.world)
+    rng = np.random.default_rng(1)
+
+    def corrupt(sim, s):  # type: ignore[no-untyped-def]
+        r = s.ranges.copy()
+        u = rng.random(len(r))
+        r[u < 0.1] = np.nan
+        r[(u >= 0.1) & (u < 0.15)] = np.inf
+        r[(u >= 0.15) & (u < 0.17)] = -np.inf
+        return dataclasses.replace(s, ranges=r)
+
+    robot.scan_fault = corrupt
+    placed(run(tmp_path, sc, robot))
+
+
+def test_a_burst_of_empty_scans_holds_the_base_and_the_mission_goes_on(tmp_path):
+    sc = room(tmp_path)
+    robot = FaultySim(sc.world)
+    held: list[float] = []
+
+    def burst(sim, s):  # type: ignore[no-untyped-def]
+        if 10.0 <= sim.time < 12.5:  # while exploring: 2.5 s of empty scans
+            if sim.time > 11.0:
+                held.append(float(np.abs(sim.last_wheel_command).max()))
+            return dataclasses.replace(s, ranges=np.zeros(0))
+        return s
+
+    robot.scan_fault = burst
+    s = run(tmp_path, sc, robot)
+    placed(s)
+    assert s["lidar_unusable_scans"] >= 10
+    assert held and max(held) == 0.0  # the base stood still while the lidar was blind
+
+
+@pytest.mark.parametrize(("fault", "fragment"), [
+    ("stale", "stale: its time stamp"),
+    ("empty", "was empty"),
+])
+def test_a_lidar_that_stops_fails_promptly_naming_it(tmp_path, fault, fragment):
+    sc = room(tmp_path)
+    robot = FaultySim(sc.world)
+    frozen: dict[str, LaserScan] = {}
+
+    def stop(sim, s):  # type: ignore[no-untyped-def]
+        if sim.time < 10.0:
+            return s
+        if fault == "stale":  # the driver hands out its last scan again and again
+            return frozen.setdefault("scan", s)
+        return dataclasses.replace(s, ranges=np.zeros(0))
+
+    robot.scan_fault = stop
+    s = run(tmp_path, sc, robot)
+    assert not s["success"]
+    assert s["failure_reason"].startswith("lidar: no usable scan for 3.")
+    assert fragment in s["failure_reason"]
+    assert 13.0 <= s["sim_time_s"] <= 14.0
+    assert not robot.last_wheel_command.any()
+
+
+def test_nothing_within_lidar_range_fails_at_once_naming_it(tmp_path):
+    """A robot in open space (or a lidar that returns nothing): no map, nothing to steer
+    by. Before: "area explored but objects never found" after 3.5 s."""
+    sc = room(tmp_path)
+    robot = FaultySim(sc.world)
+    robot.scan_fault = lambda sim, s: dataclasses.replace(s, ranges=np.full(360, np.inf))
+    s = run(tmp_path, sc, robot)
+    assert not s["success"]
+    assert "nothing within range (open space?)" in s["failure_reason"]
+    assert s["sim_time_s"] <= 3.5
+
+
+# ----------------------------------------------------------------------------- robot faults
+class MotorDriverError(RobotFaultError):
+    """A robot's own error class."""
+
+
+def test_a_robot_fault_mid_run_stops_the_base_and_names_it(tmp_path):
+    sc = room(tmp_path)
+    robot = FaultySim(sc.world)
+    moving: list[bool] = []
+
+    def fault(sim, dt):  # type: ignore[no-untyped-def]
+        if sim.time > 8.0:
+            moving.append(bool(sim.last_wheel_command.any()))
+            raise MotorDriverError("motor driver over-current\non the left wheel")
+
+    robot.advance_fault = fault
+    s = run(tmp_path, sc, robot)  # returns: a named failure, not an exception
+    assert not s["success"]
+    assert s["failure_reason"] == ("robot fault (MotorDriverError): motor driver over-current on "
+                                   "the left wheel; stop commanded")
+    assert moving == [True]  # it was driving when the fault came ...
+    assert not robot.last_wheel_command.any()  # ... and was stopped
+    assert s["sim_time_s"] == pytest.approx(8.0, abs=0.1)
+
+
+def test_a_sensor_that_goes_away_mid_run_is_a_named_failure(tmp_path):
+    from taskprio.interface import NotAvailableError
+
+    sc = room(tmp_path)
+    robot = FaultySim(sc.world)
+
+    def gone(sim, image):  # type: ignore[no-untyped-def]
+        if sim.time > 5.0:
+            raise NotAvailableError("camera: USB device disconnected")
+        return image
+
+    robot.image_fault = gone
+    s = run(tmp_path, sc, robot)
+    assert not s["success"]
+    assert s["failure_reason"].startswith("robot fault (NotAvailableError): camera: USB")
+
+
+def test_the_cli_reports_an_error_in_one_line_and_keeps_the_traceback(
+        tmp_path, monkeypatch, capsys):
+    from taskprio.cli import main
+    from taskprio.missions import runner
+
+    sc = room(tmp_path)
+
+    def make_sim(kind, world):  # type: ignore[no-untyped-def]
+        sim = FaultySim(world)
+
+        def bug(sim, dt):  # type: ignore[no-untyped-def]
+            if sim.time > 1.0:
+                raise ZeroDivisionError("a bug in the mission code")
+
+        sim.advance_fault = bug
+        return sim
+
+    monkeypatch.setattr(runner, "make_sim", make_sim)
+    out = tmp_path / "cli"
+    assert main(["mission", "I", "--scenario", str(sc.source), "--sim", "kinematic",
+                 "--out", str(out), "--quiet", "--no-plots"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    assert "ZeroDivisionError: a bug in the mission code" in err and "traceback.txt" in err
+    assert "Traceback (most recent call last)" in (out / "traceback.txt").read_text()
+    s = json.loads((out / "summary.json").read_text())
+    assert not s["success"] and "ZeroDivisionError" in s["failure_reason"]
