@@ -50,6 +50,15 @@ def test_failure_classes():
                          "found: markers [18]") == "marker not found"
     assert failure_class("Every wanted object placed: objects found but not placed: "
                          "markers [4]") == "found, not placed"
+    # A goal named by its marker is not a missing marker; faults have classes of their own.
+    assert failure_class("Go to pick vicinity: pick vicinity of marker 2 unreachable: no "
+                         "free spot") == "goal unreachable"
+    assert failure_class("Go to pick vicinity: timed out after 240 s driving to the pick "
+                         "vicinity of marker 2") == "timeout: Go to pick vicinity"
+    assert failure_class("Detect_ArUco (close): marker 1 not seen again within 20 s") == \
+        "marker not found"
+    assert failure_class("lidar: no usable scan for 3.0 s (...)") == "lidar fault"
+    assert failure_class("robot fault (MotorDriverError): over-current") == "robot fault"
 
 
 def test_sweep_writes_results_and_reproducible_failed_layouts(tmp_path, monkeypatch):

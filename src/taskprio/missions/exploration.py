@@ -23,6 +23,7 @@ from taskprio.navigation import (
 from taskprio.navigation.footprint import Footprint
 
 from .behaviours import MissionBehaviour
+from .camera_frames import StaleFrames
 from .context import MissionContext
 from .integration_state import IntegrationState, true_box
 from .navigator import Navigator
@@ -407,11 +408,26 @@ def detect_objects(ctx: MissionContext, detector: Any, size: tuple[float, ...],
                    max_range: float) -> list[tuple[int, np.ndarray]]:
     """``(marker id, object top centre in the world)`` for every marker seen in one image
     within ``max_range``; the object centre is half its depth behind the marked side face
-    (ArUco_Offset). Markers not on a side face are skipped."""
+    (ArUco_Offset). Markers not on a side face are skipped, and so is a stale image
+    (:class:`~taskprio.missions.camera_frames.StaleFrames`: the previous one again although
+    the base moved)."""
     from taskprio.perception import marker_in_world
 
+    frames = getattr(ctx, "stale_frames", None)
+    if frames is None:
+        frames = ctx.stale_frames = StaleFrames()  # type: ignore[attr-defined]
+    image = ctx.robot.camera_image()
+    stale = frames.stale(image, ctx.base_pose)
+    detections = detector.detect(image)
+    if stale and detections:
+        frames.count += 1
+        if frames.count == 1:
+            ctx.say("camera: the image did not change although the base moved (a stale "
+                    "frame); the markers in it are ignored")
+        ctx.extra_summary["camera_stale_frames"] = frames.count
+        return []
     out = []
-    for d in detector.detect(ctx.robot.camera_image()):
+    for d in detections:
         pose = marker_in_world(d, detector.camera, ctx.base_pose)
         if ctx.detection_sink is not None:
             ctx.detection_sink(ctx.time, d.marker_id, pose, d.distance)
@@ -452,7 +468,11 @@ class DetectAgain(MissionBehaviour):
             return self.failure("no camera")
         if ctx.time - self.start_time > self.timeout:
             ctx.halt()
-            return self.failure(f"marker {st.current} not seen again within {self.timeout:.0f} s")
+            frames = getattr(ctx, "stale_frames", None)
+            why = (f" (camera: {frames.count} stale images, the same image although the "
+                   "base moved)" if frames is not None and frames.count else "")
+            return self.failure(f"marker {st.current} not seen again within "
+                                f"{self.timeout:.0f} s{why}")
         if ctx.time - self.last >= w.period * 0.4:
             self.last = ctx.time
             ctx.halt()

@@ -267,7 +267,8 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     floor = floor_heights(size[2], clearance, t["place_clearance"])
     fetch = [
         NavigateTo("Go to pick vicinity", ctx, nav,
-                   standoff(current_top, t["vicinity_distance"]), what="pick vicinity",
+                   standoff(current_top, t["vicinity_distance"]),
+                   what=lambda: f"pick vicinity of marker {state.current}",
                    watcher=watcher),
         AdjustEE("Arm out of camera view", ctx),
         DetectAgain("Detect_ArUco (close)", ctx, nav, state, watcher),
@@ -275,7 +276,8 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         _Forget("Forget picked object", ctx, nav, state),
         *carry_and_place(ctx, platform, place_xy, floor, go_to_place=[
             NavigateTo("Go to place vicinity", ctx, nav,
-                       standoff(place_xy, t["place_distance"]), what="place location"),
+                       standoff(place_xy, t["place_distance"]),
+                   what=lambda: f"place location of marker {state.current}"),
             Relocalise("Re-localise against the map", ctx, nav, state),
         ], after_placing=[AdjustEE("Arm home after placing", ctx)],
             before_down=[Relocalise("Re-localise before moving down", ctx, nav, state,

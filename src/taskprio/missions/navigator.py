@@ -493,13 +493,19 @@ class NavigateTo(MissionBehaviour):
     def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
                  target: Callable[[], tuple[np.ndarray, float | None]],
                  timeout: float = 240.0, max_replans: int = 4, search_radius: float = 0.3,
-                 what: str = "goal", watcher: WatchForObjects | None = None) -> None:
+                 what: str | Callable[[], str] = "goal",
+                 watcher: WatchForObjects | None = None) -> None:
         super().__init__(name, ctx)
         self.nav, self.target = nav, target
         #: Keeps looking for boxes on the way (obstacles below the lidar's plane).
         self.watcher = watcher
         self.timeout, self.max_replans = timeout, max_replans
-        self.search_radius, self.what = search_radius, what
+        self.search_radius, self._what = search_radius, what
+
+    @property
+    def what(self) -> str:
+        """What the goal is, for failure reasons ("pick vicinity of marker 2")."""
+        return self._what() if callable(self._what) else self._what
 
     def initialise(self) -> None:
         super().initialise()

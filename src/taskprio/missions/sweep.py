@@ -231,10 +231,14 @@ _CLASSES = [
     (r"cannot turn in place", "no room to turn"),
     (r"no object under the cup", "pick missed"),
     (r"not reached after \d+ replans: stuck", "base stuck (DWA)"),
-    (r"marker", "marker not found"),
+    (r"^lidar: ", "lidar fault"),
+    (r"^robot fault", "robot fault"),
+    (r"stopped on an error|^exception", "exception"),
+    (r"unreachable|not reachable", "goal unreachable"),
     (r"mission timed out", "mission timeout"),
+    (r"timed out after \d+ s driving", "sub-task timeout"),
+    (r"marker", "marker not found"),
     (r"timed out", "sub-task timeout"),
-    (r"^exception", "exception"),
 ]
 
 
