@@ -162,11 +162,11 @@ def test_unusable_scans_hold_the_base_then_fail_naming_the_lidar(tmp_path):
     keyframes = len(est.slam.keyframes)
     assert not est.lidar_holding and not est.lidar_fault
     robot.scan_fault = lambda sim, s: dataclasses.replace(s, ranges=np.full(360, np.nan))
-    drive(0.4)
-    assert not est.lidar_holding  # a few bad scans: nothing yet
     drive(0.5)
+    assert not est.lidar_holding  # a few bad scans: nothing yet
+    drive(0.8)
     assert est.lidar_holding and not est.lidar_fault
-    drive(2.2)
+    drive(2.0)
     assert "lidar: no usable scan for 3." in est.lidar_fault
     assert "NaN: 360" in est.lidar_fault
     assert len(est.slam.keyframes) == keyframes  # nothing bad reached SLAM
@@ -201,7 +201,7 @@ def test_a_burst_of_empty_scans_holds_the_base_and_the_mission_goes_on(tmp_path)
 
     def burst(sim, s):  # type: ignore[no-untyped-def]
         if 10.0 <= sim.time < 12.5:  # while exploring: 2.5 s of empty scans
-            if sim.time > 11.0:
+            if sim.time > 11.3:
                 held.append(float(np.abs(sim.last_wheel_command).max()))
             return dataclasses.replace(s, ranges=np.zeros(0))
         return s
@@ -319,3 +319,60 @@ def test_the_cli_reports_an_error_in_one_line_and_keeps_the_traceback(
     assert "Traceback (most recent call last)" in (out / "traceback.txt").read_text()
     s = json.loads((out / "summary.json").read_text())
     assert not s["success"] and "ZeroDivisionError" in s["failure_reason"]
+
+
+# ----------------------------------------------------------------------------- camera
+def test_stale_frames_are_the_same_image_although_the_base_moved():
+    from taskprio.missions.camera_frames import StaleFrames
+
+    frames = StaleFrames()
+    a = np.zeros((4, 4, 3), np.uint8)
+    b = a.copy()
+    b[0, 0] = 1
+    assert not frames.stale(a, [0.0, 0.0, 0.0])  # the first image
+    assert not frames.stale(a.copy(), [0.005, 0.0, 0.01])  # standing (nearly) still
+    assert frames.stale(a.copy(), [0.1, 0.0, 0.0])  # moved 10 cm: the same image is stale
+    assert frames.stale(a.copy(), [0.0, 0.0, 0.2])  # turned: stale too
+    assert not frames.stale(b, [0.3, 0.0, 0.0])  # a new image
+
+
+def test_a_camera_frozen_on_a_marker_fails_naming_the_stale_images(tmp_path):
+    """The camera hands out its first image with a marker in it for ever. Before: the
+    mission planned the pick from the ghost, drove the arm toward a point 1.5 m off and
+    failed after 100 s with "Go To Offset: timed out ... position error 1.554 m"."""
+    sc = room(tmp_path)
+    robot = FaultySim(sc.world)
+    frozen: dict[str, np.ndarray] = {}
+
+    def freeze(sim, image):  # type: ignore[no-untyped-def]
+        if "image" not in frozen and image.min() < 50:  # a black marker is in view
+            frozen["image"] = image
+        return frozen.get("image", image)
+
+    robot.image_fault = freeze
+    s = run(tmp_path, sc, robot)
+    assert not s["success"]
+    assert "marker 1 not seen again" in s["failure_reason"]
+    assert "stale images" in s["failure_reason"]
+    assert s["sim_time_s"] < 60 and s["camera_stale_frames"] > 10
+
+
+def test_blank_camera_frames_for_a_while_only_delay_the_mission(tmp_path):
+    sc = room(tmp_path)
+    robot = FaultySim(sc.world)
+    robot.image_fault = lambda sim, image: np.zeros_like(image) if sim.time < 40 else image
+    placed(run(tmp_path, sc, robot))
+
+
+def test_a_camera_that_shows_nothing_fails_naming_it(tmp_path):
+    """Black images are no view of the floor: they count neither as coverage (the camera
+    search would end having "seen" the box's spot: "objects never found") nor as a
+    detection; after a minute of nothing else the mission fails naming the camera."""
+    sc = room(tmp_path)
+    robot = FaultySim(sc.world)
+    robot.image_fault = lambda sim, image: np.zeros_like(image)
+    s = run(tmp_path, sc, robot)
+    assert not s["success"]
+    assert s["failure_reason"].startswith("camera: every image black or saturated for 6")
+    assert s["sim_time_s"] < 75 and s["camera_blind_images"] > 20
+    assert not robot.last_wheel_command.any()

@@ -17,7 +17,16 @@ import math
 
 import numpy as np
 
-__all__ = ["StaleFrames"]
+__all__ = ["StaleFrames", "blind_image"]
+
+
+def blind_image(image: np.ndarray) -> bool:
+    """Whether ``image`` shows nothing at all: every pixel black (at most 20 of 255: a lens
+    cap, a failed exposure, a driver sending empty frames) or every pixel saturated (at
+    least 250). Such an image is no view of the floor: it must not count as coverage (the
+    camera search would end having "seen" the floor where the object stands)."""
+    image = np.asarray(image)
+    return bool(image.size == 0 or image.max() <= 20 or image.min() >= 250)
 
 
 class StaleFrames:

@@ -23,7 +23,7 @@ from taskprio.navigation import (
 from taskprio.navigation.footprint import Footprint
 
 from .behaviours import MissionBehaviour
-from .camera_frames import StaleFrames
+from .camera_frames import StaleFrames, blind_image
 from .context import MissionContext
 from .integration_state import IntegrationState, true_box
 from .navigator import Navigator
@@ -94,6 +94,9 @@ class Explore(MissionBehaviour):
     def update(self) -> Status:
         ctx, nav = self.ctx, self.nav
         self._progress()
+        if nav.lidar_holding():  # blind: decide nothing (an empty map has no frontiers)
+            nav.stop()
+            return Status.RUNNING
         if self.spinning is not None:
             return self._spin()
         if self.goal is not None:
@@ -332,6 +335,13 @@ class WatchForObjects(MissionBehaviour):
         self.coverage: CameraCoverage | None = None
         self.last = -math.inf
         self.last_pose: np.ndarray | None = None
+        #: Images that showed nothing (:func:`~taskprio.missions.camera_frames.blind_image`).
+        self.blind = 0
+        #: After this long (s) with nothing but such images, :attr:`camera_fault` names it.
+        self.blind_fault_s = 60.0
+        #: ``""``, or the mission's failure reason: the camera shows nothing for too long.
+        self.camera_fault = ""
+        self._blind_since: float | None = None
         #: A new image only once the base moved this far (m) or turned this much (rad)
         #: since the last one (rendering is the costly part of a simulated camera).
         self.min_travel, self.min_turn = 0.15, 0.2
@@ -382,12 +392,26 @@ class WatchForObjects(MissionBehaviour):
                     and abs(math.remainder(moved[2], 2 * math.pi)) < self.min_turn):
                 return  # the same view as the last image: no new render
         self.last = self.ctx.time
+        image = self.ctx.robot.camera_image()
+        now = self.ctx.time
+        if blind_image(image):  # no view: neither coverage nor detections; the pose of the
+            self.blind += 1     # last view stays, so the next period takes a new image here
+            if self.blind == 1:
+                self.ctx.say(f"{self.name}: camera image black or saturated: not a view")
+            self.ctx.extra_summary["camera_blind_images"] = self.blind
+            if self._blind_since is None:
+                self._blind_since = now
+            elif now - self._blind_since > self.blind_fault_s:
+                self.camera_fault = (f"camera: every image black or saturated for "
+                                     f"{now - self._blind_since:.0f} s; base stopped")
+            return
+        self._blind_since = None
         self.last_pose = pose.copy()
         if self.coverage is not None:
             grid = self.nav.estimator.grid
             self.coverage.observe(pose, grid.occupied() | grid.unknown())
         for marker_id, top in detect_objects(self.ctx, self.detector, self.object_size,
-                                             self.max_range):
+                                             self.max_range, image=image):
             if marker_id not in st.wanted:
                 # Not fetched, but still a box on the floor below the lidar's plane.
                 self.nav.set_object(f"other {marker_id}", top[:2])
@@ -405,7 +429,8 @@ class WatchForObjects(MissionBehaviour):
 
 
 def detect_objects(ctx: MissionContext, detector: Any, size: tuple[float, ...],
-                   max_range: float) -> list[tuple[int, np.ndarray]]:
+                   max_range: float, image: np.ndarray | None = None
+                   ) -> list[tuple[int, np.ndarray]]:
     """``(marker id, object top centre in the world)`` for every marker seen in one image
     within ``max_range``; the object centre is half its depth behind the marked side face
     (ArUco_Offset). Markers not on a side face are skipped, and so is a stale image
@@ -416,7 +441,8 @@ def detect_objects(ctx: MissionContext, detector: Any, size: tuple[float, ...],
     frames = getattr(ctx, "stale_frames", None)
     if frames is None:
         frames = ctx.stale_frames = StaleFrames()  # type: ignore[attr-defined]
-    image = ctx.robot.camera_image()
+    if image is None:
+        image = ctx.robot.camera_image()
     stale = frames.stale(image, ctx.base_pose)
     detections = detector.detect(image)
     if stale and detections:
@@ -490,7 +516,9 @@ class DetectAgain(MissionBehaviour):
         # Not seen: sweep +-0.6 rad around the facing direction.
         phase = (self.turned // 1.2) % 2
         rate = self.turn_rate if phase == 0 else -self.turn_rate
-        self.turned += self.turn_rate * ctx.dt
+        if self.nav.lidar_holding():  # no usable scan: the base holds
+            rate = 0.0
+        self.turned += abs(rate) * ctx.dt
         ctx.command_whole(np.array([0.0, rate, 0.0, 0.0, 0.0, 0.0]))
         return Status.RUNNING
 

@@ -293,6 +293,7 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         AllPlaced("Every wanted object placed", ctx, state, t["require_all"],
                   t["place_tolerance"]),
     ])
+    root.watcher = watcher
     from .nav_markers import attach
 
     attach(root, ctx, nav, state)  # frontier and detection markers in the MCAP log
@@ -322,7 +323,9 @@ class _MissionRoot(Seq):
     bounds simulated time; this bounds a run that is slower than expected), and writes the
     mission's figures into the summary whenever it ends (success, failure, time-out or
     interruption). It fails the mission too, with the base stopped, once the lidar gave no
-    usable scan for the estimator's ``fault_s`` (:attr:`SlamEstimator.lidar_fault`)."""
+    usable scan for the estimator's ``fault_s`` (:attr:`SlamEstimator.lidar_fault`) or the
+    camera nothing but black or saturated images for a minute
+    (:attr:`WatchForObjects.camera_fault`)."""
 
     def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
                  estimator: SlamEstimator, state: IntegrationState, wall_timeout: float,
@@ -331,6 +334,8 @@ class _MissionRoot(Seq):
         self.ctx, self.nav, self.estimator, self.state = ctx, nav, estimator, state
         self.wall_timeout = float(wall_timeout)
         self.wall_start: float | None = None
+        #: Its camera faults fail the mission too (set by :func:`task_i`).
+        self.watcher: WatchForObjects | None = None
         self.topics = NavTopics(ctx, nav, estimator)
 
     def tick(self):  # type: ignore[no-untyped-def]
@@ -345,6 +350,8 @@ class _MissionRoot(Seq):
                       f"(at {self.ctx.time:.0f} s simulated)")
         elif self.estimator.lidar_fault:
             reason = self.estimator.lidar_fault
+        elif self.watcher is not None and self.watcher.camera_fault:
+            reason = self.watcher.camera_fault
         if reason:
             self.nav.stop()
             self.ctx.fail(reason)

@@ -68,7 +68,7 @@ class SlamEstimator(StateEstimator):
         scan_period: float = 0.2,
         trajectory_period: float = 0.5,
         config: SlamConfig | None = None,
-        hold_s: float = 0.7,
+        hold_s: float = 1.0,
         fault_s: float = 3.0,
     ) -> None:
         self.robot = robot
@@ -155,16 +155,18 @@ class SlamEstimator(StateEstimator):
         return pose
 
     # ------------------------------------------------------------ lidar health
-    def _checked(self, scan: LaserScan, time: float) -> LaserScan | None:
+    def _checked(self, scan: LaserScan, time: float, fresh: bool = True) -> LaserScan | None:
         """``scan`` if it is usable (see the module), else ``None`` (and why, in
-        :attr:`scan_problem`)."""
-        problem = scan_problem(scan, self._last_stamp, self.min_returns)
+        :attr:`scan_problem`). ``fresh=False``: the last scan again is usable too (the base
+        stands still; a real lidar turns at 5-10 Hz)."""
+        last = self._last_stamp if fresh else -math.inf
+        problem = scan_problem(scan, last, self.min_returns)
         if problem:
             self.scan_problem = problem
             self.unusable_scans += 1
             return None
         self.scan_problem = ""
-        self._last_stamp = float(scan.time)
+        self._last_stamp = max(self._last_stamp, float(scan.time))
         self.last_usable_scan = float(time)
         return scan
 
@@ -220,7 +222,7 @@ class SlamEstimator(StateEstimator):
         follows. Returns ``(accepted matches, how far the pose moved in m)``."""
         before = self.pose.copy()
         now = float(self.odometry.time or 0.0)
-        scan = self._checked(self.robot.lidar_scan(), now)
+        scan = self._checked(self.robot.lidar_scan(), now, fresh=False)
         self._last_scan = now
         if scan is None:  # nothing to match: the pose stands
             return 0, 0.0
