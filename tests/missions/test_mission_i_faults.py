@@ -131,7 +131,7 @@ def scan(ranges, time=1.0) -> LaserScan:  # type: ignore[no-untyped-def]
     (np.r_[np.full(300, np.nan), np.full(60, 2.0)], ""),  # 60 valid returns are enough
     (np.zeros(0), "was empty"),
     (np.full(360, np.nan), "0 valid returns of 360 (NaN: 360)"),
-    (np.full(360, np.inf), "nothing within range"),
+    (np.full(360, np.inf), "little within range (open space?)"),
     (np.r_[np.full(350, -np.inf), np.full(10, 2.0)], "10 valid returns"),
     (np.full(360, 0.05), "out of range: 360"),
 ])
@@ -246,7 +246,7 @@ def test_nothing_within_lidar_range_fails_at_once_naming_it(tmp_path):
     robot.scan_fault = lambda sim, s: dataclasses.replace(s, ranges=np.full(360, np.inf))
     s = run(tmp_path, sc, robot)
     assert not s["success"]
-    assert "nothing within range (open space?)" in s["failure_reason"]
+    assert "little within range (open space?)" in s["failure_reason"]
     assert s["sim_time_s"] <= 3.5
 
 
@@ -376,3 +376,26 @@ def test_a_camera_that_shows_nothing_fails_naming_it(tmp_path):
     assert s["failure_reason"].startswith("camera: every image black or saturated for 6")
     assert s["sim_time_s"] < 75 and s["camera_blind_images"] > 20
     assert not robot.last_wheel_command.any()
+
+
+# ----------------------------------------------------------------------------- objects
+def test_a_placed_box_pushed_off_its_place_is_no_success(tmp_path):
+    """Success means the box is really within 3 cm of its place at the end: a box knocked
+    4 cm off after it was placed (as a base driving into it would) fails the run, naming
+    the marker and the distance."""
+    sc = room(tmp_path)
+    robot = FaultySim(sc.world)
+    knocked: list[float] = []
+
+    def knock(sim, dt):  # type: ignore[no-untyped-def]
+        box = sim._boxes["box1"]
+        at_place = np.hypot(*(box.position[:2] - [0.8, 2.2])) < 0.03
+        if not knocked and box.parent == "world" and at_place:
+            box.position = box.position + np.array([0.04, 0.0, 0.0])
+            knocked.append(sim.time)
+
+    robot.advance_fault = knock
+    s = run(tmp_path, sc, robot)
+    assert knocked
+    assert not s["success"]
+    assert "marker 1 4." in s["failure_reason"] or "'box1' was pushed 4." in s["failure_reason"]

@@ -273,6 +273,6 @@ def scan_problem(scan: object, last_stamp: float = -math.inf, min_returns: int =
     other = ranges.size - valid - n_nan - n_inf
     parts = [f"{k}: {n}" for k, n in (("NaN", n_nan), ("no return", n_inf),
                                       ("out of range", other)) if n]
-    hint = " - nothing within range (open space?)" if n_inf + other == ranges.size else ""
+    hint = " - little within range (open space?)" if n_nan == 0 else ""
     return (f"had {valid} valid returns of {ranges.size} ({', '.join(parts)}), "
             f"{min_returns} needed{hint}")
