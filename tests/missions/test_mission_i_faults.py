@@ -399,3 +399,71 @@ def test_a_placed_box_pushed_off_its_place_is_no_success(tmp_path):
     assert knocked
     assert not s["success"]
     assert "marker 1 4." in s["failure_reason"] or "'box1' was pushed 4." in s["failure_reason"]
+
+
+@pytest.mark.slow
+def test_a_hard_start_worse_odometry_a_slip_burst_and_neighbour_ids_still_succeed(tmp_path):
+    """Several unseen inputs at once: the robot starts facing a wall 20 cm in front of its
+    body with a distractor 10 cm beside it carrying the wanted id's neighbour (2), another
+    with id 0 near the wanted box; the wheel radii err by 3 % and -2 % and the track by 6 %
+    (four times the default); for 6 s the ground moves only 30 % of what the wheels turn."""
+    sc = room(tmp_path, boxes=(("box1", 2.3, 2.3, 1), ("d2", 0.6, 1.8, 2), ("d0", 1.6, 2.4, 0)),
+              start=(0.40, 1.5, math.pi), wheel_radius_error=(0.03, -0.02),
+              wheel_track_error=0.06)
+    robot = FaultySim(sc.world)
+    real_advance = KinematicSim.advance
+
+    def slipping(dt: float) -> None:
+        before = robot._pose.copy()
+        real_advance(robot, dt)
+        if 8.0 <= robot.time < 14.0:
+            robot._pose = before + 0.3 * (robot._pose - before)
+
+    robot.advance = slipping  # type: ignore[method-assign]
+    s = run(tmp_path, sc, robot)
+    placed(s)
+    assert set(s.get("ignored_marker_ids", [])) <= {0, 2}
+    assert max(o["pushed_m"] for o in s["objects"].values()) <= s["push_tolerance_m"]
+
+
+@pytest.mark.slow
+def test_a_box_the_base_cannot_reach_fails_naming_its_marker(tmp_path):
+    """Policy (docs/faults.md): an object the base cannot get to fails the mission at once,
+    naming its marker; what was placed before stays placed."""
+    extra = """[[walls]]
+start = [1.5, 3.0]
+end = [1.5, 2.3]
+[[walls]]
+start = [1.8, 3.0]
+end = [1.8, 2.3]
+"""
+    text = room(tmp_path, boxes=(("box1", 2.5, 0.8, 1), ("box2", 1.65, 2.85, 2))).source \
+        .read_text().replace("[targets]\nmarker_ids = [1]\nplaces = [[0.8, 2.2]]",
+                             extra + "[targets]\nmarker_ids = [1, 2]\n"
+                             "places = [[0.8, 2.2], [2.2, 1.6]]")
+    path = tmp_path / "slot.toml"
+    path.write_text(text)
+    s = run(tmp_path, load_scenario(path))
+    assert not s["success"]
+    assert "pick vicinity of marker 2 unreachable" in s["failure_reason"]
+    assert s["objects_placed"] == 1 and s["placed_error_m"]["1"] <= 0.03
+
+
+def test_a_marker_seen_once_then_never_again_fails_naming_it(tmp_path):
+    """A false detection, or an object taken away: the close search fails naming it."""
+    sc = room(tmp_path)
+    robot = FaultySim(sc.world)
+    seen: list[float] = []
+
+    def once(sim, image):  # type: ignore[no-untyped-def]
+        if seen:
+            return np.full_like(image, 128)  # the simulator's empty view
+        if image.min() < 50:  # a black marker is in view
+            seen.append(sim.time)
+        return image
+
+    robot.image_fault = once
+    s = run(tmp_path, sc, robot)
+    assert not s["success"]
+    assert s["failure_reason"].startswith("Detect_ArUco (close): marker 1 not seen again")
+    assert s["sim_time_s"] < 60
