@@ -247,12 +247,16 @@ class SlamEstimator(StateEstimator):
 def scan_problem(scan: object, last_stamp: float = -math.inf, min_returns: int = 20) -> str:
     """``""`` if ``scan`` is a usable :class:`LaserScan` (at least ``min_returns`` valid
     returns, a finite time stamp later than ``last_stamp``), else what is wrong with it
-    (a phrase: "has 0 valid returns of 360 (NaN: 360)")."""
+    (a phrase to follow "the last one": "had 0 valid returns of 360 (NaN: 360), 20
+    needed", "is stale: ...", "was empty (no ranges)")."""
     if not isinstance(scan, LaserScan):
         return f"is not a LaserScan but {type(scan).__name__}"
-    stamp = scan.time
-    if not isinstance(stamp, (int, float)) or not math.isfinite(stamp):
-        return f"has time stamp {stamp!r}"
+    try:
+        stamp = float(scan.time)
+    except (TypeError, ValueError):
+        stamp = math.nan
+    if not math.isfinite(stamp):
+        return f"has time stamp {scan.time!r}"
     if stamp <= last_stamp:
         return f"is stale: its time stamp {stamp:.3f} s did not move on"
     try:
