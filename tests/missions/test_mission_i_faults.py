@@ -3,8 +3,9 @@ truth confirms, or in a prompt failure that names the fault; never a hang, a tra
 a non-finite command.
 
 The mission runs in a 3 m x 3 m room with one wanted box (about 80 s simulated, 10-20 s
-wall); a :class:`FaultySim` (the kinematic simulator with hooks on its lidar, camera and
-clock) injects the faults. The audit these tests keep is in ``docs/faults.md``.
+wall; the runs that must succeed are marked slow); a :class:`FaultySim` (the kinematic
+simulator with hooks on its lidar, camera and clock) injects the faults. The audit these
+tests keep is in ``docs/faults.md``.
 """
 
 from __future__ import annotations
@@ -177,6 +178,7 @@ def test_unusable_scans_hold_the_base_then_fail_naming_the_lidar(tmp_path):
 
 
 # ----------------------------------------------------------------------------- lidar, runs
+@pytest.mark.slow
 def test_scans_with_nan_and_inf_rays_still_succeed(tmp_path):
     sc = room(tmp_path)
     robot = FaultySim(sc.world)
@@ -194,6 +196,7 @@ def test_scans_with_nan_and_inf_rays_still_succeed(tmp_path):
     placed(run(tmp_path, sc, robot))
 
 
+@pytest.mark.slow
 def test_a_burst_of_empty_scans_holds_the_base_and_the_mission_goes_on(tmp_path):
     sc = room(tmp_path)
     robot = FaultySim(sc.world)
@@ -357,6 +360,7 @@ def test_a_camera_frozen_on_a_marker_fails_naming_the_stale_images(tmp_path):
     assert s["sim_time_s"] < 60 and s["camera_stale_frames"] > 10
 
 
+@pytest.mark.slow
 def test_blank_camera_frames_for_a_while_only_delay_the_mission(tmp_path):
     sc = room(tmp_path)
     robot = FaultySim(sc.world)
