@@ -63,24 +63,17 @@ class Footprint:
                                           [px + hx, py + hy], [px + hx, py - hy]])
         self.platform_centre = np.array([px, py])
         self.platform_half = np.array([hx, hy])
+        self._circles = np.array(params.footprint_circles)
         #: Radius of the circle the footprint sweeps when the base turns in place, m.
         self.turn_radius = max(self.body_radius,
                                float(np.max(np.hypot(*self.platform_corners.T))))
 
     def circles(self) -> np.ndarray:
         """The footprint covered by discs, ``n x 3`` rows ``(x, y, radius)`` in the base
-        frame, m: the body disc, then the platform rectangle covered by two discs (each
-        through the corners of one half, split along its longer side). A local controller
-        checks these against obstacle points (the platform sticks out behind the body)."""
-        hx, hy = self.platform_half
-        px, py = self.platform_centre
-        if hy >= hx:
-            centres = [(px, py - hy / 2), (px, py + hy / 2)]
-            r = math.hypot(hx, hy / 2)
-        else:
-            centres = [(px - hx / 2, py), (px + hx / 2, py)]
-            r = math.hypot(hx / 2, hy)
-        return np.array([(0.0, 0.0, self.body_radius), *((cx, cy, r) for cx, cy in centres)])
+        frame, m (:attr:`~taskprio.robots.params.TurtlebotParams.footprint_circles`): the
+        body disc, then two discs over the platform rectangle. A local controller checks
+        these against obstacle points (the platform sticks out behind the body)."""
+        return self._circles.copy()
 
     # ------------------------------------------------------------- distances
     def clearance(self, pose: Sequence[float], objects: Iterable[Disc]) -> float:

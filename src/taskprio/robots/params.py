@@ -107,6 +107,22 @@ class TurtlebotParams:
             [self.max_linear_velocity, self.max_angular_velocity, *self.arm.max_joint_velocity]
         )
 
+    @property
+    def footprint_circles(self) -> tuple[tuple[float, float, float], ...]:
+        """The base's footprint covered by discs, rows ``(x, y, radius)`` in ``R``, m: the
+        body disc, then the platform rectangle covered by two discs (each through the
+        corners of one half, split along its longer side). Local planning (DWA) and the
+        base-clearance task check these against obstacle points."""
+        hx, hy = 0.5 * self.platform_size[0], 0.5 * self.platform_size[1]
+        px, py = self.platform_x, self.platform_y
+        if hy >= hx:
+            centres = [(px, py - hy / 2), (px, py + hy / 2)]
+            r = math.hypot(hx, hy / 2)
+        else:
+            centres = [(px - hx / 2, py), (px + hx / 2, py)]
+            r = math.hypot(hx / 2, hy)
+        return ((0.0, 0.0, self.body_radius), *((cx, cy, r) for cx, cy in centres))
+
 
 #: The uArm Swift Pro of the report.
 SWIFTPRO = SwiftProParams()

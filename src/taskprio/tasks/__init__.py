@@ -3,9 +3,11 @@
 Equality tasks: :class:`PositionTask`, :class:`OrientationTask`, :class:`ConfigurationTask`,
 :class:`JointPositionTask`, :class:`BaseOrientationTask`. Set-based tasks (keep their
 activation between steps): :class:`JointLimitTask` (alias ``JointLimit``) and
-:class:`ObstacleTask` (alias ``Obstacle``).
+:class:`ObstacleTask` (alias ``Obstacle``), :class:`BaseClearanceTask` (the base's footprint
+kept off obstacle points such as a lidar scan).
 """
 
+from taskprio.tasks.base_clearance import BaseClearanceTask
 from taskprio.tasks.base_orientation import BaseOrientationTask
 from taskprio.tasks.configuration_task import ConfigurationTask
 from taskprio.tasks.joint_limit import JointLimitTask
@@ -19,6 +21,7 @@ JointLimit = JointLimitTask
 Obstacle = ObstacleTask
 
 __all__ = [
+    "BaseClearanceTask",
     "BaseOrientationTask",
     "ConfigurationTask",
     "JointLimit",
