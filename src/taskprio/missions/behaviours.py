@@ -146,6 +146,7 @@ class GoToLocation(MissionBehaviour):
         if goal.controller == "arm":
             ctx.command_arm_only(controller.step(ctx.arm_q))
         else:
+            ctx.controllers.update_clearance(controller)  # the latest scan (mission I)
             zeta = controller.step(ctx.q)
             ctx.command_whole(zeta if ctx.base_guard is None else ctx.base_guard(zeta))
         err = controller.last.error_of(self.ee_task.name)
@@ -406,8 +407,14 @@ class FaceLocation(MissionBehaviour):
 
     def update(self) -> Status:
         ctx = self.ctx
+        ctx.controllers.update_clearance(self.controller)
         zeta = self.controller.step(ctx.q)
-        zeta[0] = 0.0  # in place: the heading task alone asks for no forward motion
+        last = self.controller.last
+        if not any(a != 0.0 for n, a in zip(last.names, last.activations, strict=True)
+                   if n == "base_clearance"):
+            # In place: the heading task alone asks for no forward motion (the base
+            # clearance, when on, may back the base off a wall as it turns).
+            zeta[0] = 0.0
         err = abs(float(self.controller.last.error_of("heading")[0]))
         self.final_error = err
         done = self.settle(err < self.tolerance, lambda: f"heading error {err:.3f} rad")

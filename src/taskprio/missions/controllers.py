@@ -4,18 +4,24 @@ Every motion builds a fresh :class:`~taskprio.TaskPriority` from the scenario's
 :class:`~taskprio.missions.scenario.ControllerSettings`: set-based joint limits first, the
 obstacle task on the base above them while an obstacle-avoidance scope is on, the EE task,
 and the solution weighting of the whole robot while a weighting scope is on (see
-:mod:`~taskprio.missions.switches`).
+:mod:`~taskprio.missions.switches`). Where the mission gives obstacle points
+(:attr:`ControllerBuilder.clearance_points`: mission I's lidar scan and known boxes), every
+whole-robot hierarchy starts with the set-based :class:`~taskprio.tasks.BaseClearanceTask`,
+which keeps the base's footprint off them; :meth:`ControllerBuilder.update_clearance`
+hands it the latest points before each step. (That task has no compiled kernel: the
+``"auto"`` backend runs those controllers on the reference solver.)
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from taskprio import TaskPriority
 from taskprio.robots import SwiftPro, TurtlebotSwiftPro
 from taskprio.tasks import (
+    BaseClearanceTask,
     BaseOrientationTask,
     ConfigurationTask,
     JointLimitTask,
@@ -41,6 +47,11 @@ class ControllerBuilder:
         weights: solution weighting of whole-robot motions (a weighting scope), or ``None``.
         obstacle: the set-based obstacle task on the base (an obstacle-avoidance scope),
             or ``None``.
+        clearance_points: ``None``, or a function giving the obstacle points (world x-y,
+            ``n x 2``, m; the estimated pose's frame) that whole-robot motions keep the
+            base's footprint :attr:`clearance_distance` from (the base-clearance task,
+            highest priority).
+        clearance_distance: the least clearance of the footprint from those points, m.
     """
 
     def __init__(self, settings: ControllerSettings, whole: TurtlebotSwiftPro, arm: SwiftPro,
@@ -50,6 +61,29 @@ class ControllerBuilder:
         self.arm_mount_yaw = float(arm_mount_yaw)
         self.weights: np.ndarray | None = None
         self.obstacle: ObstacleTask | None = None
+        self.clearance_points: Callable[[], np.ndarray] | None = None
+        self.clearance_distance = 0.03
+
+    def base_clearance(self) -> list[Task]:
+        """A fresh base-clearance task in a list, or an empty list without
+        :attr:`clearance_points`."""
+        if self.clearance_points is None:
+            return []
+        task = BaseClearanceTask(self.whole.params.footprint_circles,
+                                 minimum_distance=self.clearance_distance,
+                                 name="base_clearance")
+        task.points = self.clearance_points()
+        return [task]
+
+    def update_clearance(self, controller: TaskPriority) -> None:
+        """Give the base-clearance task of ``controller`` (if it has one) the latest
+        obstacle points; call before each step."""
+        source = self.clearance_points
+        if source is None:
+            return
+        for task in controller.tasks:
+            if type(task) is BaseClearanceTask:
+                task.points = source()
 
     def obstacle_around(self, centre: np.ndarray) -> ObstacleTask:
         """The set-based obstacle task on the base: a vertical cylinder at ``centre`` (world
@@ -85,15 +119,17 @@ class ControllerBuilder:
 
     def whole_controller(self, tasks: Sequence[Task],
                          weights: np.ndarray | None = None) -> TaskPriority:
-        """The whole robot: joint limits, then ``tasks``, with ``weights`` (or none)."""
+        """The whole robot: (base clearance), joint limits, then ``tasks``, with
+        ``weights`` (or none)."""
         s = self.settings
-        return TaskPriority(self.whole, [*self.joint_limits(), *tasks], damping=s.damping,
+        return TaskPriority(self.whole, [*self.base_clearance(), *self.joint_limits(), *tasks],
+                            damping=s.damping,
                             damping_region=s.damping_region,
                             max_velocity=np.array(s.max_velocity), weights=weights)
 
     def for_goal(self, goal: Goal, state: StateEstimation) -> tuple[TaskPriority, Task]:
-        """The task hierarchy of ``goal``: (obstacle on the base), joint limits, EE task,
-        (base heading); returns the controller and its EE task.
+        """The task hierarchy of ``goal``: (base clearance), (obstacle on the base), joint
+        limits, EE task, (base heading); returns the controller and its EE task.
 
         For an arm-only goal the target is expressed in the arm frame of the base's current
         (estimated) pose, and the controller is the arm-alone one.
@@ -111,7 +147,9 @@ class ControllerBuilder:
             model = self.whole
             yaw = goal.yaw
             max_velocity = np.array(s.max_velocity)
-            tasks = ([self.obstacle] if self.obstacle is not None else []) + self.joint_limits()
+            tasks = (self.base_clearance()
+                     + ([self.obstacle] if self.obstacle is not None else [])
+                     + self.joint_limits())
         if yaw is None:
             ee_task: Task = PositionTask(target, gain=s.position_gain, name="ee_position")
         else:

@@ -297,6 +297,15 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     ctx.integration = (nav, estimator, state)  # type: ignore[attr-defined]
     ctx.base_guard = nav.guard  # whole-robot motions stop the base short of walls
 
+    def clearance_points() -> np.ndarray:
+        """What whole-robot motions keep the base's footprint off (the base-clearance task):
+        the scan and the known boxes, placed ones included, but the one being fetched."""
+        return nav.obstacles(exclude=None if state.current is None
+                             else f"object {state.current}")
+
+    ctx.controllers.clearance_points = clearance_points
+    ctx.controllers.clearance_distance = nav.clearance_distance
+
     def write_map(run_dir: Any) -> None:
         from .integration_metrics import draw_map
 

@@ -1,5 +1,7 @@
 """Mission I's navigation: global planning (OMPL) over the SLAM cost map and DWA driving
-(:class:`Navigator`), and the go-to behaviour built on it (:class:`NavigateTo`)."""
+(:class:`Navigator`), and the go-to behaviour built on it (:class:`NavigateTo`). The
+recoveries below it (backing out when boxed in, the whole-robot motions' last-resort stop)
+are in :mod:`.recovery`."""
 
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ from taskprio.navigation.footprint import Footprint
 
 from .behaviours import MissionBehaviour
 from .context import MissionContext
+from .recovery import BackOut, BaseGuard
 from .slam_estimator import SlamEstimator
 
 if TYPE_CHECKING:
@@ -56,10 +59,9 @@ class Navigator:
         #: that the base fits through). 10 cm left the body 2-4 cm from a block's corner
         #: with 8 cm, 12 cm made the robot drive 60 % farther.
         self.margins: tuple[float, ...] = (0.10, 0.075, 0.05)
-        #: The DWA's hard margin from the scan on a path of the last (narrowest) margin
-        #: and after it got stuck, m; on comfortable paths it keeps
-        #: ``normal_config.safety_margin`` (5 cm). Nothing ever comes closer.
-        self.hard_margin = 0.03
+        #: The boxed-in recovery (:class:`~.recovery.BackOut`: the trail of the way the
+        #: base came, reverse commands along it).
+        self.backout = BackOut(self.dwa, ctx.say, 0.03)
         self.object_radius = float(object_radius)
         #: Margin of the current path (its blocked check and the DWA's margins follow it).
         self.path_margin = self.margin
@@ -76,25 +78,38 @@ class Navigator:
         self._last_pose: np.ndarray | None = None
         self.last_message = ""
         self.goal_yaw: float | None = None
-        #: The way the base came (SLAM poses every 5 cm, newest last): the named recovery
-        #: :meth:`back_out` reverses along it when the base is boxed in.
-        self.trail: list[np.ndarray] = []
-        self.trail_length = 300
-        #: Backing out when boxed in: speed (m/s), the farthest (m), times per path, and
-        #: the room to turn in place it backs out to (clearance of a full turn, m: more
-        #: than the DWA's margins, since it moves a little as it turns).
-        self.backoff_speed, self.backoff_distance, self.max_backoffs = 0.1, 2.5, 2
-        self.room_margin = 0.08
-        #: :meth:`guard`: the footprint's least clearance from the scan in whole-robot
-        #: motions (m) and how far ahead their base command is checked (s).
-        self.guard_margin, self.guard_horizon = 0.015, 0.3
-        self._guarding = False
-        self._backoffs = 0
+        #: :meth:`guard`, the last resort of whole-robot motions
+        #: (:class:`~.recovery.BaseGuard`; its ``margin``, ``horizon`` and ``stops``).
+        self.stop_guard = BaseGuard(self.dwa, lambda: ctx.base_pose,
+                                    estimator.scan_obstacles, ctx.say)
+        #: The least clearance of the footprint from the scan and the known boxes that the
+        #: base-clearance task keeps in whole-robot motions (m): the DWA's hard margin; the
+        #: guard's margin (1.5 cm) below it is the last resort.
+        self.clearance_distance = self.hard_margin
         self._query: tuple[np.ndarray, float | None, float] | None = None
-        self._backing: list[np.ndarray] | None = None
-        self._backed = 0.0
-        self._last_back: np.ndarray | None = None
         self._dwa_margin(self.margin)
+
+    @property
+    def hard_margin(self) -> float:
+        """The DWA's hard margin from the scan on a path of the last (narrowest) margin
+        and after it got stuck, m; on comfortable paths it keeps
+        ``normal_config.safety_margin`` (5 cm). Nothing ever comes closer. (The boxed-in
+        test of :attr:`backout` uses it too.)"""
+        return self.backout.hard_margin
+
+    @hard_margin.setter
+    def hard_margin(self, value: float) -> None:
+        self.backout.hard_margin = float(value)
+
+    @property
+    def trail(self) -> list[np.ndarray]:
+        """The way the base came (SLAM positions every 5 cm, newest last): the named
+        recovery :meth:`back_out` reverses along it when the base is boxed in."""
+        return self.backout.trail
+
+    @trail.setter
+    def trail(self, value: list[np.ndarray]) -> None:
+        self.backout.trail = list(value)
 
     # ------------------------------------------------------------------ margins
     @property
@@ -243,7 +258,7 @@ class Navigator:
         ``search_radius``); on success the DWA follows the new path. The path keeps the
         first of :attr:`margins` that leaves one (the comfortable margin, relaxed step by
         step to the hard minimum); the DWA's margins follow the path's."""
-        self._record_trail(self.ctx.base_pose)
+        self.backout.record(self.ctx.base_pose)
         self._query = (np.asarray(goal_xy, dtype=float)[:2].copy(), goal_yaw, search_radius)
         first = ""
         for margin in self.margins:
@@ -276,9 +291,8 @@ class Navigator:
         path = plan.path if prefix is None else np.vstack([prefix, plan.path])
         self.path = path
         self.goal_yaw = goal_yaw
-        self._backoffs = 0
-        self._backing = None
-        self._last_back = None
+        self.backout.count = 0
+        self.backout.cancel()
         self._dwa_margin(margin)
         self.path_map_version = self.estimator.map_version
         self.dwa.set_path(path, goal_yaw)
@@ -290,7 +304,7 @@ class Navigator:
         """Whether the map changed under the rest of the path so that it is now blocked
         (never while backing out: that plans again from where it gets out)."""
         if (self.estimator.map_version == self.path_map_version or len(self.path) == 0
-                or self._backing is not None):
+                or self.backout.active):
             return False
         self.path_map_version = self.estimator.map_version
         cm = self.costmap(margin=self.path_margin)
@@ -312,13 +326,13 @@ class Navigator:
         if self._last_pose is not None:
             self.distance += float(np.linalg.norm(pose[:2] - self._last_pose[:2]))
         self._last_pose = pose
-        if self._backing is None:
-            self._record_trail(pose)
+        if not self.backout.active:
+            self.backout.record(pose)
         status = DwaStatus.MOVING
         if ctx.time - self._last_dwa >= self.dwa_period - 1e-9:
             self._last_dwa = ctx.time
             obstacles = self.obstacles()
-            if self._backing is not None:
+            if self.backout.active:
                 self._back_step(pose, obstacles)
             else:
                 cmd = self.dwa.step(pose, obstacles)
@@ -332,133 +346,55 @@ class Navigator:
         return status
 
     def guard(self, zeta: np.ndarray) -> np.ndarray:
-        """``zeta`` of a whole-robot motion (pick, place, turns: the task-priority
-        controller, whose obstacle task keeps the base off the object and the place but
-        knows no walls), with the base stopped (``v = w = 0``, the arm's rates kept) when
-        the next :attr:`guard_horizon` s of its arc would bring the footprint closer than
-        :attr:`guard_margin` to what the lidar sees and closer than it is now. The arm
-        then reaches as far as it can, or the motion times out with a named failure:
-        never a wall touched. The ``ctx.base_guard`` of mission I."""
-        v, w = float(zeta[0]), float(zeta[1])
-        if v == 0.0 and w == 0.0:
-            return zeta
-        pose = self.ctx.base_pose
-        scan = self.estimator.scan_obstacles()
-        ahead = self.dwa.arc_clearance(pose, scan, v, w, self.guard_horizon, steps=6)
-        if ahead >= self.guard_margin:
-            self._guarding = False
-            return zeta
-        now = self.dwa.turn_clearance(pose, scan, 0.0)
-        if ahead >= now - 1e-3:  # moving away from it
-            return zeta
-        if not self._guarding:
-            self._guarding = True
-            self.ctx.say(f"base stopped short of an obstacle: {ahead * 100:.1f} cm ahead "
-                         f"({now * 100:.1f} cm now); the arm goes on alone")
-        out = np.array(zeta, dtype=float)
-        out[:2] = 0.0
-        return out
+        """``zeta`` of a whole-robot motion with the base stopped short of what the lidar
+        sees (:class:`~.recovery.BaseGuard`): the ``ctx.base_guard`` of mission I."""
+        return self.stop_guard(zeta)
 
-    def obstacles(self) -> np.ndarray:
+    def obstacles(self, exclude: str | None = None) -> np.ndarray:
         """What the DWA keeps clear of: the latest scan and the known objects' rims (map
-        frame, n x 2)."""
+        frame, n x 2), without the object called ``exclude`` (the one being picked: the
+        base must come close to it)."""
         obstacles = self.estimator.scan_obstacles()
         extra = [xy + self.object_radius * np.array([math.cos(a), math.sin(a)])
-                 for xy in self.objects.values() for a in np.linspace(0, 2 * np.pi, 12)]
+                 for key, xy in self.objects.items() if key != exclude
+                 for a in np.linspace(0, 2 * np.pi, 12)]
         if extra:
             obstacles = np.vstack([obstacles, np.array(extra)])
         return obstacles
 
     # ------------------------------------------------------------------ boxed in
-    def _record_trail(self, pose: np.ndarray) -> None:
-        xy = np.asarray(pose, dtype=float)[:2]
-        if not self.trail or float(np.linalg.norm(xy - self.trail[-1])) >= 0.05:
-            self.trail.append(xy.copy())
-            del self.trail[:-self.trail_length]
-
     def turn_room(self, pose: np.ndarray, obstacles: np.ndarray) -> float:
         """Smallest clearance of the footprint from ``obstacles`` over a full turn in
-        place at ``pose``, m (the platform sweeps round behind the body)."""
-        return self.dwa.turn_clearance(pose, obstacles, 2 * math.pi, step=0.1)
+        place at ``pose``, m."""
+        return self.backout.turn_room(pose, obstacles)
 
     def boxed_in(self, pose: np.ndarray, obstacles: np.ndarray) -> bool:
         """Whether the base cannot turn in place by a full turn without coming closer than
-        the hard margin (facing a wall in a dead end, a narrow corridor)."""
-        return self.turn_room(pose, obstacles) < self.hard_margin
+        the hard margin (:meth:`~.recovery.BackOut.boxed_in`)."""
+        return self.backout.boxed_in(pose, obstacles)
 
     def back_out(self, pose: np.ndarray, obstacles: np.ndarray) -> bool:
-        """The named recovery when boxed in: reverse along the trail (the way the base
-        came) until it has room to turn in place, at most :attr:`backoff_distance`; at
-        most :attr:`max_backoffs` times per path. ``False`` (the stuck stands) when there
-        is no trail or the way back is not clear either."""
-        if self._backoffs >= self.max_backoffs:
-            return False
-        way = [p for p in reversed(self.trail) if float(np.linalg.norm(p - pose[:2])) > 0.03]
-        # Beyond the trail's end (or without one): straight back.
-        last = way[-1] if way else pose[:2]
-        way.append(last - 0.3 * np.array([math.cos(pose[2]), math.sin(pose[2])]))
-        self._backing = way
-        self._backed = 0.0
-        if self._reverse_command(pose, obstacles) is None:
-            self._backing = None
-            return False
-        self._backoffs += 1
-        self.ctx.say(f"boxed in ({self.last_message}): backing out along the way it came, "
-                     f"up to {self.backoff_distance:.2f} m")
-        return True
-
-    def _reverse_command(self, pose: np.ndarray, obstacles: np.ndarray
-                         ) -> tuple[float, float] | None:
-        """The reverse command towards the next trail point whose next second keeps the
-        footprint clear (not closer than the hard margin, or than it is now), or None."""
-        assert self._backing is not None
-        while len(self._backing) > 1 and float(np.linalg.norm(self._backing[0] - pose[:2])) < 0.12:
-            self._backing.pop(0)
-            # The trail keeps only the way not yet backed over (what came before it).
-            self.trail = list(reversed(self._backing))
-        target = self._backing[0]
-        d = target - pose[:2]
-        # The rear points at the target: heading error of the reversed heading.
-        err = math.remainder(math.atan2(d[1], d[0]) - (pose[2] + math.pi), 2 * math.pi)
-        w_max = self.dwa.w_max
-        now = self.dwa.turn_clearance(pose, obstacles, 0.0)
-        floor = min(self.hard_margin, now) - 1e-3
-        for w in (float(np.clip(1.5 * err, -w_max, w_max)), 0.0):
-            v = -self.backoff_speed * max(0.2, math.cos(err)) if abs(err) < 1.2 else -0.02
-            if self.dwa.arc_clearance(pose, obstacles, v, w, 1.0) >= floor:
-                return v, w
-        return None
+        """The named recovery when boxed in (:meth:`~.recovery.BackOut.start`): reverse
+        along the trail until there is room to turn; ``False`` when it cannot."""
+        return self.backout.start(pose, obstacles, self.last_message)
 
     def _back_step(self, pose: np.ndarray, obstacles: np.ndarray) -> None:
-        assert self._backing is not None
-        if self._last_back is not None:
-            self._backed += float(np.linalg.norm(pose[:2] - self._last_back))
-        self._last_back = pose[:2].copy()
-        cmd = None
-        if (self._backed < self.backoff_distance
-                and self.turn_room(pose, obstacles) < self.room_margin
-                and not (len(self._backing) == 1
-                         and float(np.linalg.norm(self._backing[0] - pose[:2])) < 0.03)):
-            cmd = self._reverse_command(pose, obstacles)
+        cmd = self.backout.step(pose, obstacles)
         if cmd is None:
             # Room to turn (or as far as it goes): plan again from here (the old path began
             # where the base was boxed in), the count of back-outs kept; where no new path
             # is found, follow the old one again, stuck timer reset.
-            self.ctx.say(f"backed out {self._backed:.2f} m")
-            self._backing = None
-            self._last_back = None
             self._command = (0.0, 0.0)
             self.dwa.reset_velocity()
-            backoffs = self._backoffs
+            backoffs = self.backout.count
             if self._query is None or not self.plan(*self._query)[0]:
                 self.dwa.set_path(self.path, self.goal_yaw)
-            self._backoffs = backoffs
+            self.backout.count = backoffs
             return
         self._command = cmd
 
     def stop(self) -> None:
-        self._backing = None
-        self._last_back = None
+        self.backout.cancel()
         self._command = (0.0, 0.0)
         self.dwa.reset_velocity()
         self.ctx.halt()
