@@ -18,7 +18,8 @@ context's dead reckoning). Tree::
     |         |- Go to pick vicinity (plan + DWA) -> Detect again -> ArUco offset
     |         |- obstacle on -> offset -> down -> pick -> up -> obstacle off
     |         |- onto the platform -> arm home -> Go to place vicinity (plan + DWA)
-    |         '- from the platform -> obstacle on -> place -> up -> arm home -> obstacle off
+    |         '- from the platform -> obstacle on -> place -> up -> arm home -> back away
+    |            -> obstacle off
     '- Every wanted object placed?
 """
 
@@ -39,6 +40,7 @@ from .exploration import DetectAgain, Explore, WatchForObjects
 from .integration_state import IntegrationState, true_box
 from .nav_topics import NavTopics
 from .navigator import NavigateTo, Navigator
+from .recovery import BackAway
 from .slam_estimator import SlamEstimator
 from .subtrees import (
     PlatformHeights,
@@ -277,7 +279,9 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
             NavigateTo("Go to place vicinity", ctx, nav,
                        standoff(place_xy, t["place_distance"]), what="place location"),
             Relocalise("Re-localise against the map", ctx, nav, state),
-        ], after_placing=[AdjustEE("Arm home after placing", ctx)],
+        ], after_placing=[AdjustEE("Arm home after placing", ctx),
+                          BackAway("Back away from the place", ctx, place_xy, nav,
+                                   t["place_distance"])],
             before_down=[Relocalise("Re-localise before moving down", ctx, nav, state,
                                     summary_key="relocalised_before_down_m")]),
         MarkPlaced("Mark placed", ctx, nav, state),

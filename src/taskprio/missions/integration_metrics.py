@@ -108,6 +108,9 @@ def report(ctx: Any, nav: Any, estimator: Any, state: Any) -> None:
     s["distance_travelled_m"] = round(nav.distance, 3)
     s["slam_keyframes"] = len(estimator.slam.keyframes)
     s["slam_loop_closures"] = len(estimator.slam.loop_closures)
+    # How often the last-resort stop of whole-robot motions had to halt the base (the
+    # base-clearance task keeps it off walls first).
+    s["base_guard_stops"] = nav.stop_guard.stops
     if not ctx.robot.is_simulated:
         return
     world = ctx.scenario.world

@@ -2,6 +2,8 @@
 
 * :class:`BackOut`: the named recovery when the DWA is stuck with no room to turn in place
   (boxed in): reverse along the way the base came (its trail) until it can turn;
+* :class:`BackAway`: after placing, reverse away from the box just put down, back to the
+  standoff the base came from, so that it can turn and leave;
 * :class:`BaseGuard`: the last resort of whole-robot motions: stop the base (the arm goes
   on) when its command would bring the footprint within a centimetre or two of what the
   lidar sees. The base-clearance task of the controller keeps the base off walls first
@@ -16,12 +18,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
+from py_trees.common import Status
 
 from taskprio.navigation import DynamicWindow
 
-__all__ = ["BackOut", "BaseGuard"]
+from .behaviours import MissionBehaviour
+from .context import MissionContext
+
+if TYPE_CHECKING:
+    from .navigator import Navigator
+
+__all__ = ["BackAway", "BackOut", "BaseGuard"]
 
 
 class BackOut:
@@ -189,3 +199,70 @@ class BaseGuard:
         out = np.array(zeta, dtype=float)
         out[:2] = 0.0
         return out
+
+
+class BackAway(MissionBehaviour):
+    """After placing: reverse the base straight away from the place until it stands
+    ``distance`` from it (the standoff it came from), so that it can turn and leave.
+
+    The whole-robot motion to the place leaves the base about a cup's reach from the
+    place, where the box now stands: turning in place there would sweep the platform into
+    the box (or, in a corner, the body into a wall), and the DWA only drives forwards. The
+    way back is the way the base came; each command is checked ahead (1 s of its arc keeps
+    the footprint the DWA's hard margin from the scan and the known boxes, or no closer
+    than it is). Always SUCCESS: where the way back is blocked it says so and stops, and
+    the navigator's own recoveries take over.
+
+    Args:
+        place: the place location (world x-y, m), computed when the behaviour starts.
+        nav: the navigator (obstacles, DWA clearance checks, hard margin).
+        distance: the distance from the place to back away to, m.
+        speed: reverse speed, m/s.
+        most: the farthest it reverses, m.
+    """
+
+    moves_robot = True
+
+    def __init__(self, name: str, ctx: MissionContext, place: Callable[[], np.ndarray],
+                 nav: Navigator, distance: float, speed: float = 0.1,
+                 most: float = 0.5) -> None:
+        super().__init__(name, ctx)
+        self.place, self.nav = place, nav
+        self.distance, self.speed, self.most = float(distance), float(speed), float(most)
+        self.timeout = self.motion_timeout(None)
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.xy = np.asarray(self.place(), dtype=float)[:2].copy()
+        self.start = self.ctx.base_pose[:2].copy()
+
+    def update(self) -> Status:
+        ctx, nav = self.ctx, self.nav
+        pose = ctx.base_pose
+        d = self.xy - pose[:2]
+        gap = float(np.hypot(*d))
+        backed = float(np.hypot(*(pose[:2] - self.start)))
+        if gap >= self.distance - 0.01 or backed >= self.most:
+            ctx.halt()
+            self.final_error = max(0.0, self.distance - gap)
+            return Status.SUCCESS
+        if ctx.time - self.start_time > self.timeout:
+            ctx.halt()
+            ctx.say(f"{self.name}: stopped after {self.timeout:.0f} s, {gap:.2f} m from the "
+                    "place")
+            return Status.SUCCESS
+        # Reversing: the front keeps facing the place, the rear leads away from it.
+        err = math.remainder(math.atan2(d[1], d[0]) - pose[2], 2 * math.pi)
+        w_max = nav.dwa.w_max
+        obstacles = nav.obstacles()
+        now = nav.dwa.turn_clearance(pose, obstacles, 0.0)
+        floor = min(nav.hard_margin, now) - 1e-3
+        for w in (float(np.clip(1.5 * err, -w_max, w_max)), 0.0):
+            v = -self.speed * max(0.2, math.cos(err)) if abs(err) < 1.2 else -0.02
+            if nav.dwa.arc_clearance(pose, obstacles, v, w, 1.0) >= floor:
+                ctx.command_whole(np.array([v, w, 0.0, 0.0, 0.0, 0.0]))
+                return Status.RUNNING
+        ctx.halt()
+        ctx.say(f"{self.name}: no clear way back, {gap:.2f} m from the place")
+        self.final_error = max(0.0, self.distance - gap)
+        return Status.SUCCESS
