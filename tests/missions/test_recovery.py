@@ -126,3 +126,7 @@ def test_known_boxes_are_clearance_points_but_the_one_being_fetched():
     rim = Disc(4.0, 3.0, nav.object_radius)
     assert not np.any(np.isclose(np.hypot(*(fetched - rim.centre).T), rim.radius))
     assert np.any(np.isclose(np.hypot(*(fetched - [2.0, 3.0]).T), nav.object_radius))
+    # A scan point on the fetched box (a lidar that sees it) is left out too.
+    nav.estimator.scan_obstacles = lambda: np.array([[4.04, 3.0], [5.0, 3.0]])
+    np.testing.assert_array_equal(nav.obstacles(exclude="object 4")[:1], [[5.0, 3.0]])
+    assert len(nav.obstacles()) == 2 + 24

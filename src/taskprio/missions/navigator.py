@@ -353,8 +353,13 @@ class Navigator:
     def obstacles(self, exclude: str | None = None) -> np.ndarray:
         """What the DWA keeps clear of: the latest scan and the known objects' rims (map
         frame, n x 2), without the object called ``exclude`` (the one being picked: the
-        base must come close to it)."""
+        base must come close to it): neither its rim nor the scan's points inside it (a
+        lidar whose plane crosses the box sees it)."""
         obstacles = self.estimator.scan_obstacles()
+        skip = self.objects.get(exclude) if exclude is not None else None
+        if skip is not None and len(obstacles):
+            far = np.hypot(*(obstacles - skip).T) > self.object_radius + 0.02
+            obstacles = obstacles[far]
         extra = [xy + self.object_radius * np.array([math.cos(a), math.sin(a)])
                  for key, xy in self.objects.items() if key != exclude
                  for a in np.linspace(0, 2 * np.pi, 12)]
