@@ -43,7 +43,7 @@ class SimContext:
 
         self.world = world
         self.sim = KinematicSim(dataclasses.replace(world, start_pose=pose, lidar_noise=0.0))
-        self.robot = SimpleNamespace(params=TURTLEBOT)
+        self.robot = SimpleNamespace(params=TURTLEBOT, object_held=False)
         self.settings = SimpleNamespace(max_velocity=[0.3, 0.6, 1.0, 1.0, 1.0, 1.0])
         self.scenario = SimpleNamespace(home_arm=HOME_ARM)
         self.whole = TurtlebotSwiftPro()

@@ -130,3 +130,22 @@ def test_known_boxes_are_clearance_points_but_the_one_being_fetched():
     nav.estimator.scan_obstacles = lambda: np.array([[4.04, 3.0], [5.0, 3.0]])
     np.testing.assert_array_equal(nav.obstacles(exclude="object 4")[:1], [[5.0, 3.0]])
     assert len(nav.obstacles()) == 2 + 24
+
+
+def test_the_box_in_the_cup_is_no_obstacle_to_the_base():
+    # A box held in the cup crosses the lidar's plane in front of the body (MuJoCo, the
+    # real robot): its points are left out of what the guard and the clearance task see,
+    # the wall's are kept.
+    nav, ctx = navigator(room_with(), (3.0, 3.0, 0.0))
+    box = np.array([[3.30 + 0.05 * math.cos(a), 3.0 + 0.05 * math.sin(a)]
+                    for a in np.linspace(0, 2 * math.pi, 8)])
+    wall = np.column_stack([np.full(5, 3.7), np.linspace(2.8, 3.2, 5)])
+    nav.estimator.scan_obstacles = lambda: np.vstack([box, wall])
+    ctx.ee_position = lambda: np.array([3.31, 3.01, -0.2])
+    assert len(nav.scan_points()) == 13  # nothing held: all seen
+    zeta = np.array([0.3, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert not np.any(nav.guard(zeta)[:2])  # the box 7 cm ahead would stop the base
+    ctx.robot.object_held = True
+    np.testing.assert_array_equal(nav.scan_points(), wall)
+    np.testing.assert_array_equal(nav.obstacles(), wall)
+    np.testing.assert_array_equal(nav.guard(zeta), zeta)  # the box ahead stops nothing

@@ -80,8 +80,8 @@ class Navigator:
         self.goal_yaw: float | None = None
         #: :meth:`guard`, the last resort of whole-robot motions
         #: (:class:`~.recovery.BaseGuard`; its ``margin``, ``horizon`` and ``stops``).
-        self.stop_guard = BaseGuard(self.dwa, lambda: ctx.base_pose,
-                                    estimator.scan_obstacles, ctx.say)
+        self.stop_guard = BaseGuard(self.dwa, lambda: ctx.base_pose, self.scan_points,
+                                    ctx.say)
         #: The least clearance of the footprint from the scan and the known boxes that the
         #: base-clearance task keeps in whole-robot motions (m): the DWA's hard margin; the
         #: guard's margin (1.5 cm) below it is the last resort.
@@ -350,12 +350,23 @@ class Navigator:
         sees (:class:`~.recovery.BaseGuard`): the ``ctx.base_guard`` of mission I."""
         return self.stop_guard(zeta)
 
+    def scan_points(self) -> np.ndarray:
+        """The latest scan's points (map frame, n x 2) without the box in the cup: a held
+        box crosses the lidar's plane in front of the body (in MuJoCo, on the real robot)
+        and is no obstacle to the base; points within the box's radius (+3 cm) of the cup
+        are left out while the cup holds one."""
+        points = self.estimator.scan_obstacles()
+        if len(points) and self.ctx.robot.object_held:
+            cup = self.ctx.ee_position()[:2]
+            points = points[np.hypot(*(points - cup).T) > self.object_radius + 0.03]
+        return points
+
     def obstacles(self, exclude: str | None = None) -> np.ndarray:
         """What the DWA keeps clear of: the latest scan and the known objects' rims (map
         frame, n x 2), without the object called ``exclude`` (the one being picked: the
         base must come close to it): neither its rim nor the scan's points inside it (a
         lidar whose plane crosses the box sees it)."""
-        obstacles = self.estimator.scan_obstacles()
+        obstacles = self.scan_points()
         skip = self.objects.get(exclude) if exclude is not None else None
         if skip is not None and len(obstacles):
             far = np.hypot(*(obstacles - skip).T) > self.object_radius + 0.02
