@@ -18,7 +18,8 @@ context's dead reckoning). Tree::
     |         |- Go to pick vicinity (plan + DWA) -> Detect again -> ArUco offset
     |         |- obstacle on -> offset -> down -> pick -> up -> obstacle off
     |         |- onto the platform -> arm home -> Go to place vicinity (plan + DWA)
-    |         '- from the platform -> obstacle on -> place -> up -> arm home -> obstacle off
+    |         '- from the platform -> obstacle on -> place -> up -> arm home -> back away
+    |            -> obstacle off
     '- Every wanted object placed?
 """
 
@@ -39,6 +40,7 @@ from .exploration import DetectAgain, Explore, WatchForObjects
 from .integration_state import IntegrationState, true_box
 from .nav_topics import NavTopics
 from .navigator import NavigateTo, Navigator
+from .recovery import BackAway
 from .slam_estimator import SlamEstimator
 from .subtrees import (
     PlatformHeights,
@@ -279,7 +281,9 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
                        standoff(place_xy, t["place_distance"]),
                    what=lambda: f"place location of marker {state.current}"),
             Relocalise("Re-localise against the map", ctx, nav, state),
-        ], after_placing=[AdjustEE("Arm home after placing", ctx)],
+        ], after_placing=[AdjustEE("Arm home after placing", ctx),
+                          BackAway("Back away from the place", ctx, place_xy, nav,
+                                   t["place_distance"])],
             before_down=[Relocalise("Re-localise before moving down", ctx, nav, state,
                                     summary_key="relocalised_before_down_m")]),
         MarkPlaced("Mark placed", ctx, nav, state),
@@ -299,6 +303,15 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     attach(root, ctx, nav, state)  # frontier and detection markers in the MCAP log
     ctx.integration = (nav, estimator, state)  # type: ignore[attr-defined]
     ctx.base_guard = nav.guard  # whole-robot motions stop the base short of walls
+
+    def clearance_points() -> np.ndarray:
+        """What whole-robot motions keep the base's footprint off (the base-clearance task):
+        the scan and the known boxes, placed ones included, but the one being fetched."""
+        return nav.obstacles(exclude=None if state.current is None
+                             else f"object {state.current}")
+
+    ctx.controllers.clearance_points = clearance_points
+    ctx.controllers.clearance_distance = nav.clearance_distance
 
     def write_map(run_dir: Any) -> None:
         from .integration_metrics import draw_map

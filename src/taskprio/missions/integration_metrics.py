@@ -109,6 +109,9 @@ def report(ctx: Any, nav: Any, estimator: Any, state: Any) -> None:
     s["slam_keyframes"] = len(estimator.slam.keyframes)
     s["slam_loop_closures"] = len(estimator.slam.loop_closures)
     s["lidar_unusable_scans"] = int(getattr(estimator, "unusable_scans", 0))
+    # How often the last-resort stop of whole-robot motions had to halt the base (the
+    # base-clearance task keeps it off walls first).
+    s["base_guard_stops"] = nav.stop_guard.stops
     if not ctx.robot.is_simulated:
         return
     world = ctx.scenario.world
