@@ -347,8 +347,14 @@ def test_a_camera_frozen_on_a_marker_fails_naming_the_stale_images(tmp_path):
     robot = FaultySim(sc.world)
     frozen: dict[str, np.ndarray] = {}
 
+    from taskprio.perception import MarkerDetector
+
+    detector = MarkerDetector(robot.camera_info(), sc.targets["marker_size"])
+
     def freeze(sim, image):  # type: ignore[no-untyped-def]
-        if "image" not in frozen and image.min() < 50:  # a black marker is in view
+        # The first image in which a marker is detected (a dark corner of one entering
+        # the view is not enough: frozen on that, the mission never finds the marker).
+        if "image" not in frozen and image.min() < 50 and detector.detect(image):
             frozen["image"] = image
         return frozen.get("image", image)
 
@@ -460,11 +466,14 @@ def test_a_marker_seen_once_then_never_again_fails_naming_it(tmp_path):
     sc = room(tmp_path)
     robot = FaultySim(sc.world)
     seen: list[float] = []
+    from taskprio.perception import MarkerDetector
+
+    detector = MarkerDetector(robot.camera_info(), sc.targets["marker_size"])
 
     def once(sim, image):  # type: ignore[no-untyped-def]
         if seen:
             return np.full_like(image, 128)  # the simulator's empty view
-        if image.min() < 50:  # a black marker is in view
+        if image.min() < 50 and detector.detect(image):  # a marker is seen in it
             seen.append(sim.time)
         return image
 
