@@ -233,6 +233,8 @@ def match_scans(
     max_iterations: int = 40,
     downsampling_resolution: float = 0.02,
     min_points: int = 20,
+    target_viewpoints: np.ndarray | None = None,
+    source_viewpoint: tuple[float, float] | np.ndarray | None = None,
 ) -> ScanMatch:
     """Align ``source`` points (n x 2) with ``target`` points (m x 2).
 
@@ -246,6 +248,16 @@ def match_scans(
         max_iterations: solver iterations at most.
         downsampling_resolution: voxel size the GICP method thins the clouds to, m.
         min_points: fewest points accepted in each set.
+        target_viewpoints: where each target point was seen from (n x 2, the lidar's
+            position in the target frame when it measured the point), and
+        source_viewpoint: where the source points were seen from (the lidar's position in
+            the source frame). Given both, each point's line normal is turned to face its
+            viewpoint and a source point pairs only with target points whose surface faces
+            the same way (normals within 90 degrees): the two faces of a thin wall, seen
+            from either side, are a few centimetres apart, and pairing one with the other
+            pulls the match by a fraction of the wall's thickness (a 5 cm wall moved a
+            re-localised pose by 0.7 cm). The ``"gicp"`` solver does not use them; the
+            fitness, RMSE and information of its result do.
 
     Returns:
         A :class:`ScanMatch`; check :meth:`ScanMatch.acceptable` before using it.
@@ -274,27 +286,24 @@ def match_scans(
     tgt = _check_points("target points", target, min_points)
     src = _check_points("source points", source, min_points)
     init = check_vector("initial transform", initial, 3, ("x", "y", "theta"), ScanMatchError)
+    tree = cKDTree(tgt)
+    normals = _line_normals(tree, tgt)
+    facing = _facing(tgt, normals, src, target_viewpoints, source_viewpoint)
     if method == "gicp":
         transform, converged, iterations = _gicp(
             tgt, src, init, max_correspondence_distance, max_iterations, downsampling_resolution
         )
-        tree = cKDTree(tgt)
-        normals = None
     else:
-        tree = cKDTree(tgt)
-        normals = _line_normals(tree, tgt)
         transform, converged, iterations = _point_to_line(
-            tree, normals, src, init, max_correspondence_distance, max_iterations
+            tree, normals, src, init, max_correspondence_distance, max_iterations, facing
         )
     moved = transform_points(transform, src)
-    dist, idx = tree.query(moved, distance_upper_bound=inlier_distance)
+    dist, idx = _pairs(tree, normals, moved, transform, facing, inlier_distance)
     inliers = np.isfinite(dist)
     fitness = float(inliers.mean())
     rmse = float(np.sqrt(np.mean(dist[inliers] ** 2))) if inliers.any() else math.inf
     information = np.zeros((3, 3))
     if inliers.sum() >= 3:
-        if normals is None:
-            normals = _line_normals(tree, tgt)
         jac = _line_jacobian(moved[inliers], normals[idx[inliers]], transform)
         information = jac.T @ jac
     return ScanMatch(
@@ -363,6 +372,55 @@ def _line_normals(tree: cKDTree, tgt: np.ndarray, k: int = 6) -> np.ndarray:
     return vecs[:, :, 0]  # eigenvector of the smallest eigenvalue
 
 
+def _facing(tgt: np.ndarray, normals: np.ndarray, src: np.ndarray,
+            target_viewpoints: object, source_viewpoint: object) -> np.ndarray | None:
+    """Orient the target ``normals`` (in place) towards their viewpoints and return the
+    source points' unit normals facing theirs (source frame), or ``None`` when the
+    viewpoints are not both given (no facing test)."""
+    if target_viewpoints is None or source_viewpoint is None:
+        if (target_viewpoints is None) != (source_viewpoint is None):
+            raise ScanMatchError("give both target_viewpoints and source_viewpoint, or neither")
+        return None
+    views = _check_points("target viewpoints", target_viewpoints, 0)
+    if views.shape != tgt.shape:
+        raise ScanMatchError(f"target_viewpoints must be one row per target point "
+                             f"({tgt.shape}), got shape {views.shape}")
+    eye = check_vector("source_viewpoint", source_viewpoint, 2, ("x", "y"), ScanMatchError)
+    flip = np.einsum("ij,ij->i", normals, views - tgt) < 0
+    normals[flip] *= -1.0
+    src_normals = _line_normals(cKDTree(src), src)
+    flip = np.einsum("ij,ij->i", src_normals, eye - src) < 0
+    src_normals[flip] *= -1.0
+    return src_normals
+
+
+#: Neighbours searched for a pair that faces the same way as the source point.
+_FACING_NEIGHBOURS = 6
+
+
+def _pairs(tree: cKDTree, normals: np.ndarray, moved: np.ndarray, x: np.ndarray,
+           facing: np.ndarray | None, upper: float) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest target point of each source point in ``moved`` (already transformed by
+    ``x``) within ``upper``: ``(distances, indices)``, ``inf`` where none. With source
+    normals ``facing``, the nearest whose oriented normal is within 90 degrees of the
+    source point's (turned by ``x``)."""
+    if facing is None:
+        return tree.query(moved, distance_upper_bound=upper)
+    k = min(_FACING_NEIGHBOURS, tree.n)
+    dist, idx = tree.query(moved, k=k, distance_upper_bound=upper)
+    dist, idx = dist.reshape(len(moved), k), idx.reshape(len(moved), k)
+    c, s = math.cos(x[2]), math.sin(x[2])
+    turned = facing @ np.array([[c, -s], [s, c]]).T
+    found = np.isfinite(dist)
+    nbr = normals[np.where(found, idx, 0)]  # n x k x 2
+    ok = found & (np.einsum("nkj,nj->nk", nbr, turned) > 0.0)
+    first = np.argmax(ok, axis=1)
+    rows = np.arange(len(moved))
+    any_ok = ok[rows, first]
+    return (np.where(any_ok, dist[rows, first], math.inf),
+            np.where(any_ok, idx[rows, first], tree.n))
+
+
 def _line_jacobian(moved: np.ndarray, normals: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Jacobian (n x 3) of the point-to-line residuals ``n . (p - q)`` of the source points
     ``moved`` (already transformed by ``x``) in ``(x, y, theta)``, theta about ``x[:2]``."""
@@ -378,6 +436,7 @@ def _point_to_line(
     init: np.ndarray,
     max_corr: float,
     max_iterations: int,
+    facing: np.ndarray | None = None,
     huber: float = 0.02,
 ) -> tuple[np.ndarray, bool, int]:
     tgt = tree.data
@@ -386,7 +445,7 @@ def _point_to_line(
     it = 0
     for it in range(1, max_iterations + 1):  # noqa: B007 - reported after the loop
         moved = transform_points(x, src)
-        dist, idx = tree.query(moved, distance_upper_bound=max_corr)
+        dist, idx = _pairs(tree, normals, moved, x, facing, max_corr)
         ok = np.isfinite(dist)
         if ok.sum() < 3:
             break

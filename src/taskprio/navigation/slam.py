@@ -98,6 +98,11 @@ class SlamConfig:
     #: mission runs point-to-line ICP kept the SLAM pose within 1 cm where GICP drifted by
     #: 0.2-0.5 deg per match where the view opened up (e.g. at a corridor's mouth).
     scan_method: str = "point_to_line"
+    #: Pair a scan point only with submap points whose surface faces the same way (seen
+    #: from the same side; see ``match_scans``' viewpoints): a re-localisation against
+    #: keyframes on the far side of a 5 cm wall paired its two faces and moved the map of a
+    #: room 0.7 cm (sweep layout I-3 of seed 9: SLAM 1.8 cm off at a place).
+    facing_surfaces: bool = True
     #: A match that did not meet the solver's convergence test is still used with at least
     #: this inlier fraction.
     unconverged_min_fitness: float = 0.9
@@ -379,21 +384,31 @@ class PoseGraphSlam:
             self.graph.add_loop_closure(i, j, match.transform, sig, covariance=cov)
             self.loop_closures.append((i, j))
 
-    def _submap(self, frames: list[Keyframe], ref_pose: np.ndarray) -> np.ndarray:
-        """Points of ``frames`` in the frame of the map pose ``ref_pose``."""
-        clouds = [
-            transform_points(relative(ref_pose, self.graph.pose(k.index)), k.points)
-            for k in frames
-        ]
-        return np.vstack(clouds)
+    def _submap(self, frames: list[Keyframe], ref_pose: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Points of ``frames`` in the frame of the map pose ``ref_pose``, and where each
+        was seen from (the lidar's position in that frame), both ``n x 2``."""
+        sensor = np.asarray(self.config.sensor_pose, dtype=float)
+        clouds, views = [], []
+        for k in frames:
+            rel = relative(ref_pose, self.graph.pose(k.index))
+            clouds.append(transform_points(rel, k.points))
+            eye = compose(rel, sensor)[:2]
+            views.append(np.broadcast_to(eye, k.points.shape))
+        return np.vstack(clouds), np.vstack(views)
 
     def _match(
-        self, target: np.ndarray, source: np.ndarray, guess: np.ndarray, min_fitness: float,
-        loop: bool = False,
+        self, target: tuple[np.ndarray, np.ndarray], source: np.ndarray, guess: np.ndarray,
+        min_fitness: float, loop: bool = False,
     ) -> ScanMatch | None:
+        """Match the keyframe points ``source`` against ``target`` (a :meth:`_submap`):
+        the match if acceptable, else ``None``."""
         cfg = self.config
+        points, views = target
+        facing = {"target_viewpoints": views,
+                  "source_viewpoint": cfg.sensor_pose[:2]} if cfg.facing_surfaces else {}
         try:
-            m = match_scans(target, source, guess, method=cfg.scan_method)
+            m = match_scans(points, source, guess, method=cfg.scan_method, **facing)
         except ScanMatchError:
             return None
         jump = relative(guess, m.transform)
