@@ -132,3 +132,53 @@ def test_covariance_without_information_is_the_loosest_and_bad_sigmas_raise():
     assert blank.degeneracy() == 0.0
     with pytest.raises(ScanMatchError, match="positive"):
         m.covariance((0.01, 0.0, 0.01))
+
+
+def _thin_wall(thickness: float = 0.05):
+    from taskprio.sim.world import Wall, World
+
+    # A 6 m x 6 m room split at y = 3 by a thin wall with a 1 m door in the middle.
+    return World(walls=(
+        Wall((0, 0), (6, 0)), Wall((6, 0), (6, 6)), Wall((6, 6), (0, 6)), Wall((0, 6), (0, 0)),
+        Wall((0, 3), (2.5, 3), thickness=thickness), Wall((3.5, 3), (6, 3), thickness=thickness),
+    ))
+
+
+def test_facing_surfaces_keep_a_thin_walls_two_faces_apart():
+    # The target sees the thin wall's south face, the source (a metre on, through the
+    # door) its north face, 5 cm away: paired with each other they pull the match across
+    # the wall; paired only with surfaces that face the same way they do not (the
+    # point-to-line solver, the one SLAM uses; GICP's solver does not take the test).
+    method = "point_to_line"
+    w = _thin_wall()
+    a, b = np.array([3.0, 2.5, 1.57]), np.array([3.0, 3.5, 1.57])
+    pa = scan_points(scan_at(w, a, noise=0.003, seed=1), LIDAR)
+    pb = scan_points(scan_at(w, b, noise=0.003, seed=2), LIDAR)
+    truth = relative(a, b)
+    views = np.broadcast_to(np.asarray(LIDAR[:2]), pa.shape)
+    plain = match_scans(pa, pb, truth, method="point_to_line")
+    facing = match_scans(pa, pb, truth, method=method, target_viewpoints=views,
+                         source_viewpoint=LIDAR[:2])
+    err_plain = relative(truth, plain.transform)
+    err = relative(truth, facing.transform)
+    assert math.hypot(err_plain[0], err_plain[1]) > 0.005  # the bias this guards against
+    assert math.hypot(err[0], err[1]) < 0.002 and abs(err[2]) < 0.002, (method, err)
+    # The opposite face is no inlier any more: the fitness says how much really matched.
+    assert facing.fitness < plain.fitness
+    # Without a thin wall the facing test changes nothing: the room's walls face inwards.
+    pa = scan_points(scan_at(room(), np.array([3.0, 1.0, 0.0]), noise=0.003, seed=3), LIDAR)
+    pb = scan_points(scan_at(room(), np.array([3.2, 1.05, 0.05]), noise=0.003, seed=4), LIDAR)
+    d = relative(np.array([3.0, 1.0, 0.0]), np.array([3.2, 1.05, 0.05]))
+    m = match_scans(pa, pb, d, method=method, source_viewpoint=LIDAR[:2],
+                    target_viewpoints=np.broadcast_to(np.asarray(LIDAR[:2]), pa.shape))
+    assert np.allclose(m.transform[:2], d[:2], atol=0.003) and m.acceptable()
+
+
+def test_viewpoints_must_come_together_and_fit_the_target():
+    pa = scan_points(scan_at(room(), np.array([3.0, 1.0, 0.0])), LIDAR)
+    with pytest.raises(ScanMatchError, match="both target_viewpoints and source_viewpoint"):
+        match_scans(pa, pa, source_viewpoint=(0.0, 0.0))
+    with pytest.raises(ScanMatchError, match="one row per target point"):
+        match_scans(pa, pa, target_viewpoints=np.zeros((3, 2)), source_viewpoint=(0.0, 0.0))
+    with pytest.raises(ScanMatchError, match="source_viewpoint"):
+        match_scans(pa, pa, target_viewpoints=np.zeros_like(pa), source_viewpoint=(0.0, np.nan))
