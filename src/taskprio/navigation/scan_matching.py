@@ -404,21 +404,30 @@ def _pairs(tree: cKDTree, normals: np.ndarray, moved: np.ndarray, x: np.ndarray,
     ``x``) within ``upper``: ``(distances, indices)``, ``inf`` where none. With source
     normals ``facing``, the nearest whose oriented normal is within 90 degrees of the
     source point's (turned by ``x``)."""
+    dist, idx = tree.query(moved, distance_upper_bound=upper)
     if facing is None:
-        return tree.query(moved, distance_upper_bound=upper)
-    k = min(_FACING_NEIGHBOURS, tree.n)
-    dist, idx = tree.query(moved, k=k, distance_upper_bound=upper)
-    dist, idx = dist.reshape(len(moved), k), idx.reshape(len(moved), k)
+        return dist, idx
     c, s = math.cos(x[2]), math.sin(x[2])
     turned = facing @ np.array([[c, -s], [s, c]]).T
     found = np.isfinite(dist)
-    nbr = normals[np.where(found, idx, 0)]  # n x k x 2
-    ok = found & (np.einsum("nkj,nj->nk", nbr, turned) > 0.0)
+    near = np.where(found, idx, 0)
+    wrong = found & (np.einsum("ij,ij->i", normals[near], turned) <= 0.0)
+    if not wrong.any():
+        return dist, idx
+    # The nearest faces the other way: look for the nearest that faces the same way.
+    rows = np.flatnonzero(wrong)
+    k = min(_FACING_NEIGHBOURS, tree.n)
+    kd, ki = tree.query(moved[rows], k=k, distance_upper_bound=upper)
+    kd, ki = kd.reshape(len(rows), k), ki.reshape(len(rows), k)
+    ok = np.isfinite(kd) & (np.einsum("nkj,nj->nk", normals[np.where(np.isfinite(kd), ki, 0)],
+                                      turned[rows]) > 0.0)
     first = np.argmax(ok, axis=1)
-    rows = np.arange(len(moved))
-    any_ok = ok[rows, first]
-    return (np.where(any_ok, dist[rows, first], math.inf),
-            np.where(any_ok, idx[rows, first], tree.n))
+    pick = np.arange(len(rows))
+    hit = ok[pick, first]
+    dist, idx = dist.copy(), idx.copy()
+    dist[rows] = np.where(hit, kd[pick, first], math.inf)
+    idx[rows] = np.where(hit, ki[pick, first], tree.n)
+    return dist, idx
 
 
 def _line_jacobian(moved: np.ndarray, normals: np.ndarray, x: np.ndarray) -> np.ndarray:
