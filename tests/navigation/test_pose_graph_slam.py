@@ -237,3 +237,34 @@ def test_biased_odometry_does_not_drag_the_scan_matched_chain(odometry_sigmas, d
         assert after > before + 0.01, (before, after)
     else:
         assert after < before + 0.005, (before, after)
+
+
+def test_relocalising_through_a_door_does_not_pair_a_thin_walls_two_faces():
+    # Drive from the south half of a room through the door of a 5 cm wall into the north
+    # half and re-localise there: the submap of the oldest keyframes near by sees the
+    # wall's south face, the scan its north face. Paired with each other they pulled the
+    # pose 1.4 cm off (the map of a whole room moved with it in mission I); with the
+    # facing test the re-localisation takes the drift out instead.
+    import dataclasses
+
+    from taskprio.navigation.slam import SlamConfig
+    from tests.navigation.test_scan_matching import _thin_wall
+
+    w = _thin_wall()
+    corners = np.array([[1.0, 1.5], [3.0, 1.5], [3.0, 4.5], [4.5, 4.5]])
+    truth = []
+    for a, b in itertools.pairwise(corners):
+        th = math.atan2(b[1] - a[1], b[0] - a[0])
+        n = int(np.hypot(*(b - a)) / 0.05)
+        truth += [[*(a + (b - a) * t), th] for t in np.linspace(0, 1, n, endpoint=False)]
+    truth = np.array(truth)
+    odom = _drifting_odometry(truth)
+    errors = {}
+    for facing in (False, True):
+        slam = PoseGraphSlam(truth[0], dataclasses.replace(SlamConfig(), facing_surfaces=facing))
+        for k, (t, o) in enumerate(zip(truth, odom, strict=True)):
+            slam.update(o, scan_at(w, t, noise=0.003, seed=k) if k % 2 == 0 else None)
+        assert slam.relocalise(odom[-1], scan_at(w, truth[-1], noise=0.003, seed=999)) >= 1
+        errors[facing] = float(np.linalg.norm(slam.pose[:2] - truth[-1][:2]))
+    assert errors[False] > 0.01  # the pull across the wall this guards against
+    assert errors[True] < 0.005, errors
