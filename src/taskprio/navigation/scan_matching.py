@@ -367,9 +367,13 @@ def _line_normals(tree: cKDTree, tgt: np.ndarray, k: int = 6) -> np.ndarray:
     _, idx = tree.query(tgt, k=k)
     nbrs = tgt[idx]  # n x k x 2
     centred = nbrs - nbrs.mean(axis=1, keepdims=True)
-    cov = np.einsum("nki,nkj->nij", centred, centred)
-    _, vecs = np.linalg.eigh(cov)
-    return vecs[:, :, 0]  # eigenvector of the smallest eigenvalue
+    sxx = np.einsum("nk,nk->n", centred[:, :, 0], centred[:, :, 0])
+    syy = np.einsum("nk,nk->n", centred[:, :, 1], centred[:, :, 1])
+    sxy = np.einsum("nk,nk->n", centred[:, :, 0], centred[:, :, 1])
+    # The eigenvector of the smallest eigenvalue of [[sxx, sxy], [sxy, syy]] in closed
+    # form: the line runs at 0.5 atan2(2 sxy, sxx - syy), its normal at 90 degrees to it.
+    angle = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    return np.stack([-np.sin(angle), np.cos(angle)], axis=1)
 
 
 def _facing(tgt: np.ndarray, normals: np.ndarray, src: np.ndarray,
