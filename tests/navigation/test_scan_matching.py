@@ -15,6 +15,7 @@ from taskprio.navigation.scan_matching import (
     match_scans,
     relative,
     scan_points,
+    surface_normals,
 )
 from taskprio.robots.params import TURTLEBOT
 from tests.navigation.rooms import room, scan_at
@@ -155,10 +156,10 @@ def test_facing_surfaces_keep_a_thin_walls_two_faces_apart():
     pa = scan_points(scan_at(w, a, noise=0.003, seed=1), LIDAR)
     pb = scan_points(scan_at(w, b, noise=0.003, seed=2), LIDAR)
     truth = relative(a, b)
-    views = np.broadcast_to(np.asarray(LIDAR[:2]), pa.shape)
     plain = match_scans(pa, pb, truth, method="point_to_line")
-    facing = match_scans(pa, pb, truth, method=method, target_viewpoints=views,
-                         source_viewpoint=LIDAR[:2])
+    facing = match_scans(pa, pb, truth, method=method,
+                         target_normals=surface_normals(pa, LIDAR[:2]),
+                         source_normals=surface_normals(pb, LIDAR[:2]))
     err_plain = relative(truth, plain.transform)
     err = relative(truth, facing.transform)
     assert math.hypot(err_plain[0], err_plain[1]) > 0.005  # the bias this guards against
@@ -169,16 +170,20 @@ def test_facing_surfaces_keep_a_thin_walls_two_faces_apart():
     pa = scan_points(scan_at(room(), np.array([3.0, 1.0, 0.0]), noise=0.003, seed=3), LIDAR)
     pb = scan_points(scan_at(room(), np.array([3.2, 1.05, 0.05]), noise=0.003, seed=4), LIDAR)
     d = relative(np.array([3.0, 1.0, 0.0]), np.array([3.2, 1.05, 0.05]))
-    m = match_scans(pa, pb, d, method=method, source_viewpoint=LIDAR[:2],
-                    target_viewpoints=np.broadcast_to(np.asarray(LIDAR[:2]), pa.shape))
+    m = match_scans(pa, pb, d, method=method, target_normals=surface_normals(pa, LIDAR[:2]),
+                    source_normals=surface_normals(pb, LIDAR[:2]))
     assert np.allclose(m.transform[:2], d[:2], atol=0.003) and m.acceptable()
 
 
-def test_viewpoints_must_come_together_and_fit_the_target():
+def test_normals_must_come_together_and_fit_their_points():
     pa = scan_points(scan_at(room(), np.array([3.0, 1.0, 0.0])), LIDAR)
-    with pytest.raises(ScanMatchError, match="both target_viewpoints and source_viewpoint"):
-        match_scans(pa, pa, source_viewpoint=(0.0, 0.0))
-    with pytest.raises(ScanMatchError, match="one row per target point"):
-        match_scans(pa, pa, target_viewpoints=np.zeros((3, 2)), source_viewpoint=(0.0, 0.0))
-    with pytest.raises(ScanMatchError, match="source_viewpoint"):
-        match_scans(pa, pa, target_viewpoints=np.zeros_like(pa), source_viewpoint=(0.0, np.nan))
+    normals = surface_normals(pa, LIDAR[:2])
+    # Unit normals facing the lidar.
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
+    assert np.all(np.einsum("ij,ij->i", normals, np.asarray(LIDAR[:2]) - pa) > 0)
+    with pytest.raises(ScanMatchError, match="both target_normals and source_normals"):
+        match_scans(pa, pa, source_normals=normals)
+    with pytest.raises(ScanMatchError, match="one row per point"):
+        match_scans(pa, pa, target_normals=normals[:3], source_normals=normals)
+    with pytest.raises(ScanMatchError, match="viewpoint"):
+        surface_normals(pa, (0.0, np.nan))

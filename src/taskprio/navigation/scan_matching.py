@@ -50,6 +50,7 @@ __all__ = [
     "match_scans",
     "relative",
     "scan_points",
+    "surface_normals",
     "transform_points",
 ]
 
@@ -233,8 +234,8 @@ def match_scans(
     max_iterations: int = 40,
     downsampling_resolution: float = 0.02,
     min_points: int = 20,
-    target_viewpoints: np.ndarray | None = None,
-    source_viewpoint: tuple[float, float] | np.ndarray | None = None,
+    target_normals: np.ndarray | None = None,
+    source_normals: np.ndarray | None = None,
 ) -> ScanMatch:
     """Align ``source`` points (n x 2) with ``target`` points (m x 2).
 
@@ -248,16 +249,15 @@ def match_scans(
         max_iterations: solver iterations at most.
         downsampling_resolution: voxel size the GICP method thins the clouds to, m.
         min_points: fewest points accepted in each set.
-        target_viewpoints: where each target point was seen from (n x 2, the lidar's
-            position in the target frame when it measured the point), and
-        source_viewpoint: where the source points were seen from (the lidar's position in
-            the source frame). Given both, each point's line normal is turned to face its
-            viewpoint and a source point pairs only with target points whose surface faces
-            the same way (normals within 90 degrees): the two faces of a thin wall, seen
-            from either side, are a few centimetres apart, and pairing one with the other
-            pulls the match by a fraction of the wall's thickness (a 5 cm wall moved a
-            re-localised pose by 0.7 cm). The ``"gicp"`` solver does not use them; the
-            fitness, RMSE and information of its result do.
+        target_normals, source_normals: unit surface normals of the points (n x 2 each,
+            in their sets' frames) turned to face the lidar that measured them, e.g. from
+            :func:`surface_normals` of each scan on its own. Given both, the solver uses
+            ``target_normals`` for its lines and a source point pairs only with target
+            points whose surface faces the same way (normals within 90 degrees): the two
+            faces of a thin wall, seen from either side, are a few centimetres apart, and
+            pairing one with the other pulls the match by a fraction of the wall's
+            thickness (a 5 cm wall moved a re-localised pose by 0.7 cm). The ``"gicp"``
+            solver does not use them; the fitness, RMSE and information of its result do.
 
     Returns:
         A :class:`ScanMatch`; check :meth:`ScanMatch.acceptable` before using it.
@@ -287,8 +287,13 @@ def match_scans(
     src = _check_points("source points", source, min_points)
     init = check_vector("initial transform", initial, 3, ("x", "y", "theta"), ScanMatchError)
     tree = cKDTree(tgt)
-    normals = _line_normals(tree, tgt)
-    facing = _facing(tgt, normals, src, target_viewpoints, source_viewpoint)
+    if (target_normals is None) != (source_normals is None):
+        raise ScanMatchError("give both target_normals and source_normals, or neither")
+    if target_normals is None:
+        normals, facing = _line_normals(tree, tgt), None
+    else:
+        normals = _check_normals("target_normals", target_normals, tgt)
+        facing = _check_normals("source_normals", source_normals, src)
     if method == "gicp":
         transform, converged, iterations = _gicp(
             tgt, src, init, max_correspondence_distance, max_iterations, downsampling_resolution
@@ -376,26 +381,27 @@ def _line_normals(tree: cKDTree, tgt: np.ndarray, k: int = 6) -> np.ndarray:
     return np.stack([-np.sin(angle), np.cos(angle)], axis=1)
 
 
-def _facing(tgt: np.ndarray, normals: np.ndarray, src: np.ndarray,
-            target_viewpoints: object, source_viewpoint: object) -> np.ndarray | None:
-    """Orient the target ``normals`` (in place) towards their viewpoints and return the
-    source points' unit normals facing theirs (source frame), or ``None`` when the
-    viewpoints are not both given (no facing test)."""
-    if target_viewpoints is None or source_viewpoint is None:
-        if (target_viewpoints is None) != (source_viewpoint is None):
-            raise ScanMatchError("give both target_viewpoints and source_viewpoint, or neither")
-        return None
-    views = _check_points("target viewpoints", target_viewpoints, 0)
-    if views.shape != tgt.shape:
-        raise ScanMatchError(f"target_viewpoints must be one row per target point "
-                             f"({tgt.shape}), got shape {views.shape}")
-    eye = check_vector("source_viewpoint", source_viewpoint, 2, ("x", "y"), ScanMatchError)
-    flip = np.einsum("ij,ij->i", normals, views - tgt) < 0
+def surface_normals(points: np.ndarray, viewpoint: tuple[float, float] | np.ndarray,
+                    k: int = 6) -> np.ndarray:
+    """Unit normals (n x 2) of the line through each point's ``k`` nearest neighbours,
+    turned to face ``viewpoint`` (where the lidar stood, in the points' frame): the
+    normals :func:`match_scans` takes. Compute them on one scan at a time: in points
+    merged from scans taken at one spot the nearest neighbours of a point are its own
+    repeats along the ray, and their line runs along the ray, not the surface."""
+    pts = _check_points("points", points, 2)
+    eye = check_vector("viewpoint", viewpoint, 2, ("x", "y"), ScanMatchError)
+    normals = _line_normals(cKDTree(pts), pts, k)
+    flip = np.einsum("ij,ij->i", normals, eye - pts) < 0
     normals[flip] *= -1.0
-    src_normals = _line_normals(cKDTree(src), src)
-    flip = np.einsum("ij,ij->i", src_normals, eye - src) < 0
-    src_normals[flip] *= -1.0
-    return src_normals
+    return normals
+
+
+def _check_normals(what: str, normals: object, points: np.ndarray) -> np.ndarray:
+    arr = _check_points(what, normals, 0)
+    if arr.shape != points.shape:
+        raise ScanMatchError(f"{what} must be one row per point ({points.shape}), got "
+                             f"shape {arr.shape}")
+    return arr
 
 
 #: Neighbours searched for a pair that faces the same way as the source point.

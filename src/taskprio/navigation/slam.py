@@ -45,6 +45,7 @@ from taskprio.navigation.scan_matching import (
     match_scans,
     relative,
     scan_points,
+    surface_normals,
     transform_points,
 )
 from taskprio.robots.params import TURTLEBOT
@@ -99,7 +100,9 @@ class SlamConfig:
     #: 0.2-0.5 deg per match where the view opened up (e.g. at a corridor's mouth).
     scan_method: str = "point_to_line"
     #: Pair a scan point only with submap points whose surface faces the same way (seen
-    #: from the same side; see ``match_scans``' viewpoints): a re-localisation against
+    #: from the same side; see ``match_scans``' normals, each keyframe's computed on its
+    #: own scan; ``False``: normals of the merged submap, no facing test): a
+    #: re-localisation against
     #: keyframes on the far side of a 5 cm wall paired its two faces and moved the map of a
     #: room 0.7 cm (sweep layout I-3 of seed 9: SLAM 1.8 cm off at a place).
     facing_surfaces: bool = True
@@ -142,12 +145,15 @@ class SlamConfig:
 
 @dataclass(frozen=True)
 class Keyframe:
-    """One keyframe: its scan, its points in the base frame and its odometry pose."""
+    """One keyframe: its scan, its points in the base frame, its odometry pose and its
+    points' surface normals (base frame, facing the lidar; see
+    :func:`~taskprio.navigation.scan_matching.surface_normals`)."""
 
     index: int
     scan: LaserScan
     points: np.ndarray
     odometry_pose: np.ndarray
+    normals: np.ndarray
 
 
 class PoseGraphSlam:
@@ -263,7 +269,8 @@ class PoseGraphSlam:
         self._track = None
         if not self.keyframes:
             idx = self.graph.add_node(self._initial)
-            self.keyframes.append(Keyframe(idx, scan, points, odom.copy()))
+            self.keyframes.append(Keyframe(idx, scan, points, odom.copy(),
+                                           self._normals(points)))
             return
         prev = self.keyframes[-1]
         odo_delta = relative(prev.odometry_pose, odom)
@@ -284,7 +291,7 @@ class PoseGraphSlam:
             self.stats["scan_edges"] += 1
         else:
             self.stats["scan_rejected"] += 1
-        self.keyframes.append(Keyframe(idx, scan, points, odom.copy()))
+        self.keyframes.append(Keyframe(idx, scan, points, odom.copy(), self._normals(points)))
         if close_loops:
             self._close_loops(idx, points)
 
@@ -386,16 +393,18 @@ class PoseGraphSlam:
 
     def _submap(self, frames: list[Keyframe], ref_pose: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:
-        """Points of ``frames`` in the frame of the map pose ``ref_pose``, and where each
-        was seen from (the lidar's position in that frame), both ``n x 2``."""
-        sensor = np.asarray(self.config.sensor_pose, dtype=float)
-        clouds, views = [], []
+        """Points of ``frames`` in the frame of the map pose ``ref_pose`` and their surface
+        normals (each keyframe's own, facing its lidar), both ``n x 2``."""
+        clouds, normals = [], []
         for k in frames:
             rel = relative(ref_pose, self.graph.pose(k.index))
             clouds.append(transform_points(rel, k.points))
-            eye = compose(rel, sensor)[:2]
-            views.append(np.broadcast_to(eye, k.points.shape))
-        return np.vstack(clouds), np.vstack(views)
+            normals.append(transform_points(np.array([0.0, 0.0, rel[2]]), k.normals))
+        return np.vstack(clouds), np.vstack(normals)
+
+    def _normals(self, points: np.ndarray) -> np.ndarray:
+        """Surface normals of one scan's ``points`` (base frame), facing the lidar."""
+        return surface_normals(points, self.config.sensor_pose[:2])
 
     def _match(
         self, target: tuple[np.ndarray, np.ndarray], source: np.ndarray, guess: np.ndarray,
@@ -404,9 +413,9 @@ class PoseGraphSlam:
         """Match the keyframe points ``source`` against ``target`` (a :meth:`_submap`):
         the match if acceptable, else ``None``."""
         cfg = self.config
-        points, views = target
-        facing = {"target_viewpoints": views,
-                  "source_viewpoint": cfg.sensor_pose[:2]} if cfg.facing_surfaces else {}
+        points, normals = target
+        facing = {"target_normals": normals,
+                  "source_normals": self._normals(source)} if cfg.facing_surfaces else {}
         try:
             m = match_scans(points, source, guess, method=cfg.scan_method, **facing)
         except ScanMatchError:
