@@ -29,6 +29,7 @@ __all__ = [
     "CommandError",
     "LaserScan",
     "NotAvailableError",
+    "RobotFaultError",
     "RobotInterface",
 ]
 
@@ -36,6 +37,9 @@ __all__ = [
 _WHEELS = ("left", "right")
 _PLAIN_FLOATS = (float, np.float64)
 _ARM_RATES = ("dq1", "dq2", "dq3", "dq4")
+#: The public command methods that :meth:`RobotInterface.command_zeta` goes through.
+_COMMAND_METHODS = ("command_wheel_velocities", "command_base_velocity",
+                    "command_arm_velocities")
 
 
 class CommandError(ValueError):
@@ -44,6 +48,14 @@ class CommandError(ValueError):
 
 class NotAvailableError(RuntimeError):
     """The robot does not offer this sensor or quantity (e.g. ground truth on a real robot)."""
+
+
+class RobotFaultError(RuntimeError):
+    """The robot reports a fault while it runs: a driver error, a sensor that went away, an
+    emergency stop. An implementation raises it (or a subclass) from any method; a mission
+    run then stops the robot and ends with a named failure, ``"robot fault (<class>):
+    <message>; stop commanded"``
+    (:func:`~taskprio.missions.run_mission` returns; it does not raise)."""
 
 
 @dataclass(frozen=True)
@@ -95,6 +107,15 @@ class RobotInterface(ABC):
 
     #: True for simulators: ground truth is available.
     is_simulated: bool = True
+    #: Whether :meth:`command_zeta` may go straight to the ``_apply_*`` hooks: only where
+    #: the public command methods are this class's own (set for every subclass).
+    _zeta_shortcut: bool = True
+
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        cls._zeta_shortcut = all(
+            getattr(cls, name) is getattr(RobotInterface, name)
+            for name in _COMMAND_METHODS)
 
     def __init__(
         self,
@@ -111,6 +132,8 @@ class RobotInterface(ABC):
         self.clipped_commands = 0
         self._last_wheel_command = np.zeros(2)
         self._last_arm_command = np.zeros(4)
+        #: The pump's state: set by :meth:`set_suction` once the switch took effect.
+        self._suction = False
 
     # ------------------------------------------------------------------ clock
     @property
@@ -168,7 +191,29 @@ class RobotInterface(ABC):
         self._apply_arm_velocities(cmd)
 
     def command_zeta(self, zeta: np.ndarray) -> None:
-        """Command the quasi-velocities ``[v, w, dq1..dq4]`` of the whole robot at once."""
+        """Command the quasi-velocities ``[v, w, dq1..dq4]`` of the whole robot at once.
+
+        Every tick: a float64 array of six finite values whose wheel speeds and joint rates
+        are within the limits goes straight to the ``_apply_*`` hooks, with the very
+        commands of the general way (nothing to clip or refuse); anything else, or a
+        subclass that overrides a public command method, goes through
+        :meth:`command_base_velocity` and :meth:`command_arm_velocities`.
+        """
+        if type(zeta) is np.ndarray and zeta.dtype == np.float64 and zeta.shape == (6,) \
+                and self._zeta_shortcut:
+            v, w, *dq = zeta.tolist()
+            p = self.params
+            left, right = wheel_speeds(v, w, p.wheel_radius, p.wheel_separation)
+            wheel_limit, joint_limit = self.max_wheel_speed, self.max_joint_speed
+            if (math.isfinite(v + w + left + right + sum(dq))
+                    and abs(left) <= wheel_limit and abs(right) <= wheel_limit
+                    and all(abs(rate) <= joint_limit for rate in dq)):
+                wheels, arm = np.array([left, right]), np.array(dq)
+                self._last_wheel_command = wheels
+                self._apply_wheel_velocities(wheels)
+                self._last_arm_command = arm
+                self._apply_arm_velocities(arm)
+                return
         z = self._check("zeta command", zeta, ("v", "w", *_ARM_RATES), math.inf)
         self.command_base_velocity(z[0], z[1])
         self.command_arm_velocities(z[2:])
@@ -199,7 +244,7 @@ class RobotInterface(ABC):
             arr = np.array(values)  # a list of finite floats (every tick): no checks needed
         else:
             arr = check_vector(what, values, len(names), names, error=CommandError)
-            if arr is values:
+            if arr is values or arr.base is not None:  # the caller's array, or a view of it
                 arr = arr.copy()
         if math.isfinite(limit):
             # A few values: Python floats are cheaper than numpy reductions (every tick).
@@ -209,6 +254,9 @@ class RobotInterface(ABC):
                 arr = np.clip(arr, -limit, limit)
         return arr
 
+    # The hooks get a new float64 array, finite and within the limits, that no caller
+    # keeps a reference to (it is also :attr:`last_wheel_command`'s or
+    # :attr:`last_arm_command`'s): a hook may keep it, and must not change it.
     @abstractmethod
     def _apply_wheel_velocities(self, wheel_speeds: np.ndarray) -> None:
         """Send checked wheel speeds ``[left, right]`` (rad/s) to the actuators."""
@@ -220,12 +268,12 @@ class RobotInterface(ABC):
     # ------------------------------------------------------------------ suction cup
     @abstractmethod
     def set_suction(self, on: bool) -> None:
-        """Switch the vacuum pump on or off."""
+        """Switch the vacuum pump on or off (and set ``self._suction`` once it is)."""
 
     @property
-    @abstractmethod
     def suction_on(self) -> bool:
-        """Whether the pump is on."""
+        """Whether the pump is on: as :meth:`set_suction` last switched it."""
+        return self._suction
 
     @property
     @abstractmethod

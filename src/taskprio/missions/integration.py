@@ -267,7 +267,8 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
     floor = floor_heights(size[2], clearance, t["place_clearance"])
     fetch = [
         NavigateTo("Go to pick vicinity", ctx, nav,
-                   standoff(current_top, t["vicinity_distance"]), what="pick vicinity",
+                   standoff(current_top, t["vicinity_distance"]),
+                   what=lambda: f"pick vicinity of marker {state.current}",
                    watcher=watcher),
         AdjustEE("Arm out of camera view", ctx),
         DetectAgain("Detect_ArUco (close)", ctx, nav, state, watcher),
@@ -275,7 +276,8 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         _Forget("Forget picked object", ctx, nav, state),
         *carry_and_place(ctx, platform, place_xy, floor, go_to_place=[
             NavigateTo("Go to place vicinity", ctx, nav,
-                       standoff(place_xy, t["place_distance"]), what="place location"),
+                       standoff(place_xy, t["place_distance"]),
+                   what=lambda: f"place location of marker {state.current}"),
             Relocalise("Re-localise against the map", ctx, nav, state),
         ], after_placing=[AdjustEE("Arm home after placing", ctx)],
             before_down=[Relocalise("Re-localise before moving down", ctx, nav, state,
@@ -291,6 +293,7 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
         AllPlaced("Every wanted object placed", ctx, state, t["require_all"],
                   t["place_tolerance"]),
     ])
+    root.watcher = watcher
     from .nav_markers import attach
 
     attach(root, ctx, nav, state)  # frontier and detection markers in the MCAP log
@@ -319,7 +322,10 @@ class _MissionRoot(Seq):
     ``wall_timeout_s`` seconds of wall-clock time have gone by (the runner's ``timeout_s``
     bounds simulated time; this bounds a run that is slower than expected), and writes the
     mission's figures into the summary whenever it ends (success, failure, time-out or
-    interruption)."""
+    interruption). It fails the mission too, with the base stopped, once the lidar gave no
+    usable scan for the estimator's ``fault_s`` (:attr:`SlamEstimator.lidar_fault`) or the
+    camera nothing but black or saturated images for a minute
+    (:attr:`WatchForObjects.camera_fault`)."""
 
     def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
                  estimator: SlamEstimator, state: IntegrationState, wall_timeout: float,
@@ -328,6 +334,8 @@ class _MissionRoot(Seq):
         self.ctx, self.nav, self.estimator, self.state = ctx, nav, estimator, state
         self.wall_timeout = float(wall_timeout)
         self.wall_start: float | None = None
+        #: Its camera faults fail the mission too (set by :func:`task_i`).
+        self.watcher: WatchForObjects | None = None
         self.topics = NavTopics(ctx, nav, estimator)
 
     def tick(self):  # type: ignore[no-untyped-def]
@@ -336,10 +344,17 @@ class _MissionRoot(Seq):
         now = time.monotonic()
         if self.wall_start is None:
             self.wall_start = now
+        reason = ""
         if now - self.wall_start > self.wall_timeout:
+            reason = (f"mission timed out after {self.wall_timeout:.0f} s of wall-clock time "
+                      f"(at {self.ctx.time:.0f} s simulated)")
+        elif self.estimator.lidar_fault:
+            reason = self.estimator.lidar_fault
+        elif self.watcher is not None and self.watcher.camera_fault:
+            reason = self.watcher.camera_fault
+        if reason:
             self.nav.stop()
-            self.ctx.fail(f"mission timed out after {self.wall_timeout:.0f} s of wall-clock "
-                          f"time (at {self.ctx.time:.0f} s simulated)")
+            self.ctx.fail(reason)
             self.stop(Status.FAILURE)
             yield self
             return
