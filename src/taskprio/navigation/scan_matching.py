@@ -50,6 +50,7 @@ __all__ = [
     "match_scans",
     "relative",
     "scan_points",
+    "surface_normals",
     "transform_points",
 ]
 
@@ -233,6 +234,8 @@ def match_scans(
     max_iterations: int = 40,
     downsampling_resolution: float = 0.02,
     min_points: int = 20,
+    target_normals: np.ndarray | None = None,
+    source_normals: np.ndarray | None = None,
 ) -> ScanMatch:
     """Align ``source`` points (n x 2) with ``target`` points (m x 2).
 
@@ -246,6 +249,15 @@ def match_scans(
         max_iterations: solver iterations at most.
         downsampling_resolution: voxel size the GICP method thins the clouds to, m.
         min_points: fewest points accepted in each set.
+        target_normals, source_normals: unit surface normals of the points (n x 2 each,
+            in their sets' frames) turned to face the lidar that measured them, e.g. from
+            :func:`surface_normals` of each scan on its own. Given both, the solver uses
+            ``target_normals`` for its lines and a source point pairs only with target
+            points whose surface faces the same way (normals within 90 degrees): the two
+            faces of a thin wall, seen from either side, are a few centimetres apart, and
+            pairing one with the other pulls the match by a fraction of the wall's
+            thickness (a 5 cm wall moved a re-localised pose by 0.7 cm). The ``"gicp"``
+            solver does not use them; the fitness, RMSE and information of its result do.
 
     Returns:
         A :class:`ScanMatch`; check :meth:`ScanMatch.acceptable` before using it.
@@ -274,27 +286,29 @@ def match_scans(
     tgt = _check_points("target points", target, min_points)
     src = _check_points("source points", source, min_points)
     init = check_vector("initial transform", initial, 3, ("x", "y", "theta"), ScanMatchError)
+    tree = cKDTree(tgt)
+    if (target_normals is None) != (source_normals is None):
+        raise ScanMatchError("give both target_normals and source_normals, or neither")
+    if target_normals is None:
+        normals, facing = _line_normals(tree, tgt), None
+    else:
+        normals = _check_normals("target_normals", target_normals, tgt)
+        facing = _check_normals("source_normals", source_normals, src)
     if method == "gicp":
         transform, converged, iterations = _gicp(
             tgt, src, init, max_correspondence_distance, max_iterations, downsampling_resolution
         )
-        tree = cKDTree(tgt)
-        normals = None
     else:
-        tree = cKDTree(tgt)
-        normals = _line_normals(tree, tgt)
         transform, converged, iterations = _point_to_line(
-            tree, normals, src, init, max_correspondence_distance, max_iterations
+            tree, normals, src, init, max_correspondence_distance, max_iterations, facing
         )
     moved = transform_points(transform, src)
-    dist, idx = tree.query(moved, distance_upper_bound=inlier_distance)
+    dist, idx = _pairs(tree, normals, moved, transform, facing, inlier_distance)
     inliers = np.isfinite(dist)
     fitness = float(inliers.mean())
     rmse = float(np.sqrt(np.mean(dist[inliers] ** 2))) if inliers.any() else math.inf
     information = np.zeros((3, 3))
     if inliers.sum() >= 3:
-        if normals is None:
-            normals = _line_normals(tree, tgt)
         jac = _line_jacobian(moved[inliers], normals[idx[inliers]], transform)
         information = jac.T @ jac
     return ScanMatch(
@@ -358,9 +372,72 @@ def _line_normals(tree: cKDTree, tgt: np.ndarray, k: int = 6) -> np.ndarray:
     _, idx = tree.query(tgt, k=k)
     nbrs = tgt[idx]  # n x k x 2
     centred = nbrs - nbrs.mean(axis=1, keepdims=True)
-    cov = np.einsum("nki,nkj->nij", centred, centred)
-    _, vecs = np.linalg.eigh(cov)
-    return vecs[:, :, 0]  # eigenvector of the smallest eigenvalue
+    sxx = np.einsum("nk,nk->n", centred[:, :, 0], centred[:, :, 0])
+    syy = np.einsum("nk,nk->n", centred[:, :, 1], centred[:, :, 1])
+    sxy = np.einsum("nk,nk->n", centred[:, :, 0], centred[:, :, 1])
+    # The eigenvector of the smallest eigenvalue of [[sxx, sxy], [sxy, syy]] in closed
+    # form: the line runs at 0.5 atan2(2 sxy, sxx - syy), its normal at 90 degrees to it.
+    angle = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    return np.stack([-np.sin(angle), np.cos(angle)], axis=1)
+
+
+def surface_normals(points: np.ndarray, viewpoint: tuple[float, float] | np.ndarray,
+                    k: int = 6) -> np.ndarray:
+    """Unit normals (n x 2) of the line through each point's ``k`` nearest neighbours,
+    turned to face ``viewpoint`` (where the lidar stood, in the points' frame): the
+    normals :func:`match_scans` takes. Compute them on one scan at a time: in points
+    merged from scans taken at one spot the nearest neighbours of a point are its own
+    repeats along the ray, and their line runs along the ray, not the surface."""
+    pts = _check_points("points", points, 2)
+    eye = check_vector("viewpoint", viewpoint, 2, ("x", "y"), ScanMatchError)
+    normals = _line_normals(cKDTree(pts), pts, k)
+    flip = np.einsum("ij,ij->i", normals, eye - pts) < 0
+    normals[flip] *= -1.0
+    return normals
+
+
+def _check_normals(what: str, normals: object, points: np.ndarray) -> np.ndarray:
+    arr = _check_points(what, normals, 0)
+    if arr.shape != points.shape:
+        raise ScanMatchError(f"{what} must be one row per point ({points.shape}), got "
+                             f"shape {arr.shape}")
+    return arr
+
+
+#: Neighbours searched for a pair that faces the same way as the source point.
+_FACING_NEIGHBOURS = 6
+
+
+def _pairs(tree: cKDTree, normals: np.ndarray, moved: np.ndarray, x: np.ndarray,
+           facing: np.ndarray | None, upper: float) -> tuple[np.ndarray, np.ndarray]:
+    """Nearest target point of each source point in ``moved`` (already transformed by
+    ``x``) within ``upper``: ``(distances, indices)``, ``inf`` where none. With source
+    normals ``facing``, the nearest whose oriented normal is within 90 degrees of the
+    source point's (turned by ``x``)."""
+    dist, idx = tree.query(moved, distance_upper_bound=upper)
+    if facing is None:
+        return dist, idx
+    c, s = math.cos(x[2]), math.sin(x[2])
+    turned = facing @ np.array([[c, -s], [s, c]]).T
+    found = np.isfinite(dist)
+    near = np.where(found, idx, 0)
+    wrong = found & (np.einsum("ij,ij->i", normals[near], turned) <= 0.0)
+    if not wrong.any():
+        return dist, idx
+    # The nearest faces the other way: look for the nearest that faces the same way.
+    rows = np.flatnonzero(wrong)
+    k = min(_FACING_NEIGHBOURS, tree.n)
+    kd, ki = tree.query(moved[rows], k=k, distance_upper_bound=upper)
+    kd, ki = kd.reshape(len(rows), k), ki.reshape(len(rows), k)
+    ok = np.isfinite(kd) & (np.einsum("nkj,nj->nk", normals[np.where(np.isfinite(kd), ki, 0)],
+                                      turned[rows]) > 0.0)
+    first = np.argmax(ok, axis=1)
+    pick = np.arange(len(rows))
+    hit = ok[pick, first]
+    dist, idx = dist.copy(), idx.copy()
+    dist[rows] = np.where(hit, kd[pick, first], math.inf)
+    idx[rows] = np.where(hit, ki[pick, first], tree.n)
+    return dist, idx
 
 
 def _line_jacobian(moved: np.ndarray, normals: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -378,6 +455,7 @@ def _point_to_line(
     init: np.ndarray,
     max_corr: float,
     max_iterations: int,
+    facing: np.ndarray | None = None,
     huber: float = 0.02,
 ) -> tuple[np.ndarray, bool, int]:
     tgt = tree.data
@@ -386,7 +464,7 @@ def _point_to_line(
     it = 0
     for it in range(1, max_iterations + 1):  # noqa: B007 - reported after the loop
         moved = transform_points(x, src)
-        dist, idx = tree.query(moved, distance_upper_bound=max_corr)
+        dist, idx = _pairs(tree, normals, moved, x, facing, max_corr)
         ok = np.isfinite(dist)
         if ok.sum() < 3:
             break
