@@ -61,6 +61,13 @@ Seq = py_trees.composites.Sequence
 
 
 # ----------------------------------------------------------------------------- scenario
+#: The DWA's speed limits in mission I where the scenario sets no ``drive_velocity`` (m/s,
+#: rad/s): below the Kobuki's 0.5 m/s and 1.5 rad/s. Measured on ten generated layouts (seed
+#: 21, kinematic): at the Kobuki's limits two places came out 3.6 and 4.4 cm off (the SLAM map
+#: had drifted there; 2.9 cm at most with the DWA at 0.3 m/s).
+DEFAULT_DRIVE_VELOCITY = (0.3, 1.0)
+
+
 def parse_targets(parser: Any, t: dict, world: Any) -> IntegrationTargets:
     """``[targets]`` of mission I (its registry record's parser; the scenario parser names
     file and key in every error)."""
@@ -95,8 +102,9 @@ def parse_targets(parser: Any, t: dict, world: Any) -> IntegrationTargets:
         "place_tolerance": parser.number(t, s, "place_tolerance", 0.03, positive=True),
         "stall_timeout_s": parser.number(t, s, "stall_timeout_s", 240.0, positive=True),
     }
+    out["drive_velocity"] = DEFAULT_DRIVE_VELOCITY
     if "drive_velocity" in t:
-        drive = parser.vector(t, s, "drive_velocity", 2, (0.5, 1.5), positive=True)
+        drive = parser.vector(t, s, "drive_velocity", 2, DEFAULT_DRIVE_VELOCITY, positive=True)
         p = TURTLEBOT
         if drive[0] > p.max_linear_velocity + 1e-9 or drive[1] > p.max_angular_velocity + 1e-9:
             raise parser.fail("targets.drive_velocity", list(drive),

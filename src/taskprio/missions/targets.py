@@ -290,7 +290,8 @@ class IntegrationTargets(Targets):
         place_tolerance: how far a placed object may lie from its place, m.
         require_all: fail when a wanted id is never found.
         drive_velocity: the DWA's speed limits when the base drives on its own (forward
-            m/s, yaw rate rad/s); ``None``: the Kobuki's limits of
+            m/s, yaw rate rad/s); default ``integration.DEFAULT_DRIVE_VELOCITY``
+            (0.3 m/s, 1.0 rad/s), at most the Kobuki's limits of
             :mod:`taskprio.robots.params`. The controller's ``max_velocity`` bounds the
             whole-robot motions (pick, place), not this.
         stall_timeout_s: simulated seconds without progress (map, camera coverage,
