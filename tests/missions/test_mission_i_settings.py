@@ -28,7 +28,7 @@ def test_defaults_drive_within_the_kobuki_limits_and_stall_after_240_s(tmp_path)
     assert t["drive_velocity"] == (0.3, 1.0)  # below the Kobuki's limits (SLAM drift)
     assert t["stall_timeout_s"] == 240.0
     # The shipped scenario drives a little slower (SLAM drift along a corridor).
-    assert load_scenario(mission="I").targets["drive_velocity"] == (0.4, 1.5)
+    assert load_scenario(mission="I").targets["drive_velocity"] == (0.3, 1.0)
 
 
 def test_drive_velocity_and_stall_budget_are_read(tmp_path) -> None:

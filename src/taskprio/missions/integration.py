@@ -62,9 +62,8 @@ Seq = py_trees.composites.Sequence
 
 # ----------------------------------------------------------------------------- scenario
 #: The DWA's speed limits in mission I where the scenario sets no ``drive_velocity`` (m/s,
-#: rad/s): below the Kobuki's 0.5 m/s and 1.5 rad/s. Measured on ten generated layouts (seed
-#: 21, kinematic): at the Kobuki's limits two places came out 3.6 and 4.4 cm off (the SLAM map
-#: had drifted there; 2.9 cm at most with the DWA at 0.3 m/s).
+#: rad/s), as the shipped scenarios: below the Kobuki's 0.5 m/s and 1.5 rad/s, where the
+#: SLAM map drifts more (docs/navigation.md, "Mission I: time, time-outs and stalls").
 DEFAULT_DRIVE_VELOCITY = (0.3, 1.0)
 
 
