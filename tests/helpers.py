@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -34,3 +36,24 @@ def fd_zeta(robot, f, q: np.ndarray, h: float = 1e-6) -> np.ndarray:
         minus = f(robot.integrate(q, -e, h))
         cols.append((np.atleast_1d(plus) - np.atleast_1d(minus)) / (2 * h))
     return np.column_stack(cols)
+
+
+def rectangle_walls_toml(width: float, height: float) -> str:
+    """The ``[[walls]]`` tables of a room's outer walls, x in ``[0, width]`` and y in
+    ``[0, height]`` (m), for scenario TOML written by a test."""
+    corners = [(0.0, 0.0), (width, 0.0), (width, height), (0.0, height)]
+    return "".join(f"[[walls]]\nstart = [{a[0]}, {a[1]}]\nend = [{b[0]}, {b[1]}]\n"
+                   for a, b in zip(corners, corners[1:] + corners[:1], strict=True))
+
+
+#: Commands ``(v, w, four joint rates)`` for the ``command_zeta`` shortcut tests: within the
+#: limits (the shortcut), zero, clipped, overflowing and not finite (refused).
+COMMAND_ZETAS = [
+    [0.1, 0.2, 0.3, -0.4, 0.5, -0.6],  # within the limits: the shortcut
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [1.5, 0.2, 0.3, -0.4, 0.5, -0.6],  # wheel speeds over the limit: clipped
+    [0.1, 0.2, 3.0, -0.4, 0.5, -9.0],  # joint rates over the limit: clipped
+    [1e300, 1e300, 0.0, 0.0, 0.0, 0.0],  # overflowing wheel speeds: refused
+    [0.1, math.nan, 0.0, 0.0, 0.0, 0.0],  # not finite: refused
+    [0.1, 0.2, math.inf, 0.0, 0.0, 0.0],
+]

@@ -24,6 +24,7 @@ from taskprio.sim import (
     World,
     make_sim,
 )
+from tests.helpers import COMMAND_ZETAS
 
 KINDS = ("kinematic", "mujoco")
 HOME = TURTLEBOT.arm.home
@@ -294,18 +295,7 @@ def _recording(name: str, apply: Callable[[np.ndarray], None],
     return record
 
 
-ZETAS = [
-    [0.1, 0.2, 0.3, -0.4, 0.5, -0.6],  # within the limits: the shortcut
-    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [1.5, 0.2, 0.3, -0.4, 0.5, -0.6],  # wheel speeds over the limit: clipped
-    [0.1, 0.2, 3.0, -0.4, 0.5, -9.0],  # joint rates over the limit: clipped
-    [1e300, 1e300, 0.0, 0.0, 0.0, 0.0],  # overflowing wheel speeds: refused
-    [0.1, math.nan, 0.0, 0.0, 0.0, 0.0],  # not finite: refused
-    [0.1, 0.2, math.inf, 0.0, 0.0, 0.0],
-]
-
-
-@pytest.mark.parametrize("zeta", ZETAS)
+@pytest.mark.parametrize("zeta", COMMAND_ZETAS)
 def test_command_zeta_shortcut_sends_what_the_general_way_sends(
     make: SimFactory, kind: str, zeta: list[float]
 ) -> None:

@@ -10,6 +10,7 @@ import pytest
 
 from taskprio.cli import main
 from taskprio.missions import ScenarioError, load_scenario, run_mission
+from tests.helpers import rectangle_walls_toml
 
 DEFAULT = load_scenario(mission="I").source.read_text()
 PLACES = re.compile(r"^places = .*$", re.M)
@@ -148,19 +149,7 @@ start_pose = [0.6, 0.6, 0.0]
 max_velocity = [0.3, 0.6, 1.0, 1.0, 1.0, 1.0]
 [world]
 kinematic_camera = true
-[[walls]]
-start = [0.0, 0.0]
-end = [2.4, 0.0]
-[[walls]]
-start = [2.4, 0.0]
-end = [2.4, 2.4]
-[[walls]]
-start = [2.4, 2.4]
-end = [0.0, 2.4]
-[[walls]]
-start = [0.0, 2.4]
-end = [0.0, 0.0]
-[targets]
+""" + rectangle_walls_toml(2.4, 2.4) + """[targets]
 marker_ids = [7]
 places = [[1.6, 1.6]]
 wall_timeout_s = 120

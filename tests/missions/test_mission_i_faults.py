@@ -21,6 +21,7 @@ from taskprio.interface import LaserScan, RobotFaultError
 from taskprio.missions import load_scenario, run_mission
 from taskprio.missions.slam_estimator import SlamEstimator, scan_problem
 from taskprio.sim.kinematic import KinematicSim
+from tests.helpers import rectangle_walls_toml
 
 ROOM = """
 [mission]
@@ -38,19 +39,7 @@ lidar_noise = 0.01
 wheel_radius_error = {wheel_radius_error}
 wheel_track_error = {wheel_track_error}
 encoder_noise = 0.002
-[[walls]]
-start = [0.0, 0.0]
-end = [3.0, 0.0]
-[[walls]]
-start = [3.0, 0.0]
-end = [3.0, 3.0]
-[[walls]]
-start = [3.0, 3.0]
-end = [0.0, 3.0]
-[[walls]]
-start = [0.0, 3.0]
-end = [0.0, 0.0]
-{boxes}
+{walls}{boxes}
 [targets]
 marker_ids = [1]
 places = [[0.8, 2.2]]
@@ -69,6 +58,7 @@ marker_size = 0.075
 def room(tmp_path, boxes=(("box1", 2.3, 2.3, 1),), start=(0.6, 0.6, 0.0),
          wheel_radius_error=(0.008, -0.004), wheel_track_error=0.02):  # type: ignore[no-untyped-def]
     text = ROOM.format(
+        walls=rectangle_walls_toml(3.0, 3.0),
         start=list(start), wheel_radius_error=list(wheel_radius_error),
         wheel_track_error=wheel_track_error,
         boxes="".join(BOX.format(name=n, x=x, y=y, marker_id=m) for n, x, y, m in boxes))

@@ -12,6 +12,8 @@ import sys
 
 import pytest
 
+from tests.helpers import rectangle_walls_toml
+
 POCKET = """
 [mission]
 name = "I"
@@ -38,18 +40,7 @@ wheel_track_error = 0.01
 encoder_noise = 0.002
 kinematic_camera = true
 
-[[walls]]
-start = [0.0, 0.0]
-end = [4.0, 0.0]
-[[walls]]
-start = [4.0, 0.0]
-end = [4.0, 3.0]
-[[walls]]
-start = [4.0, 3.0]
-end = [0.0, 3.0]
-[[walls]]
-start = [0.0, 3.0]
-end = [0.0, 0.0]
+""" + rectangle_walls_toml(4.0, 3.0) + """
 # The pocket: x in [2.8, 4], y in [0, 0.95], open to the west.
 [[walls]]
 start = [2.8, 0.95]

@@ -20,6 +20,7 @@ from taskprio.sim import (
     World,
     make_sim,
 )
+from tests.helpers import COMMAND_ZETAS
 
 MODEL = TurtlebotSwiftPro()
 P = TURTLEBOT
@@ -408,15 +409,7 @@ def _command_state(sim: KinematicSim) -> dict:
     return state
 
 
-@pytest.mark.parametrize("zeta", [
-    [0.1, 0.2, 0.3, -0.4, 0.5, -0.6],  # within the limits: the shortcut
-    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-    [1.5, 0.2, 0.3, -0.4, 0.5, -0.6],  # wheel speeds over the limit: clipped
-    [0.1, 0.2, 3.0, -0.4, 0.5, -9.0],  # joint rates over the limit: clipped
-    [1e300, 1e300, 0.0, 0.0, 0.0, 0.0],  # overflowing wheel speeds: refused
-    [0.1, math.nan, 0.0, 0.0, 0.0, 0.0],  # not finite: refused
-    [0.1, 0.2, math.inf, 0.0, 0.0, 0.0],
-])
+@pytest.mark.parametrize("zeta", COMMAND_ZETAS)
 @pytest.mark.parametrize("kind", ["float64", "float32", "list"])
 def test_command_zeta_shortcut_sends_what_the_interface_sends(zeta, kind) -> None:
     from taskprio.interface import CommandError
