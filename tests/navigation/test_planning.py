@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -77,8 +78,7 @@ def test_replanning_check_sees_a_new_obstacle(room_map):
     w, _, cm = room_map
     plan = PathPlanner().plan(cm, (1.2, 1.4), (5.0, 1.4))
     assert plan.ok
-    # A post dropped onto the path where it crosses x = 3 m (OMPL's path is random: OMPL
-    # takes one seed per process, so which path comes out depends on the tests run before).
+    # A post dropped onto the path where it crosses x = 3 m.
     post = plan.path[np.argmin(np.abs(plan.path[:, 0] - 3.0))]
     blocked_world = World(walls=w.walls, obstacles=w.obstacles + (CylinderObstacle(
         tuple(post), 0.15),))
@@ -89,9 +89,32 @@ def test_replanning_check_sees_a_new_obstacle(room_map):
     assert PathPlanner().plan(cm2, (1.2, 1.4), (5.0, 1.4)).ok
 
 
-def _drive(world: World, path: np.ndarray, goal_yaw: float | None, steps: int = 500):
+def test_a_seeded_planner_plans_the_same_paths_whatever_ran_before(room_map):
+    """The k-th plan of a planner with a seed is the same in every run: other planners'
+    (seeded or not) plans in between change nothing. Different seeds give other paths."""
+    _, _, cm = room_map
+
+    def three(seed: int | None) -> list[np.ndarray]:
+        planner = PathPlanner(seed=seed)
+        return [planner.plan(cm, (1.2, 1.4), goal).path for goal in ((5.0, 5.4), (1.0, 5.4),
+                                                                        (5.0, 5.4))]
+
+    first = three(1)
+    for _ in range(3):
+        PathPlanner(seed=None).plan(cm, (1.2, 1.4), (3.0, 3.0))
+    again = three(1)
+    for a, b in zip(first, again, strict=True):
+        assert a.shape == b.shape and np.array_equal(a, b)
+    assert not np.array_equal(first[0], first[2]) or first[0].shape != first[2].shape
+    other = three(2)
+    assert any(a.shape != b.shape or not np.array_equal(a, b)
+               for a, b in zip(first, other, strict=True))
+
+
+def _drive(world: World, path: np.ndarray, goal_yaw: float | None, steps: int = 500,
+           config: DwaConfig | None = None):
     sim = KinematicSim(world)
-    dwa = DynamicWindow()
+    dwa = DynamicWindow(config=config)
     dwa.set_path(path, goal_yaw)
     min_clear = math.inf
     cmd = None
@@ -117,14 +140,36 @@ CLUTTER = World(
 
 
 def test_dwa_reaches_goal_in_clutter_without_collision():
-    cm = CostMap(true_grid(CLUTTER, (-0.6, -1.3), (5.2, 2.6)))
-    plan = PathPlanner().plan(cm, (0.0, 0.0), (4.0, 0.0), goal_yaw=1.0)
-    assert plan.ok
-    pose, cmd, min_clear = _drive(CLUTTER, plan.path, 1.0)
-    assert cmd.status is DwaStatus.GOAL_REACHED
-    assert np.linalg.norm(pose[:2] - (4.0, 0.0)) <= 0.1
-    assert abs(pose[2] - 1.0) < 0.1
-    assert min_clear > 0.0
+    """Planned with the DWA's comfort margin (as mission I plans first), every path OMPL
+    gives is driven to the goal: six of them (one planner's first six). At the cost map's
+    default 5 cm, about 3 paths in 100 squeeze between two posts where the DWA stops short
+    and says so; the navigator then relaxes the DWA's margins."""
+    cm = CostMap(true_grid(CLUTTER, (-0.6, -1.3), (5.2, 2.6)),
+                 safety_margin=DwaConfig().comfort_margin)
+    for _ in range(6):
+        plan = PathPlanner().plan(cm, (0.0, 0.0), (4.0, 0.0), goal_yaw=1.0)
+        assert plan.ok
+        pose, cmd, min_clear = _drive(CLUTTER, plan.path, 1.0)
+        assert cmd.status is DwaStatus.GOAL_REACHED, (cmd.message, plan.path.round(2).tolist())
+        assert np.linalg.norm(pose[:2] - (4.0, 0.0)) <= 0.1
+        assert abs(pose[2] - 1.0) < 0.1
+        assert min_clear > 0.0
+
+
+def test_dwa_squeezes_through_a_gap_tighter_than_its_comfort_margin():
+    """A path (one OMPL gave) between two posts that leave the body 8 cm on either side,
+    below the 10 cm comfort margin: the base used to creep to a halt in front of the gap,
+    every arc into it scoring below standing; with no progress the comfort margin gives
+    way to the safety margin and the base drives through."""
+    path = np.array([(0.0, 0.0), (0.8, 0.42), (1.65, 0.63), (2.28, 0.74), (2.43, 0.3),
+                     (2.34, 0.03), (2.32, -0.46), (2.96, -0.42), (4.0, 0.0)])
+    dense = np.vstack([a + (b - a) * t for a, b in itertools.pairwise(path)
+                       for t in np.linspace(0, 1, 10, endpoint=False)[:, None]] + [path[-1:]])
+    pose, cmd, min_clear = _drive(CLUTTER, dense, 1.0)
+    assert cmd.status is DwaStatus.GOAL_REACHED, cmd.message
+    assert np.linalg.norm(pose[:2] - (4.0, 0.0)) <= 0.1 and min_clear > 0.0
+    _pose, stiff, _ = _drive(CLUTTER, dense, 1.0, config=DwaConfig(comfort_patience=1e6))
+    assert stiff.status is DwaStatus.STUCK  # the halt in front of the gap, without it
 
 
 def test_dwa_avoids_an_unmapped_post_or_reports_stuck():

@@ -88,6 +88,11 @@ class DwaConfig:
     #: mission I; a hard 6 cm stopped the robot where the planned path passes closer).
     comfort_margin: float = 0.10
     weight_comfort: float = 1.5
+    #: Without progress for this long (s), the comfort margin shrinks to the safety margin
+    #: over as long again: where the path squeezes between two obstacles closer than the
+    #: comfort margin, every arc into the gap scored below standing, and the base crept to
+    #: a halt in front of it (a cluttered test path OMPL gives about one time in thirty).
+    comfort_patience: float = 1.5
     clearance_cap: float = 0.4
     lookahead: float = 0.5
     goal_tolerance: float = 0.05
@@ -312,8 +317,11 @@ class DynamicWindow:
         heading = 1.0 - err / math.pi
         clearance = np.minimum(clear, cfg.clearance_cap) / cfg.clearance_cap
         velocity = vv / self.v_max
-        span = max(cfg.comfort_margin - cfg.safety_margin, 1e-9)
-        intrusion = np.clip((cfg.comfort_margin - clear) / span, 0.0, 1.0)
+        stalled = self._time - self._best_time - cfg.comfort_patience
+        comfort = cfg.safety_margin + (cfg.comfort_margin - cfg.safety_margin) * min(
+            max(1.0 - stalled / max(cfg.comfort_patience, 1e-9), 0.0), 1.0)
+        span = max(comfort - cfg.safety_margin, 1e-9)
+        intrusion = np.clip((comfort - clear) / span, 0.0, 1.0)
         score = (cfg.weight_heading * heading + cfg.weight_clearance * clearance
                  + cfg.weight_progress * progress + cfg.weight_velocity * velocity
                  - cfg.weight_comfort * intrusion)

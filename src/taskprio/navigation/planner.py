@@ -33,9 +33,6 @@ from taskprio.validation import check_vector
 
 __all__ = ["PathPlanner", "Plan", "PlanStatus", "path_blocked", "path_length"]
 
-_SEEDED = False
-
-
 class PlanStatus(enum.Enum):
     """Outcome of :meth:`PathPlanner.plan`."""
 
@@ -117,8 +114,11 @@ class PathPlanner:
         waypoint_spacing: spacing of the returned waypoints, m.
         start_escape_radius: how far a start inside the safety margin may be moved to the
             nearest traversable cell, m.
-        seed: OMPL's random seed, ``None`` for random. OMPL has one generator per process
-            and accepts a seed only before its first use, so the first planner's seed wins.
+        seed: random seed, ``None`` for OMPL's own (a different path each run). With a
+            seed, the planner's k-th plan seeds OMPL from ``(seed, k)`` before it searches,
+            so a run (a mission, a test) plans the same paths whatever ran before it in the
+            process. (Seeded once per process, as OMPL intends, the paths depended on the
+            plans before: a test passed alone and failed after others.)
     """
 
     def __init__(
@@ -135,6 +135,7 @@ class PathPlanner:
         self.waypoint_spacing = float(waypoint_spacing)
         self.start_escape_radius = float(start_escape_radius)
         self.seed = seed
+        self._plans = 0
 
     def plan(
         self,
@@ -189,12 +190,15 @@ class PathPlanner:
         from ompl import geometric as og
         from ompl import util as ou
 
-        global _SEEDED
+        if self.seed is not None:
+            # OMPL seeds each generator it creates (a new one per sampler, so per plan) from
+            # one seed generator; re-seeding that makes this plan's draws repeatable. OMPL
+            # logs an error that "sampling will not be deterministic" (true only of
+            # generators made before), hence the silence around it.
+            ou.setLogLevel(ou.LOG_NONE)
+            ou.RNG.setSeed((int(self.seed) * 1_000_003 + self._plans) % 2_147_483_646 + 1)
+            self._plans += 1
         ou.setLogLevel(ou.LOG_WARN)
-        if self.seed is not None and not _SEEDED:
-            # OMPL takes one seed per process, before its first random number.
-            ou.RNG.setSeed(int(self.seed))
-            _SEEDED = True
         space = ob.RealVectorStateSpace(2)
         bounds = ob.RealVectorBounds(2)
         x0, y0 = costmap.origin
