@@ -233,7 +233,7 @@ class PoseGraphSlam:
             if (math.hypot(moved[0], moved[1]) < cfg.keyframe_distance
                     and abs(moved[2]) < cfg.keyframe_angle):
                 if cfg.track_scans:
-                    self._track_scan(scan, odom, moved)
+                    self._track_scan(scan, odom)
                 return self.pose
         try:
             points = scan_points(
@@ -244,7 +244,7 @@ class PoseGraphSlam:
         self._add_keyframe(scan, points, odom)
         return self.pose
 
-    def _track_scan(self, scan: LaserScan, odom: np.ndarray, moved: np.ndarray) -> None:
+    def _track_scan(self, scan: LaserScan, odom: np.ndarray) -> None:
         """Pose between keyframes by matching ``scan`` against the local submap."""
         cfg = self.config
         try:
@@ -259,32 +259,51 @@ class PoseGraphSlam:
         last = self.keyframes[-1]
         ref = self.graph.pose(last.index)
         submap = self._submap(self.keyframes[-cfg.submap_keyframes:], ref)
-        match = self._match(submap, points, moved, cfg.min_fitness)
+        match = self._match(submap, points, self._guess(odom), cfg.min_fitness)
         if match is not None:
             self._track = (odom.copy(), np.asarray(match.transform, dtype=float))
+
+    def _guess(self, odom: np.ndarray) -> np.ndarray:
+        """Where the odometry pose ``odom`` puts the robot relative to the last keyframe's
+        estimate: the last scan-tracked pose composed with the odometry since it (without
+        one, the odometry since the keyframe). A slip of the wheels thus sits in the guess
+        only since the last tracked scan, not since the keyframe."""
+        if self._track is not None:
+            odom_then, rel = self._track
+            return compose(rel, relative(odom_then, odom))
+        return relative(self.keyframes[-1].odometry_pose, odom)
 
     def _add_keyframe(self, scan: LaserScan, points: np.ndarray, odom: np.ndarray,
                       close_loops: bool = True) -> None:
         cfg = self.config
-        self._track = None
         if not self.keyframes:
+            self._track = None
             idx = self.graph.add_node(self._initial)
             self.keyframes.append(Keyframe(idx, scan, points, odom.copy(),
                                            self._normals(points)))
             return
         prev = self.keyframes[-1]
+        guess = self._guess(odom)
+        self._track = None
         odo_delta = relative(prev.odometry_pose, odom)
         prev_est = self.graph.pose(prev.index)
-        idx = self.graph.add_node(compose(prev_est, odo_delta))
+        idx = self.graph.add_node(compose(prev_est, guess))
         dist, ang = math.hypot(odo_delta[0], odo_delta[1]), abs(odo_delta[2])
         grow = dist * cfg.odometry_sigma_per_m
         turn = (dist + ang) * cfg.odometry_sigma_per_rad
         sig = np.asarray(cfg.odometry_sigma_base) + np.array([grow, grow, turn])
-        self.graph.add_between(prev.index, idx, odo_delta, sig, "odometry")
 
         # Scan matching against the local submap, in the previous keyframe's frame.
         submap = self._submap(self.keyframes[-cfg.submap_keyframes:], prev_est)
-        match = self._match(submap, points, odo_delta, cfg.min_fitness)
+        match = self._match(submap, points, guess, cfg.min_fitness)
+        # The odometry edge: the motion since the keyframe as the scan-tracked pose plus
+        # the odometry since it. Where the scans disagree with the wheel odometry (the
+        # wheels slipped), the edge is looser by the disagreement, so that an optimisation
+        # does not pull the scan-matched chain back toward the slip.
+        slip = np.abs(relative(odo_delta, guess))
+        if match is not None:
+            slip = slip + np.abs(relative(guess, match.transform))
+        self.graph.add_between(prev.index, idx, guess, sig + slip, "odometry")
         if match is not None:
             self._add_match(prev.index, idx, match, "scan")
             self.graph.set_pose(idx, compose(prev_est, match.transform))
