@@ -209,14 +209,14 @@ def test_full_covariance_edge_is_loose_in_the_parent_frame_direction_only():
 
 
 @pytest.mark.parametrize(("odometry_sigmas", "dragged"), [((0.3, 0.3), False),
-                                                           ((0.1, 0.1), True)])
+                                                           ((0.03, 0.03), True)])
 def test_biased_odometry_does_not_drag_the_scan_matched_chain(odometry_sigmas, dragged):
     # 80 steps of the loop with wheels that turn 0.004 rad per step too far (a steady
     # bias, not noise), no loop closure on the way: the keyframes follow the scan matches.
-    # The
-    # first loop closure optimises the whole graph; with odometry sigmas that cover its
-    # bias (the default) the chain stays where ICP put it, with sigmas a third of that
-    # (the old default) the biased odometry edges bend it by centimetres.
+    # The first loop closure optimises the whole graph; with odometry sigmas that cover its
+    # bias (the default) the chain stays where ICP put it, with sigmas a tenth of that the
+    # biased odometry edges bend it (by 1 cm; by 3 cm at a third, 14 cm at a tenth while
+    # the odometry edges carried the raw wheel odometry, not the scan-tracked motion).
     from dataclasses import replace
 
     world = room()
@@ -234,7 +234,7 @@ def test_biased_odometry_does_not_drag_the_scan_matched_chain(odometry_sigmas, d
     after = float(np.linalg.norm(slam.pose[:2] - truth[-1, :2]))
     assert before < 0.02
     if dragged:
-        assert after > before + 0.01, (before, after)
+        assert after > before + 0.005, (before, after)
     else:
         assert after < before + 0.005, (before, after)
 
