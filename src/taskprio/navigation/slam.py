@@ -91,6 +91,12 @@ class SlamConfig:
     loop_min_degeneracy: float = 0.0
     #: Keyframes matched against as the local submap of a new keyframe.
     submap_keyframes: int = 6
+    #: Wheels that slip turn more than the ground moves: when the local match from the
+    #: odometry guess fails, it is tried again from guesses that take these fractions of
+    #: the odometry motion since the last scan-tracked pose (only where that motion is more
+    #: than half the ``max_correction`` gates, so that a slip could have put the guess
+    #: beyond them). ``()``: no retries.
+    slip_fractions: tuple[float, ...] = (0.5, 0.0)
     #: ICP acceptance: inlier fraction, inlier RMSE (m), largest jump from the guess.
     min_fitness: float = 0.7
     max_rmse: float = 0.04
@@ -182,7 +188,8 @@ class PoseGraphSlam:
         #: ``(i, j)`` of every accepted loop closure.
         self.loop_closures: list[tuple[int, int]] = []
         #: Counts of scan-matching outcomes, for reports.
-        self.stats = {"scan_edges": 0, "scan_rejected": 0, "loop_tried": 0, "loop_rejected": 0}
+        self.stats = {"scan_edges": 0, "scan_rejected": 0, "slip_matches": 0, "loop_tried": 0,
+                      "loop_rejected": 0}
 
     # ------------------------------------------------------------------ state
     @property
@@ -259,7 +266,7 @@ class PoseGraphSlam:
         last = self.keyframes[-1]
         ref = self.graph.pose(last.index)
         submap = self._submap(self.keyframes[-cfg.submap_keyframes:], ref)
-        match = self._match(submap, points, self._guess(odom), cfg.min_fitness)
+        match, _ = self._match_local(submap, points, odom)
         if match is not None:
             self._track = (odom.copy(), np.asarray(match.transform, dtype=float))
 
@@ -268,10 +275,37 @@ class PoseGraphSlam:
         estimate: the last scan-tracked pose composed with the odometry since it (without
         one, the odometry since the keyframe). A slip of the wheels thus sits in the guess
         only since the last tracked scan, not since the keyframe."""
+        base, increment = self._since_track(odom)
+        return compose(base, increment)
+
+    def _since_track(self, odom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(last scan-tracked pose relative to the last keyframe, odometry motion since
+        it)``; without a tracked pose since the keyframe ``(0, odometry since it)``."""
         if self._track is not None:
             odom_then, rel = self._track
-            return compose(rel, relative(odom_then, odom))
-        return relative(self.keyframes[-1].odometry_pose, odom)
+            return rel, relative(odom_then, odom)
+        return np.zeros(3), relative(self.keyframes[-1].odometry_pose, odom)
+
+    def _match_local(self, target: tuple[np.ndarray, np.ndarray], points: np.ndarray,
+                     odom: np.ndarray) -> tuple[ScanMatch | None, np.ndarray]:
+        """Match ``points`` (the scan at odometry pose ``odom``) against the local submap
+        ``target`` (in the last keyframe's frame) from :meth:`_guess`; if that fails, from
+        the guesses of ``slip_fractions``. Returns ``(match or None, the odometry
+        guess)``."""
+        cfg = self.config
+        base, increment = self._since_track(odom)
+        guess = compose(base, increment)
+        match = self._match(target, points, guess, cfg.min_fitness)
+        if match is None and (
+                math.hypot(increment[0], increment[1]) > 0.5 * cfg.max_correction[0]
+                or abs(increment[2]) > 0.5 * cfg.max_correction[1]):
+            for fraction in cfg.slip_fractions:
+                match = self._match(target, points, compose(base, fraction * increment),
+                                    cfg.min_fitness)
+                if match is not None:
+                    self.stats["slip_matches"] += 1
+                    break
+        return match, guess
 
     def _add_keyframe(self, scan: LaserScan, points: np.ndarray, odom: np.ndarray,
                       close_loops: bool = True) -> None:
@@ -283,11 +317,8 @@ class PoseGraphSlam:
                                            self._normals(points)))
             return
         prev = self.keyframes[-1]
-        guess = self._guess(odom)
-        self._track = None
         odo_delta = relative(prev.odometry_pose, odom)
         prev_est = self.graph.pose(prev.index)
-        idx = self.graph.add_node(compose(prev_est, guess))
         dist, ang = math.hypot(odo_delta[0], odo_delta[1]), abs(odo_delta[2])
         grow = dist * cfg.odometry_sigma_per_m
         turn = (dist + ang) * cfg.odometry_sigma_per_rad
@@ -295,7 +326,9 @@ class PoseGraphSlam:
 
         # Scan matching against the local submap, in the previous keyframe's frame.
         submap = self._submap(self.keyframes[-cfg.submap_keyframes:], prev_est)
-        match = self._match(submap, points, guess, cfg.min_fitness)
+        match, guess = self._match_local(submap, points, odom)
+        self._track = None
+        idx = self.graph.add_node(compose(prev_est, guess))
         # The odometry edge: the motion since the keyframe as the scan-tracked pose plus
         # the odometry since it. Where the scans disagree with the wheel odometry (the
         # wheels slipped), the edge is looser by the disagreement, so that an optimisation
