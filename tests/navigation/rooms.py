@@ -29,6 +29,14 @@ def room(inner: bool = True) -> World:
     return World(walls=tuple(walls), obstacles=tuple(obstacles))
 
 
+def square_room(size: float = 3.0) -> World:
+    """An empty ``size`` x ``size`` room (x, y in [0, size]): the same under quarter turns
+    about its centre, so a heading guess off by tens of degrees can match a wrong wall."""
+    s = float(size)
+    return World(walls=(Wall((0, 0), (s, 0)), Wall((s, 0), (s, s)), Wall((s, s), (0, s)),
+                        Wall((0, s), (0, 0))))
+
+
 def scan_at(world: World, pose: np.ndarray, noise: float = 0.0, seed: int = 0) -> LaserScan:
     """The lidar scan of a robot at the true ``pose`` (x, y, theta) in ``world``."""
     w = dataclasses.replace(

@@ -11,7 +11,7 @@ import pytest
 from taskprio.navigation.pose_graph import PoseGraph, PoseGraphError
 from taskprio.navigation.scan_matching import compose, relative
 from taskprio.navigation.slam import PoseGraphSlam
-from tests.navigation.rooms import room, scan_at
+from tests.navigation.rooms import room, scan_at, square_room
 
 
 def _square_loop(step: float = 0.05) -> np.ndarray:
@@ -268,3 +268,32 @@ def test_relocalising_through_a_door_does_not_pair_a_thin_walls_two_faces():
         errors[facing] = float(np.linalg.norm(slam.pose[:2] - truth[-1][:2]))
     assert errors[False] > 0.01  # the pull across the wall this guards against
     assert errors[True] < 0.005, errors
+
+
+@pytest.mark.parametrize(("ground", "seconds", "turn_rate"), [
+    # Before (matches guessed from the odometry since the keyframe): 69, 168, 172 and
+    # 177 deg off; a keyframe's good match was rejected as a jump beyond max_correction
+    # and every later match followed the mis-posed keyframe.
+    (0.5, 3.0, 1.5),
+    (0.3, 6.0, 1.5),
+    (0.0, 3.0, 3.0),  # wheels spinning on the spot: each scan's guess 0.6 rad off
+    (0.2, 6.0, 2.0),  # 0.32 rad off per scan: the retry from the slipped guesses finds it
+])
+def test_a_spin_whose_wheels_slip_keeps_the_heading(ground, seconds, turn_rate):
+    # The robot spins in place in a 3 m x 3 m room (the same under quarter turns) with
+    # its wheels, and so the odometry, turning at turn_rate (rad/s); for `seconds` the
+    # ground turns only `ground` of that. Scans at 5 Hz with 1 cm noise.
+    world = square_room(3.0)
+    truth = np.array([0.6, 0.6, 0.0])
+    odom = truth.copy()
+    slam = PoseGraphSlam(truth)
+    dt, errors = 0.2, []
+    for k in range(round((seconds + 5.0) / dt)):
+        est = slam.update(odom, scan_at(world, truth, noise=0.01, seed=k))
+        errors.append(math.remainder(est[2] - truth[2], 2 * math.pi))
+        slipping = 1.0 <= k * dt < 1.0 + seconds
+        truth = truth + [0.0, 0.0, (ground if slipping else 1.0) * turn_rate * dt]
+        odom = odom + [0.0, 0.0, turn_rate * dt]
+    assert truth[2] > 2 * math.pi  # more than a whole turn
+    assert max(abs(e) for e in errors) < math.radians(1.0), math.degrees(max(errors, key=abs))
+    assert np.hypot(*(slam.pose[:2] - truth[:2])) < 0.02
