@@ -215,8 +215,9 @@ def test_biased_odometry_does_not_drag_the_scan_matched_chain(odometry_sigmas, d
     # bias, not noise), no loop closure on the way: the keyframes follow the scan matches.
     # The first loop closure optimises the whole graph; with odometry sigmas that cover its
     # bias (the default) the chain stays where ICP put it, with sigmas a tenth of that the
-    # biased odometry edges bend it (by 1 cm; by 3 cm at a third, 14 cm at a tenth while
-    # the odometry edges carried the raw wheel odometry, not the scan-tracked motion).
+    # biased odometry edges bend it by 3 cm (by 14 cm, and by 3 cm at a third of the
+    # default, before an odometry edge was loosened by its disagreement with the scan
+    # match).
     from dataclasses import replace
 
     world = room()
@@ -234,7 +235,7 @@ def test_biased_odometry_does_not_drag_the_scan_matched_chain(odometry_sigmas, d
     after = float(np.linalg.norm(slam.pose[:2] - truth[-1, :2]))
     assert before < 0.02
     if dragged:
-        assert after > before + 0.005, (before, after)
+        assert after > before + 0.01, (before, after)
     else:
         assert after < before + 0.005, (before, after)
 

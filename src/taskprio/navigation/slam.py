@@ -329,14 +329,14 @@ class PoseGraphSlam:
         match, guess = self._match_local(submap, points, odom)
         self._track = None
         idx = self.graph.add_node(compose(prev_est, guess))
-        # The odometry edge: the motion since the keyframe as the scan-tracked pose plus
-        # the odometry since it. Where the scans disagree with the wheel odometry (the
-        # wheels slipped), the edge is looser by the disagreement, so that an optimisation
-        # does not pull the scan-matched chain back toward the slip.
-        slip = np.abs(relative(odo_delta, guess))
-        if match is not None:
-            slip = slip + np.abs(relative(guess, match.transform))
-        self.graph.add_between(prev.index, idx, guess, sig + slip, "odometry")
+        # The odometry edge. Where the scans disagree with the wheel odometry (the wheels
+        # slipped), it is looser by the disagreement, so that an optimisation does not pull
+        # the scan-matched chain back toward the slip; without a match, it carries the
+        # guess (the scan-tracked pose plus the odometry since), not the raw odometry.
+        measured = odo_delta if match is not None else guess
+        seen = match.transform if match is not None else guess
+        slip = np.abs(relative(odo_delta, seen))
+        self.graph.add_between(prev.index, idx, measured, sig + slip, "odometry")
         if match is not None:
             self._add_match(prev.index, idx, match, "scan")
             self.graph.set_pose(idx, compose(prev_est, match.transform))
