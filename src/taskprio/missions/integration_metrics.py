@@ -108,6 +108,7 @@ def report(ctx: Any, nav: Any, estimator: Any, state: Any) -> None:
     s["distance_travelled_m"] = round(nav.distance, 3)
     s["slam_keyframes"] = len(estimator.slam.keyframes)
     s["slam_loop_closures"] = len(estimator.slam.loop_closures)
+    s["slam_match_stats"] = dict(estimator.slam.stats)
     s["lidar_unusable_scans"] = int(getattr(estimator, "unusable_scans", 0))
     # How often the last-resort stop of whole-robot motions had to halt the base (the
     # base-clearance task keeps it off walls first).

@@ -188,8 +188,10 @@ class PoseGraphSlam:
         #: ``(i, j)`` of every accepted loop closure.
         self.loop_closures: list[tuple[int, int]] = []
         #: Counts of scan-matching outcomes, for reports.
-        self.stats = {"scan_edges": 0, "scan_rejected": 0, "slip_matches": 0, "loop_tried": 0,
-                      "loop_rejected": 0}
+        self.stats = {"scan_edges": 0, "scan_rejected": 0, "max_rejected_in_row": 0,
+                      "slip_matches": 0, "loop_tried": 0, "loop_rejected": 0}
+        #: Keyframes since the last one whose scan matched the local submap.
+        self.rejected_in_row = 0
 
     # ------------------------------------------------------------------ state
     @property
@@ -341,8 +343,12 @@ class PoseGraphSlam:
             self._add_match(prev.index, idx, match, "scan")
             self.graph.set_pose(idx, compose(prev_est, match.transform))
             self.stats["scan_edges"] += 1
+            self.rejected_in_row = 0
         else:
             self.stats["scan_rejected"] += 1
+            self.rejected_in_row += 1
+            self.stats["max_rejected_in_row"] = max(self.stats["max_rejected_in_row"],
+                                                    self.rejected_in_row)
         self.keyframes.append(Keyframe(idx, scan, points, odom.copy(), self._normals(points)))
         if close_loops:
             self._close_loops(idx, points)
