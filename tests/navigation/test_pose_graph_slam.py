@@ -298,3 +298,31 @@ def test_a_spin_whose_wheels_slip_keeps_the_heading(ground, seconds, turn_rate):
     assert truth[2] > 2 * math.pi  # more than a whole turn
     assert max(abs(e) for e in errors) < math.radians(1.0), math.degrees(max(errors, key=abs))
     assert np.hypot(*(slam.pose[:2] - truth[:2])) < 0.02
+    assert not slam.lost
+
+
+@pytest.mark.parametrize("garbled", [False, True])
+def test_slam_is_lost_once_no_scan_matches_over_a_long_drive(garbled):
+    # Drive the loop's first side (3.75 m); with `garbled`, after 1 m the lidar's ranges
+    # come in a random order (a faulty driver): no later scan matches the map, and once
+    # the wheels drove lost_distance (1.5 m) so, SLAM says it is lost.
+    import dataclasses
+
+    world = room()
+    truth = _square_loop()[:75]
+    rng = np.random.default_rng(2)
+    lost_at = None
+    slam = PoseGraphSlam(truth[0])
+    for k, pose in enumerate(truth):
+        scan = scan_at(world, pose, noise=0.01, seed=k)
+        if garbled and k >= 20:
+            scan = dataclasses.replace(scan, ranges=rng.permutation(scan.ranges))
+        slam.update(pose, scan)
+        if slam.lost and lost_at is None:
+            lost_at = k
+    if not garbled:
+        assert lost_at is None and slam.stats["max_unmatched_m"] < 0.2
+        return
+    assert lost_at is not None and 47 <= lost_at <= 51, lost_at  # 1.5 m after the last match
+    assert slam.lost.startswith("SLAM lost: no scan matched the map over the last 1.")
+    assert "the scans agree neither with the map nor with the wheel odometry" in slam.lost

@@ -372,9 +372,9 @@ class _MissionRoot(Seq):
     bounds simulated time; this bounds a run that is slower than expected), and writes the
     mission's figures into the summary whenever it ends (success, failure, time-out or
     interruption). It fails the mission too, with the base stopped, once the lidar gave no
-    usable scan for the estimator's ``fault_s`` (:attr:`SlamEstimator.lidar_fault`) or the
-    camera nothing but black or saturated images for a minute
-    (:attr:`WatchForObjects.camera_fault`)."""
+    usable scan for the estimator's ``fault_s`` (:attr:`SlamEstimator.lidar_fault`), SLAM
+    is lost (:attr:`SlamEstimator.slam_fault`) or the camera gave nothing but black or
+    saturated images for a minute (:attr:`WatchForObjects.camera_fault`)."""
 
     def __init__(self, name: str, ctx: MissionContext, nav: Navigator,
                  estimator: SlamEstimator, state: IntegrationState, wall_timeout: float,
@@ -401,6 +401,8 @@ class _MissionRoot(Seq):
                       f"(at {self.ctx.time:.0f} s simulated)")
         elif self.estimator.lidar_fault:
             reason = self.estimator.lidar_fault
+        elif self.estimator.slam_fault:
+            reason = self.estimator.slam_fault
         elif self.watcher is not None and self.watcher.camera_fault:
             reason = self.watcher.camera_fault
         if reason:

@@ -19,7 +19,9 @@ no usable scan came for :attr:`~SlamEstimator.hold_s` the navigator holds the ba
 (:attr:`~SlamEstimator.lidar_holding`); after :attr:`~SlamEstimator.fault_s`
 :attr:`~SlamEstimator.lidar_fault` names the problem and mission I fails with it (a robot in
 open space, with nothing within range, fails so too: there is nothing to map or to steer
-by).
+by). SLAM health: once no scan matched the local map while the wheels drove
+``lost_distance`` or turned ``lost_angle`` (:attr:`SlamEstimator.slam_fault`), the pose is
+dead reckoning on wheels the scans disagree with, and mission I fails naming it.
 """
 
 from __future__ import annotations
@@ -190,6 +192,13 @@ class SlamEstimator(StateEstimator):
             return ""
         last = self.scan_problem or "never came"
         return f"lidar: no usable scan for {age:.1f} s (the last one {last}); base stopped"
+
+    @property
+    def slam_fault(self) -> str:
+        """``""`` or, once SLAM is lost (no scan matched the map over a long stretch of
+        wheel odometry: :attr:`~taskprio.navigation.PoseGraphSlam.lost`), why; mission I
+        then fails with it."""
+        return self.slam.lost
 
     # ------------------------------------------------------------ map
     def _update_map(self) -> None:

@@ -97,6 +97,12 @@ class SlamConfig:
     #: than half the ``max_correction`` gates, so that a slip could have put the guess
     #: beyond them). ``()``: no retries.
     slip_fractions: tuple[float, ...] = (0.5, 0.0)
+    #: SLAM is lost (:attr:`PoseGraphSlam.lost`) once the odometry drove this far (m) or
+    #: turned this much (rad) with no scan matching the local submap (neither a tracked
+    #: scan nor a keyframe): the pose is then dead reckoning. In the shipped mission I
+    #: layouts the most between two matches was 0.18 m and 0.31 rad.
+    lost_distance: float = 1.5
+    lost_angle: float = 2 * math.pi
     #: ICP acceptance: inlier fraction, inlier RMSE (m), largest jump from the guess.
     min_fitness: float = 0.7
     max_rmse: float = 0.04
@@ -189,15 +195,30 @@ class PoseGraphSlam:
         self.loop_closures: list[tuple[int, int]] = []
         #: Counts of scan-matching outcomes, for reports.
         self.stats = {"scan_edges": 0, "scan_rejected": 0, "max_rejected_in_row": 0,
-                      "slip_matches": 0, "loop_tried": 0, "loop_rejected": 0}
+                      "slip_matches": 0, "loop_tried": 0, "loop_rejected": 0,
+                      "max_unmatched_m": 0.0, "max_unmatched_rad": 0.0}
         #: Keyframes since the last one whose scan matched the local submap.
         self.rejected_in_row = 0
+        #: Odometry path (m, rad) since a scan last matched the local submap.
+        self.unmatched = np.zeros(2)
 
     # ------------------------------------------------------------------ state
     @property
     def initialised(self) -> bool:
         """Whether the first keyframe exists."""
         return bool(self.keyframes)
+
+    @property
+    def lost(self) -> str:
+        """``""`` or, once the odometry moved ``lost_distance`` or turned ``lost_angle``
+        with no scan matching the local submap, why SLAM is lost."""
+        cfg, (dist, turn) = self.config, self.unmatched
+        if dist < cfg.lost_distance and turn < cfg.lost_angle:
+            return ""
+        return (f"SLAM lost: no scan matched the map over the last {dist:.1f} m and "
+                f"{math.degrees(turn):.0f} deg of wheel odometry ({self.rejected_in_row} "
+                f"keyframes in a row): the scans agree neither with the map nor with the "
+                f"wheel odometry (wheels slipping beyond recovery, or a faulty lidar)")
 
     @property
     def pose(self) -> np.ndarray:
@@ -233,7 +254,7 @@ class PoseGraphSlam:
             ValueError: if ``odometry_pose`` is not three finite numbers.
         """
         odom = check_vector("odometry pose", odometry_pose, 3, ("x", "y", "theta"))
-        self._odom = odom
+        self._odometry_moved(odom)
         if scan is None:
             return self.pose
         if self.keyframes:
@@ -253,6 +274,17 @@ class PoseGraphSlam:
         self._add_keyframe(scan, points, odom)
         return self.pose
 
+    def _odometry_moved(self, odom: np.ndarray) -> None:
+        """Store the odometry pose ``odom`` and add its step to :attr:`unmatched`."""
+        if self._odom is not None and self.keyframes:
+            step = relative(self._odom, odom)
+            self.unmatched += (math.hypot(step[0], step[1]), abs(step[2]))
+            self.stats["max_unmatched_m"] = max(self.stats["max_unmatched_m"],
+                                                round(float(self.unmatched[0]), 3))
+            self.stats["max_unmatched_rad"] = max(self.stats["max_unmatched_rad"],
+                                                  round(float(self.unmatched[1]), 3))
+        self._odom = odom
+
     def _track_scan(self, scan: LaserScan, odom: np.ndarray) -> None:
         """Pose between keyframes by matching ``scan`` against the local submap."""
         cfg = self.config
@@ -271,6 +303,7 @@ class PoseGraphSlam:
         match, _ = self._match_local(submap, points, odom)
         if match is not None:
             self._track = (odom.copy(), np.asarray(match.transform, dtype=float))
+            self.unmatched[:] = 0.0
 
     def _guess(self, odom: np.ndarray) -> np.ndarray:
         """Where the odometry pose ``odom`` puts the robot relative to the last keyframe's
@@ -344,6 +377,7 @@ class PoseGraphSlam:
             self.graph.set_pose(idx, compose(prev_est, match.transform))
             self.stats["scan_edges"] += 1
             self.rejected_in_row = 0
+            self.unmatched[:] = 0.0
         else:
             self.stats["scan_rejected"] += 1
             self.rejected_in_row += 1
@@ -368,7 +402,7 @@ class PoseGraphSlam:
             ValueError: if ``odometry_pose`` is not three finite numbers.
         """
         odom = check_vector("odometry pose", odometry_pose, 3, ("x", "y", "theta"))
-        self._odom = odom
+        self._odometry_moved(odom)
         cfg = self.config
         try:
             points = scan_points(scan, cfg.sensor_pose, cfg.max_range, min_points=20)
