@@ -319,10 +319,10 @@ def test_slam_is_lost_once_no_scan_matches_over_a_long_drive(garbled):
             scan = dataclasses.replace(scan, ranges=rng.permutation(scan.ranges))
         slam.update(pose, scan)
         if slam.lost and lost_at is None:
-            lost_at = k
+            lost_at, reason = k, slam.lost
     if not garbled:
         assert lost_at is None and slam.stats["max_unmatched_m"] < 0.2
         return
     assert lost_at is not None and 47 <= lost_at <= 51, lost_at  # 1.5 m after the last match
-    assert slam.lost.startswith("SLAM lost: no scan matched the map over the last 1.")
-    assert "the scans agree neither with the map nor with the wheel odometry" in slam.lost
+    assert reason.startswith("SLAM lost: no scan matched the map over the last 1.5 m and 0 deg")
+    assert "the scans agree neither with the map nor with the wheel odometry" in reason
