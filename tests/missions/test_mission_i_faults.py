@@ -401,31 +401,92 @@ def test_a_placed_box_pushed_off_its_place_is_no_success(tmp_path):
     assert "marker 1 4." in s["failure_reason"] or "'box1' was pushed 4." in s["failure_reason"]
 
 
-@pytest.mark.slow
-def test_a_hard_start_worse_odometry_a_slip_burst_and_neighbour_ids_still_succeed(tmp_path):
-    """Several unseen inputs at once: the robot starts facing a wall 20 cm in front of its
-    body with a distractor 10 cm beside it carrying the wanted id's neighbour (2), another
-    with id 0 near the wanted box; the wheel radii err by 3 % and -2 % and the track by 6 %
-    (four times the default); for 3 s of the first spin the ground moves only half of what
-    the wheels turn. (Only 30 % for 6 s left the SLAM heading 18 degrees off for good:
-    docs/faults.md, open points.)"""
-    sc = room(tmp_path, boxes=(("box1", 2.3, 2.3, 1), ("d2", 0.6, 1.8, 2), ("d0", 1.6, 2.4, 0)),
-              start=(0.40, 1.5, math.pi), wheel_radius_error=(0.03, -0.02),
-              wheel_track_error=0.06)
-    robot = FaultySim(sc.world)
+def hard_room(tmp_path):  # type: ignore[no-untyped-def]
+    """The room with a hard start: facing a wall 20 cm in front of the body, a distractor
+    10 cm beside it carrying the wanted id's neighbour (2), another with id 0 near the
+    wanted box; wheel radii that err by 3 % and -2 % and a track by 6 % (four times the
+    default)."""
+    return room(tmp_path, boxes=(("box1", 2.3, 2.3, 1), ("d2", 0.6, 1.8, 2), ("d0", 1.6, 2.4, 0)),
+                start=(0.40, 1.5, math.pi), wheel_radius_error=(0.03, -0.02),
+                wheel_track_error=0.06)
+
+
+def slipping(robot: KinematicSim, ground: float, start: float, end: float) -> None:
+    """From ``start`` to ``end`` (s, simulated) the ground moves only ``ground`` of what
+    ``robot``'s wheels drive (and its odometry counts)."""
     real_advance = KinematicSim.advance
 
-    def slipping(dt: float) -> None:
+    def advance(dt: float) -> None:
         before = robot._pose.copy()
         real_advance(robot, dt)
-        if 8.0 <= robot.time < 11.0:
-            robot._pose = before + 0.5 * (robot._pose - before)
+        if start <= robot.time < end:
+            robot._pose = before + ground * (robot._pose - before)
 
-    robot.advance = slipping  # type: ignore[method-assign]
+    robot.advance = advance  # type: ignore[method-assign]
+
+
+@pytest.mark.slow
+def test_a_hard_start_worse_odometry_a_slip_burst_and_neighbour_ids_still_succeed(tmp_path):
+    """Several unseen inputs at once (:func:`hard_room`); for 3 s of the first spin the
+    ground moves only half of what the wheels turn."""
+    sc = hard_room(tmp_path)
+    robot = FaultySim(sc.world)
+    slipping(robot, 0.5, 8.0, 11.0)
     s = run(tmp_path, sc, robot)
     placed(s)
     assert set(s.get("ignored_marker_ids", [])) <= {0, 2}
     assert max(o["pushed_m"] for o in s["objects"].values()) <= s["push_tolerance_m"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("ground", "start", "end", "planner_seed"), [
+    (0.3, 8.0, 14.0, 7),  # 30 % for 6 s of the first spin; before: SLAM 20 deg off, 30 cm
+    (0.5, 8.0, 14.0, 1),  # 50 % for 6 s of the first spin
+    (0.0, 8.0, 14.0, 1),  # the wheels spin on the spot for 6 s; before: placed 148 cm off
+    (0.0, 11.0, 14.0, 1),  # stuck for 3 s of a straight drive; before: 12.5 cm off
+])
+def test_long_slip_bursts_in_a_spin_or_a_drive_still_succeed(tmp_path, monkeypatch, ground,
+                                                             start, end, planner_seed):
+    """The wheels slip (the ground moves ``ground`` of what they drive) while the hard
+    start's first spin or its first straight drive: scan matching starts from the last
+    scan-matched pose plus the odometry since (and, when that fails, from half and none of
+    that odometry), so SLAM follows the scans, not the wheels. ``planner_seed``: OMPL's
+    seed for the mission's plans (the first case failed with 7, not with 1)."""
+    import functools
+
+    from taskprio.missions import navigator
+    from taskprio.navigation.planner import PathPlanner
+
+    monkeypatch.setattr(navigator, "PathPlanner", functools.partial(PathPlanner,
+                                                                    seed=planner_seed))
+    sc = hard_room(tmp_path)
+    robot = FaultySim(sc.world)
+    slipping(robot, ground, start, end)
+    s = run(tmp_path, sc, robot)
+    placed(s)
+    assert s["slam_error_at_place_m"]["1"] <= 0.02
+    assert s["slam_match_stats"]["max_rejected_in_row"] <= 1
+
+
+def test_a_lidar_whose_ranges_come_scrambled_fails_naming_slam_lost(tmp_path):
+    """From t = 10 s the lidar's ranges come in a random order (a faulty driver): every
+    scan has valid returns, but none matches the map. Before: the mission went on by wheel
+    odometry alone (success by luck, the box 2.0 cm off); now it fails once the wheels
+    drove 1 m (or turned half a turn) with no scan matched: at 43 s."""
+    sc = room(tmp_path)
+    robot = FaultySim(sc.world)
+    rng = np.random.default_rng(0)
+
+    def scramble(sim, s):  # type: ignore[no-untyped-def]
+        return s if sim.time < 10.0 else dataclasses.replace(s, ranges=rng.permutation(s.ranges))
+
+    robot.scan_fault = scramble
+    s = run(tmp_path, sc, robot)
+    assert not s["success"]
+    assert s["failure_reason"].startswith("SLAM lost: no scan matched the map over the last ")
+    assert "a faulty lidar" in s["failure_reason"]
+    assert s["sim_time_s"] < 50
+    assert not robot.last_wheel_command.any()
 
 
 @pytest.mark.slow

@@ -305,7 +305,7 @@ def test_a_spin_whose_wheels_slip_keeps_the_heading(ground, seconds, turn_rate):
 def test_slam_is_lost_once_no_scan_matches_over_a_long_drive(garbled):
     # Drive the loop's first side (3.75 m); with `garbled`, after 1 m the lidar's ranges
     # come in a random order (a faulty driver): no later scan matches the map, and once
-    # the wheels drove lost_distance (1.5 m) so, SLAM says it is lost.
+    # the wheels drove lost_distance (1 m) so, SLAM says it is lost.
     import dataclasses
 
     world = room()
@@ -323,6 +323,6 @@ def test_slam_is_lost_once_no_scan_matches_over_a_long_drive(garbled):
     if not garbled:
         assert lost_at is None and slam.stats["max_unmatched_m"] < 0.2
         return
-    assert lost_at is not None and 47 <= lost_at <= 51, lost_at  # 1.5 m after the last match
-    assert reason.startswith("SLAM lost: no scan matched the map over the last 1.5 m and 0 deg")
+    assert lost_at is not None and 37 <= lost_at <= 41, lost_at  # 1 m after the last match
+    assert reason.startswith("SLAM lost: no scan matched the map over the last 1.0 m and 0 deg")
     assert "the scans agree neither with the map nor with the wheel odometry" in reason

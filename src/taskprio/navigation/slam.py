@@ -101,8 +101,8 @@ class SlamConfig:
     #: turned this much (rad) with no scan matching the local submap (neither a tracked
     #: scan nor a keyframe): the pose is then dead reckoning. In the shipped mission I
     #: layouts the most between two matches was 0.18 m and 0.31 rad.
-    lost_distance: float = 1.5
-    lost_angle: float = 2 * math.pi
+    lost_distance: float = 1.0
+    lost_angle: float = math.pi
     #: ICP acceptance: inlier fraction, inlier RMSE (m), largest jump from the guess.
     min_fitness: float = 0.7
     max_rmse: float = 0.04
