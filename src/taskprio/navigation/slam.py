@@ -4,16 +4,24 @@
 ``keyframe_distance`` metres or ``keyframe_angle`` radians travelled (by odometry). Each new
 keyframe gets
 
-* an odometry edge from the previous keyframe (sigmas growing with the distance driven),
+* an odometry edge from the previous keyframe (sigmas growing with the distance driven,
+  and by how far the scan match disagrees with the odometry: slipping wheels),
 * a scan-matching edge when ICP of its scan against the last few keyframes (a local submap)
-  is acceptable (converged, enough inliers, small error, close to the odometry guess),
+  is acceptable (converged, enough inliers, small error, close to the guess),
 * loop-closure candidates: older keyframes (at least ``loop_min_separation`` keyframes back)
   within ``loop_search_radius`` in the current estimate; the nearest few are matched by
   ICP and the first acceptable match becomes a Huber-robust loop-closure edge, after which
   the whole graph is optimised and :attr:`PoseGraphSlam.map_revision` goes up (a grid built
   from the keyframes should then be rebuilt).
 
-The current pose is the last keyframe's estimate composed with the odometry since it.
+Between keyframes every scan is matched against the local submap too (*tracking*). The guess
+of each match, a tracked scan's or a keyframe's, is the last tracked pose composed with the
+odometry since it, so a wheel slip sits in it only since the last tracked scan; where that
+match fails and the odometry moved far since, it is tried again from half and from none of
+that motion (slipping wheels turn more than the ground moves). The current pose is the last
+tracked pose (or keyframe estimate) composed with the odometry since it. When no scan
+matched while the odometry drove ``lost_distance`` or turned ``lost_angle``,
+:attr:`PoseGraphSlam.lost` says why: the pose is dead reckoning then.
 
 :meth:`PoseGraphSlam.relocalise` re-localises on demand (e.g. before a precise manoeuvre
 at a known map point): the scan becomes a keyframe matched against every older keyframe
