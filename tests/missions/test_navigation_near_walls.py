@@ -174,24 +174,33 @@ def test_the_approach_pose_leaves_room_to_turn_in_a_dead_end_corridor():
     assert ctx.min_clearance > 0.0
 
 
-def test_boxed_in_at_a_dead_end_the_base_backs_out_the_way_it_came():
-    # A dead-end corridor 0.58 m wide (too narrow to turn in: the platform sweeps 0.25 m
-    # round) and 1 m long; the base drove in to 0.2 m of its end, and the next goal is
-    # behind it. The DWA (forwards only) is stuck; the recovery backs out along the trail
-    # into the room, where the base turns and reaches the goal, never closer than the hard
-    # margin.
-    world = room_with(Wall((2.71, 1.6), (2.71, 2.6)), Wall((3.29, 1.6), (3.29, 2.6)),
-                      Wall((2.71, 2.6), (3.29, 2.6)))
-    nav, ctx = navigator(world, (3.0, 1.1, math.pi / 2))
+DEAD_END = (Wall((2.71, 1.6), (2.71, 2.6)), Wall((3.29, 1.6), (3.29, 2.6)),
+            Wall((2.71, 2.6), (3.29, 2.6)))
+
+
+@pytest.mark.parametrize("hard_margin", [0.05, None])
+def test_boxed_in_at_a_dead_end_the_base_backs_out_the_way_it_came(hard_margin):
+    # A dead-end corridor 0.58 m wide and 1 m long; the base drove in to 0.2 m of its end,
+    # and the next goal is behind it. The platform sweeps 0.25 m round: with a hard margin
+    # of 5 cm there is no room to turn (0.25 + 0.05 on either side > 0.29), the DWA
+    # (forwards only) is stuck, and the recovery backs out along the trail into the room,
+    # where the base turns and reaches the goal. At the default hard margin (3 cm) the DWA
+    # turns round on short arcs in the corridor instead (once no progress lets the comfort
+    # margin give way).
+    # Either way never closer than the hard margin.
+    nav, ctx = navigator(room_with(*DEAD_END), (3.0, 1.1, math.pi / 2))
+    if hard_margin is not None:
+        nav.hard_margin = hard_margin
     ok, why = nav.plan(np.array([3.0, 2.15]), math.pi / 2)  # drive in
     assert ok, why
     status = drive(nav, ctx, 1600)
     assert status is DwaStatus.GOAL_REACHED, nav.last_message
-    assert nav.boxed_in(ctx.base_pose, ctx.scan_obstacles())
+    assert nav.boxed_in(ctx.base_pose, ctx.scan_obstacles())  # no room to turn in place
     ok, why = nav.plan(np.array([2.0, 1.1]), None)  # the next goal, behind the base
     assert ok, why
     status = drive(nav, ctx, 3000)
-    assert any("backing out" in e for e in ctx.events), ctx.events
+    backed = any("backing out" in e for e in ctx.events)
+    assert backed is (hard_margin is not None), ctx.events
     assert status is DwaStatus.GOAL_REACHED, (nav.last_message, ctx.events)
     assert ctx.min_clearance >= nav.hard_margin - 0.01
 
