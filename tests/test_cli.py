@@ -14,6 +14,7 @@ import pytest
 
 from taskprio.benchmark import main as bench_main
 from taskprio.cli import main
+from taskprio.missions import ScenarioError
 
 
 def test_mission_success_writes_a_run_folder(tmp_path, capsys):
@@ -71,6 +72,24 @@ def test_no_plots_then_plot_redraws_from_the_log(tmp_path, capsys):
 def test_scenario_prints_a_template(capsys):
     assert main(["scenario", "G"]) == 0
     assert 'name = "G"' in capsys.readouterr().out
+
+
+def test_shipped_scenarios_by_name(tmp_path, monkeypatch, capsys):
+    """A shipped scenario is printed and loaded by its name; a file of that name in the
+    working folder wins; an unknown name lists the shipped ones."""
+    from taskprio.missions import load_scenario
+
+    assert main(["scenario", "task_i_rooms"]) == 0
+    assert 'name = "I"' in capsys.readouterr().out
+    rooms = load_scenario("task_i_rooms")
+    assert rooms.name == "I" and rooms.source.name == "task_i_rooms.toml"
+    assert load_scenario("task_i_rooms.toml").source == rooms.source
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "task_i_rooms.toml").write_text("not toml [")
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario("task_i_rooms.toml")
+    assert main(["scenario", "nonesuch"]) == 2
+    assert "task_i_rooms" in capsys.readouterr().err
 
 
 def test_benchmark_writes_json(tmp_path, capsys):

@@ -91,7 +91,8 @@ def _parser() -> argparse.ArgumentParser:
 
     m = sub.add_parser("mission", help="run a mission in simulation")
     m.add_argument("name", help=f"mission: {describe_names()}")
-    m.add_argument("--scenario", type=Path, help="scenario TOML file (default: the report's)")
+    m.add_argument("--scenario", type=Path, help="scenario TOML file, or a shipped scenario's "
+                   "name such as task_i_rooms (default: the report's)")
     m.add_argument("--sim", choices=("mujoco", "kinematic"), default="mujoco",
                    help="simulator (default mujoco)")
     m.add_argument("--seed", type=int, help="random seed (overrides the scenario's)")
@@ -112,8 +113,10 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("run_dir", type=Path, help="run folder (or its run.mcap)")
     p.add_argument("--out", type=Path, help="where to write the PNGs (default: the run folder)")
 
-    s = sub.add_parser("scenario", help="print the default scenario file of a mission")
-    s.add_argument("name", help=f"mission: {describe_names()}")
+    s = sub.add_parser("scenario", help="print the default scenario file of a mission, or "
+                                        "a shipped scenario by name")
+    s.add_argument("name", help=f"mission: {describe_names()}; or a shipped scenario: "
+                   f"{_shipped_names()}")
 
     x = sub.add_parser("mjcf", help="write the MuJoCo model (MJCF + textures) of a mission's "
                                     "world, to open in MuJoCo's viewer")
@@ -228,14 +231,26 @@ def _plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _shipped_names() -> str:
+    from taskprio.missions.scenario import shipped_scenarios
+
+    return ", ".join(shipped_scenarios())
+
+
 def _scenario(args: argparse.Namespace) -> int:
     from taskprio.missions import ScenarioError, default_scenario_path
+    from taskprio.missions.scenario import shipped_scenarios
 
+    shipped = shipped_scenarios()
     try:
-        print(default_scenario_path(args.name).read_text(), end="")
+        path = default_scenario_path(args.name)
     except ScenarioError as exc:
-        print(f"taskprio: error: {exc}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        if args.name not in shipped:
+            print(f"taskprio: error: {exc} (or give a shipped scenario: {_shipped_names()})",
+                  file=sys.stderr)
+            return EXIT_BAD_INPUT
+        path = shipped[args.name]
+    print(path.read_text(), end="")
     return EXIT_OK
 
 

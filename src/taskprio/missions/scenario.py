@@ -42,6 +42,7 @@ __all__ = [
     "ScenarioError",
     "default_scenario_path",
     "load_scenario",
+    "shipped_scenarios",
 ]
 
 #: ``targets.approach_side`` values (see :mod:`~taskprio.missions.targets`).
@@ -151,8 +152,17 @@ def default_scenario_path(mission: str) -> Path:
         raise ScenarioError(str(exc)) from None
 
 
+def shipped_scenarios() -> dict[str, Path]:
+    """The scenario files that ship with taskprio, by name (``task_i_rooms``: the file's
+    name without ``.toml``)."""
+    folder = Path(__file__).with_name("scenarios")
+    return {p.stem: p for p in sorted(folder.glob("*.toml"))}
+
+
 def load_scenario(path: str | Path | None = None, mission: str | None = None) -> Scenario:
     """Read a scenario file (or the default one of ``mission``) and check every value.
+    ``path`` may also name a shipped scenario (see :func:`shipped_scenarios`, e.g.
+    ``"task_i_rooms"``) where no such file exists.
 
     Raises:
         ScenarioError: the file is missing, is not TOML, or has a bad key or value (the
@@ -168,6 +178,10 @@ def load_scenario(path: str | Path | None = None, mission: str | None = None) ->
             raise ScenarioError("give a scenario file or a mission name")
         path = default_scenario_path(mission)
     path = Path(path)
+    shipped = shipped_scenarios()
+    if not path.exists() and path.parent == Path() and path.stem in shipped and (
+            path.suffix in ("", ".toml")):
+        path = shipped[path.stem]
     try:
         if path.is_file() and path.stat().st_size > MAX_SCENARIO_BYTES:
             raise ScenarioError(f"{path}: {path.stat().st_size} bytes is too large for a "
