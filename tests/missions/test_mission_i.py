@@ -81,10 +81,9 @@ def assert_targets(s: dict) -> None:
 
 
 def _run_in_a_fresh_process(out, layout: str | None, sim: str) -> dict:
-    """``taskprio mission I`` in a process of its own, as a user runs it. OMPL has one
-    random generator per process, seeded once, so a run inside this test session would
-    depend on how many paths the tests before it planned; in a fresh process the run is
-    the one the command line gives, whatever ran before. ``--no-plots``: the report's three
+    """``taskprio mission I`` in a process of its own, exactly as a user runs it (the
+    planner seeds OMPL per plan, so the run is the same inside a test session, but the
+    command line is what users run). ``--no-plots``: the report's three
     plots are not what these runs check (drawn once, above); map.png is still drawn."""
     import json
     import subprocess

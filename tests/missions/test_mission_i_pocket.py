@@ -82,7 +82,7 @@ def test_mission_i_in_a_pocket_keeps_off_the_walls_and_gets_out(tmp_path):
     scenario = tmp_path / "pocket.toml"
     scenario.write_text(POCKET)
     out = tmp_path / "run"
-    # A process of its own, as the other mission I tests (OMPL seeds once per process).
+    # A process of its own, as a user runs it (and as the other mission I tests).
     cmd = [sys.executable, "-m", "taskprio.cli", "mission", "I", "--sim", "kinematic",
            "--scenario", str(scenario), "--out", str(out), "--quiet", "--no-plots"]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
