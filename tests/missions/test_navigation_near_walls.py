@@ -9,6 +9,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from py_trees.common import Status
 
 from taskprio.missions.integration_metrics import footprint_wall_clearance
 from taskprio.missions.navigator import Navigator
@@ -63,6 +64,9 @@ class SimContext:
 
     def say(self, text: str) -> None:
         self.events.append(text)
+
+    def fail(self, reason: str) -> None:
+        self.events.append(f"FAILURE: {reason}")
 
     def step(self) -> None:
         self.sim.advance(self.dt)
@@ -240,3 +244,33 @@ def test_the_guard_stops_the_base_of_a_whole_robot_motion_short_of_a_wall():
     assert ctx.min_clearance > 0.01
     free, _ = navigator(world, (3.0, 3.0, 0.0))
     np.testing.assert_array_equal(free.guard(zeta), zeta)
+
+
+def test_a_step_towards_a_target_takes_any_heading():
+    # A step towards a target whose surroundings the map does not know yet ends where the
+    # lidar can see more (``final`` False): its heading does not matter. Here the step
+    # lies in the 0.58 m dead end, where the base cannot turn to face west; asked to, it
+    # was boxed in, backed out and went back to the same spot until its replans ran out.
+    from taskprio.missions.navigator import NavigateTo
+
+    nav, ctx = navigator(room_with(*DEAD_END), (3.0, 1.1, math.pi / 2))
+    nav.hard_margin = 0.05  # no room to turn in the corridor (see the test above)
+    goals = [(np.array([3.0, 2.15]), math.pi, False), (np.array([2.0, 1.1]), None, True)]
+    asked: list[tuple[np.ndarray, float | None, bool]] = []
+
+    def target() -> tuple[np.ndarray, float | None, bool]:
+        asked.append(goals[min(len(asked), 1)])
+        return asked[-1]
+
+    go = NavigateTo("Go", ctx, nav, target)  # type: ignore[arg-type]
+    go.initialise()
+    status = None
+    for _ in range(4000):
+        status = go.update()
+        if status is not Status.RUNNING:
+            break
+        ctx.step()
+    assert status is Status.SUCCESS, ctx.events[-1:]
+    assert len(asked) == 2 and np.linalg.norm(ctx.base_pose[:2] - (2.0, 1.1)) < 0.1
+    assert not any("cannot turn" in e for e in ctx.events), ctx.events
+    assert ctx.min_clearance >= nav.hard_margin - 0.01

@@ -484,8 +484,12 @@ class NavigateTo(MissionBehaviour):
         except ValueError as exc:
             self.plan_error = str(exc)
             return
-        self.goal_xy, self.goal_yaw = goal[0], goal[1]
         self.final = bool(goal[2]) if len(goal) > 2 else True
+        # A step towards a target is for the lidar to see its surroundings (all round):
+        # any heading will do there. Made to face the target, the base turned in a gap
+        # too narrow to turn in, was boxed in and backed out, and the next try went to the
+        # same spot (a generated layout failed so after 4 replans).
+        self.goal_xy, self.goal_yaw = goal[0], (goal[1] if self.final else None)
         ok, why = self.nav.plan(self.goal_xy, self.goal_yaw, self.search_radius)
         self.plan_error = "" if ok else why
 
