@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from taskprio.navigation.costmap import CostMap
 from taskprio.navigation.dwa import DwaConfig, DwaStatus, DynamicWindow
@@ -170,6 +171,36 @@ def test_dwa_squeezes_through_a_gap_tighter_than_its_comfort_margin():
     assert np.linalg.norm(pose[:2] - (4.0, 0.0)) <= 0.1 and min_clear > 0.0
     _pose, stiff, _ = _drive(CLUTTER, dense, 1.0, config=DwaConfig(comfort_patience=1e6))
     assert stiff.status is DwaStatus.STUCK  # the halt in front of the gap, without it
+
+
+def test_dwa_keeps_to_the_path_round_a_corner_it_would_cut():
+    """Between two boxes (rims 9 cm round their centres, as mission I keeps them) the path
+    bends north past one box's corner; the base stands 8 cm off the path towards that
+    corner (a sweep layout's run). Aiming at the carrot 0.5 m ahead cut the corner: every
+    arc towards it came within the margin, and the base stood there until its replans ran
+    out. The carrot the straight line reaches keeps it on the path, and it gets past."""
+    path = np.array([(0.363, 2.347), (0.652, 2.4), (0.748, 2.417), (0.91, 2.6),
+                     (0.895, 2.787), (0.85, 3.348), (0.79, 4.096)])
+    dense = np.vstack([a + (b - a) * t for a, b in itertools.pairwise(path)
+                       for t in np.linspace(0, 1, 5, endpoint=False)[:, None]] + [path[-1:]])
+    ring = 0.0907 * np.column_stack([np.cos(np.linspace(0, 2 * np.pi, 12)),
+                                     np.sin(np.linspace(0, 2 * np.pi, 12))])
+    wall = np.column_stack([np.full(60, 0.02), np.linspace(1.6, 3.4, 60)])
+    points = np.vstack([ring + (0.56, 2.73), ring + (0.87, 2.08), wall])
+    dwa = DynamicWindow(config=DwaConfig(safety_margin=0.03, comfort_margin=0.05))
+    dwa.set_path(dense, None)
+    pose = np.array([0.44, 2.45, 0.30])
+    tree = cKDTree(points)
+    least = math.inf
+    for _ in range(400):
+        cmd = dwa.step(pose, points)
+        if cmd.status is not DwaStatus.MOVING:
+            break
+        pose = pose + 0.1 * np.array([cmd.v * math.cos(pose[2]), cmd.v * math.sin(pose[2]),
+                                      cmd.w])
+        least = min(least, float(dwa._clearance(tree, pose[None, None, :])[0, 0]))
+    assert cmd.status is DwaStatus.GOAL_REACHED, cmd.message
+    assert least >= 0.03 - 1e-3
 
 
 def test_dwa_avoids_an_unmapped_post_or_reports_stuck():

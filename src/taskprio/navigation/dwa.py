@@ -9,7 +9,9 @@ body disc and the platform behind it, covered by discs: :meth:`Footprint.circles
 point of the latest scan, and scores the rest:
 
 * **heading**: how well the arc's final heading points at a carrot ``lookahead`` metres
-  ahead on the path,
+  ahead on the path (or nearer, where the straight line to it would take the body closer
+  than ``safety_margin`` to the scan: a carrot round a corner made the base cut the corner
+  and stop at the obstacle there),
 * **clearance**: the arc's smallest distance to the scan points (capped),
 * **progress**: how much closer the arc's end is to the carrot,
 * **velocity**: forward speed (prefer moving),
@@ -224,7 +226,8 @@ class DynamicWindow:
 
         # Progress is a shorter way left or, turning in place towards the path (after a
         # replan behind the robot), a smaller heading error to the carrot.
-        ahead = self._carrot(x[:2]) - x[:2]
+        carrot, carrot_along = self._visible_carrot(x, tree)
+        ahead = carrot - x[:2]
         facing = (abs(float(_wrap(math.atan2(ahead[1], ahead[0]) - x[2])))
                   if float(np.hypot(*ahead)) > cfg.goal_tolerance else 0.0)
         if (remaining < self._best_remaining - cfg.min_progress
@@ -275,7 +278,6 @@ class DynamicWindow:
             return self._stuck(f"no collision-free velocity (clearance {now_clear:.3f} m)",
                                now_clear)
 
-        carrot = self._carrot(x[:2])
         end = traj[:, -1, :]
         # Each arc aims at the carrot ``lookahead`` ahead or, if it ends beyond that (a
         # fast arc), at the path point a little past where it ends: aiming all arcs at the
@@ -284,8 +286,9 @@ class DynamicWindow:
         # Only once the base heads along the path (turning round to it, the near carrot
         # keeps it turning in place rather than driving a wide arc).
         aligned = facing < cfg.aligned_heading
+        near = carrot_along < cfg.lookahead - 1e-9  # the way bends round an obstacle
         aim = (self._carrot(x[:2], np.maximum(cfg.lookahead, vv * cfg.horizon + 0.2))
-               if aligned else np.broadcast_to(carrot, (len(vv), 2)))
+               if aligned and not near else np.broadcast_to(carrot, (len(vv), 2)))
         bearing = np.arctan2(aim[:, 1] - end[:, 1], aim[:, 0] - end[:, 0])
         err = np.abs(_wrap(bearing - end[:, 2]))
         dist_end = np.linalg.norm(aim - end[:, :2], axis=1)
@@ -294,7 +297,8 @@ class DynamicWindow:
         # Progress towards a point beyond the fastest arc's end (towards the steering
         # carrot, arcs that overshoot it would score less).
         reach = max(self.v_max * cfg.horizon, 1e-9)
-        far = self._carrot(x[:2], max(cfg.lookahead, reach + 0.2)) if aligned else carrot
+        far = (self._carrot(x[:2], max(cfg.lookahead, reach + 0.2)) if aligned and not near
+               else carrot)
         progress = (np.linalg.norm(far - x[:2])
                     - np.linalg.norm(far - end[:, :2], axis=1)) / reach
         final = aligned and remaining < reach + 0.2
@@ -470,6 +474,32 @@ class DynamicWindow:
                                            else distance)
         j = np.minimum(np.searchsorted(self._cum, target), len(self._path) - 1)
         return self._path[j]
+
+    def _visible_carrot(self, pose: np.ndarray, tree: cKDTree | None
+                        ) -> tuple[np.ndarray, float]:
+        """The carrot (see :meth:`_carrot`) and how far along the path beyond the robot's
+        projection it lies, m: the farthest waypoint up to ``lookahead`` ahead whose straight
+        line from the robot keeps the body disc ``safety_margin`` clear of the scan (not
+        nearer than the next waypoint); the ``lookahead`` carrot without a scan or when
+        even the nearest line is not clear."""
+        cfg = self.config
+        carrot = self._carrot(pose[:2])
+        if tree is None:
+            return carrot, cfg.lookahead
+        i = self._index
+        cum = self._cum
+        hi = min(int(np.searchsorted(cum, cum[i] + cfg.lookahead)), len(self._path) - 1)
+        if hi <= i + 1:
+            return carrot, cfg.lookahead
+        radius = float(self.footprint[0, 2])
+        for j in range(hi, i, -1):
+            seg = self._path[j] - pose[:2]
+            n = max(2, math.ceil(float(np.hypot(*seg)) / 0.05))
+            pts = pose[:2] + seg * (np.arange(1, n + 1)[:, None] / n)
+            d, _ = tree.query(pts, distance_upper_bound=radius + cfg.safety_margin)
+            if np.all(d - radius >= cfg.safety_margin):
+                return (carrot, cfg.lookahead) if j == hi else (self._path[j], cum[j] - cum[i])
+        return carrot, cfg.lookahead
 
     def _finish(self, pose: np.ndarray, tree: cKDTree | None = None) -> DwaCommand:
         cfg = self.config
