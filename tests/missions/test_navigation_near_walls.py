@@ -9,6 +9,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from py_trees.common import Status
 
 from taskprio.missions.integration_metrics import footprint_wall_clearance
 from taskprio.missions.navigator import Navigator
@@ -63,6 +64,9 @@ class SimContext:
 
     def say(self, text: str) -> None:
         self.events.append(text)
+
+    def fail(self, reason: str) -> None:
+        self.events.append(f"FAILURE: {reason}")
 
     def step(self) -> None:
         self.sim.advance(self.dt)
@@ -174,24 +178,33 @@ def test_the_approach_pose_leaves_room_to_turn_in_a_dead_end_corridor():
     assert ctx.min_clearance > 0.0
 
 
-def test_boxed_in_at_a_dead_end_the_base_backs_out_the_way_it_came():
-    # A dead-end corridor 0.58 m wide (too narrow to turn in: the platform sweeps 0.25 m
-    # round) and 1 m long; the base drove in to 0.2 m of its end, and the next goal is
-    # behind it. The DWA (forwards only) is stuck; the recovery backs out along the trail
-    # into the room, where the base turns and reaches the goal, never closer than the hard
-    # margin.
-    world = room_with(Wall((2.71, 1.6), (2.71, 2.6)), Wall((3.29, 1.6), (3.29, 2.6)),
-                      Wall((2.71, 2.6), (3.29, 2.6)))
-    nav, ctx = navigator(world, (3.0, 1.1, math.pi / 2))
+DEAD_END = (Wall((2.71, 1.6), (2.71, 2.6)), Wall((3.29, 1.6), (3.29, 2.6)),
+            Wall((2.71, 2.6), (3.29, 2.6)))
+
+
+@pytest.mark.parametrize("hard_margin", [0.05, None])
+def test_boxed_in_at_a_dead_end_the_base_backs_out_the_way_it_came(hard_margin):
+    # A dead-end corridor 0.58 m wide and 1 m long; the base drove in to 0.2 m of its end,
+    # and the next goal is behind it. The platform sweeps 0.25 m round: with a hard margin
+    # of 5 cm there is no room to turn (0.25 + 0.05 on either side > 0.29), the DWA
+    # (forwards only) is stuck, and the recovery backs out along the trail into the room,
+    # where the base turns and reaches the goal. At the default hard margin (3 cm) the DWA
+    # turns round on short arcs in the corridor instead (once no progress lets the comfort
+    # margin give way).
+    # Either way never closer than the hard margin.
+    nav, ctx = navigator(room_with(*DEAD_END), (3.0, 1.1, math.pi / 2))
+    if hard_margin is not None:
+        nav.hard_margin = hard_margin
     ok, why = nav.plan(np.array([3.0, 2.15]), math.pi / 2)  # drive in
     assert ok, why
     status = drive(nav, ctx, 1600)
     assert status is DwaStatus.GOAL_REACHED, nav.last_message
-    assert nav.boxed_in(ctx.base_pose, ctx.scan_obstacles())
+    assert nav.boxed_in(ctx.base_pose, ctx.scan_obstacles())  # no room to turn in place
     ok, why = nav.plan(np.array([2.0, 1.1]), None)  # the next goal, behind the base
     assert ok, why
     status = drive(nav, ctx, 3000)
-    assert any("backing out" in e for e in ctx.events), ctx.events
+    backed = any("backing out" in e for e in ctx.events)
+    assert backed is (hard_margin is not None), ctx.events
     assert status is DwaStatus.GOAL_REACHED, (nav.last_message, ctx.events)
     assert ctx.min_clearance >= nav.hard_margin - 0.01
 
@@ -231,3 +244,33 @@ def test_the_guard_stops_the_base_of_a_whole_robot_motion_short_of_a_wall():
     assert ctx.min_clearance > 0.01
     free, _ = navigator(world, (3.0, 3.0, 0.0))
     np.testing.assert_array_equal(free.guard(zeta), zeta)
+
+
+def test_a_step_towards_a_target_takes_any_heading():
+    # A step towards a target whose surroundings the map does not know yet ends where the
+    # lidar can see more (``final`` False): its heading does not matter. Here the step
+    # lies in the 0.58 m dead end, where the base cannot turn to face west; asked to, it
+    # was boxed in, backed out and went back to the same spot until its replans ran out.
+    from taskprio.missions.navigator import NavigateTo
+
+    nav, ctx = navigator(room_with(*DEAD_END), (3.0, 1.1, math.pi / 2))
+    nav.hard_margin = 0.05  # no room to turn in the corridor (see the test above)
+    goals = [(np.array([3.0, 2.15]), math.pi, False), (np.array([2.0, 1.1]), None, True)]
+    asked: list[tuple[np.ndarray, float | None, bool]] = []
+
+    def target() -> tuple[np.ndarray, float | None, bool]:
+        asked.append(goals[min(len(asked), 1)])
+        return asked[-1]
+
+    go = NavigateTo("Go", ctx, nav, target)  # type: ignore[arg-type]
+    go.initialise()
+    status = None
+    for _ in range(4000):
+        status = go.update()
+        if status is not Status.RUNNING:
+            break
+        ctx.step()
+    assert status is Status.SUCCESS, ctx.events[-1:]
+    assert len(asked) == 2 and np.linalg.norm(ctx.base_pose[:2] - (2.0, 1.1)) < 0.1
+    assert not any("cannot turn" in e for e in ctx.events), ctx.events
+    assert ctx.min_clearance >= nav.hard_margin - 0.01
