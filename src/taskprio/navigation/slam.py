@@ -313,17 +313,11 @@ class PoseGraphSlam:
             self._track = (odom.copy(), np.asarray(match.transform, dtype=float))
             self.unmatched[:] = 0.0
 
-    def _guess(self, odom: np.ndarray) -> np.ndarray:
-        """Where the odometry pose ``odom`` puts the robot relative to the last keyframe's
-        estimate: the last scan-tracked pose composed with the odometry since it (without
-        one, the odometry since the keyframe). A slip of the wheels thus sits in the guess
-        only since the last tracked scan, not since the keyframe."""
-        base, increment = self._since_track(odom)
-        return compose(base, increment)
-
     def _since_track(self, odom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(last scan-tracked pose relative to the last keyframe, odometry motion since
-        it)``; without a tracked pose since the keyframe ``(0, odometry since it)``."""
+        """``(last scan-tracked pose relative to the last keyframe's estimate, odometry
+        motion since it)``; without a tracked pose since the keyframe ``(0, odometry since
+        it)``. Composed, they are the guess of a local match: a slip of the wheels sits in
+        it only since the last tracked scan, not since the keyframe."""
         if self._track is not None:
             odom_then, rel = self._track
             return rel, relative(odom_then, odom)
@@ -332,7 +326,8 @@ class PoseGraphSlam:
     def _match_local(self, target: tuple[np.ndarray, np.ndarray], points: np.ndarray,
                      odom: np.ndarray) -> tuple[ScanMatch | None, np.ndarray]:
         """Match ``points`` (the scan at odometry pose ``odom``) against the local submap
-        ``target`` (in the last keyframe's frame) from :meth:`_guess`; if that fails, from
+        ``target`` (in the last keyframe's frame) from the guess of :meth:`_since_track`;
+        if that fails, from
         the guesses of ``slip_fractions``. Returns ``(match or None, the odometry
         guess)``."""
         cfg = self.config
