@@ -327,9 +327,8 @@ class PoseGraphSlam:
                      odom: np.ndarray) -> tuple[ScanMatch | None, np.ndarray]:
         """Match ``points`` (the scan at odometry pose ``odom``) against the local submap
         ``target`` (in the last keyframe's frame) from the guess of :meth:`_since_track`;
-        if that fails, from
-        the guesses of ``slip_fractions``. Returns ``(match or None, the odometry
-        guess)``."""
+        if that fails, from the guesses of ``slip_fractions``. Returns ``(match or None,
+        the guess)``."""
         cfg = self.config
         base, increment = self._since_track(odom)
         guess = compose(base, increment)
