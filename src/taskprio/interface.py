@@ -294,6 +294,16 @@ class RobotInterface(ABC):
         """A colour image, ``height x width x 3`` uint8 RGB, rendered or captured now."""
         raise NotAvailableError(f"{type(self).__name__} has no camera")
 
+    def depth_image(self) -> np.ndarray:
+        """A depth image of the colour camera now, ``height x width`` float32 metres.
+
+        Each pixel holds the depth **along the optical axis** (the optical frame's z of the
+        point it sees, not the range along the ray), aligned pixel for pixel with
+        :meth:`camera_image` (the same :meth:`camera_info`); ``NaN`` where the camera sees
+        nothing (beyond its range). The default raises :class:`NotAvailableError`: a
+        mission then works without it (the lidar and identified markers only)."""
+        raise NotAvailableError(f"{type(self).__name__} has no depth camera")
+
     def lidar_scan(self) -> LaserScan:
         """A 360-degree planar scan from the lidar."""
         raise NotAvailableError(f"{type(self).__name__} has no lidar")

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from py_trees.common import Status
 
+from taskprio.interface import NotAvailableError
 from taskprio.navigation import (
     CostMap,
     DwaConfig,
@@ -22,6 +23,8 @@ from taskprio.navigation import (
     PathPlanner,
     path_blocked,
 )
+from taskprio.navigation.depth_memory import DepthMemory
+from taskprio.navigation.depth_obstacles import DepthObstacleConfig, KeepOut, depth_points
 from taskprio.navigation.footprint import Footprint
 
 from .behaviours import MissionBehaviour
@@ -39,7 +42,9 @@ class Navigator:
     """Global planning over the SLAM map and DWA driving, for the mission's behaviours.
 
     Known objects (seen and not picked, or placed) are added to the map as round obstacles,
-    since a low box may be under the lidar's plane.
+    since a low box may be under the lidar's plane. Boxes not identified yet come from the
+    camera's depth image where the robot has one (:meth:`observe_depth`, while driving):
+    remembered in :attr:`depth`, they are obstacles to the DWA and in the cost map too.
     """
 
     def __init__(self, ctx: MissionContext, estimator: SlamEstimator,
@@ -91,6 +96,16 @@ class Navigator:
         self._lidar_held = False
         self._query: tuple[np.ndarray, float | None, float] | None = None
         self._dwa_margin(self.margin)
+        #: Low obstacles seen in depth images (cells of 5 cm), not yet identified boxes.
+        self.depth = DepthMemory(0.05)
+        #: Seconds between depth images while the base drives (each costs a render).
+        self.depth_period = 0.33
+        self.depth_config = DepthObstacleConfig(max_height=p.lidar_height)
+        #: ``None`` until the first try; ``False`` where the robot has no depth image.
+        self.depth_available: bool | None = None
+        self._last_depth = -math.inf
+        self._depth_pose: np.ndarray | None = None
+        self._camera = None
 
     @property
     def hard_margin(self) -> float:
@@ -156,21 +171,72 @@ class Navigator:
             self.objects.pop(key, None)
         else:
             self.objects[key] = np.asarray(xy, dtype=float)[:2].copy()
+            # Identified: its depth cells are this object from now on (and must not stay
+            # behind once it is picked).
+            self.depth.forget(self.objects[key], self.object_radius + 0.05)
         self._objects_version += 1
+
+    # ------------------------------------------------------------------ depth
+    def observe_depth(self, force: bool = False) -> bool:
+        """Take a depth image (every :attr:`depth_period` s, once the base moved 5 cm or
+        turned 0.1 rad since the last) and remember the low obstacles in it that are not
+        known objects, forget those where it sees the floor. Left out: the footprint, the
+        cup (and the box it holds) and the known objects' discs. ``False`` where the robot
+        has no depth image (then never asked again: the mission works without it)."""
+        if self.depth_available is False:
+            return False
+        ctx = self.ctx
+        if not force and ctx.time - self._last_depth < self.depth_period - 1e-9:
+            return True
+        pose = ctx.base_pose
+        if not force and self._depth_pose is not None:
+            moved = pose - self._depth_pose
+            if (math.hypot(moved[0], moved[1]) < 0.05
+                    and abs(math.remainder(moved[2], 2 * math.pi)) < 0.1):
+                return True
+        self._last_depth = ctx.time
+        try:
+            if self._camera is None:
+                self._camera = ctx.robot.camera_info()
+            depth = ctx.robot.depth_image()
+        except (NotAvailableError, RuntimeError) as exc:
+            self.depth_available = False
+            ctx.say(f"no depth image ({exc}): low obstacles only from identified markers")
+            return False
+        self.depth_available = True
+        self._depth_pose = pose.copy()
+        cup = ctx.ee_position()[:2]
+        held = ctx.robot.object_held
+        keep_out = [KeepOut(cup, cup, self.object_radius + 0.03 if held else 0.06)]
+        keep_out += [KeepOut(xy, xy, self.object_radius + 0.05) for xy in self.objects.values()]
+        seen = depth_points(depth, self._camera, pose, ctx.robot.params.body_radius,
+                            self.depth_config, keep_out)
+        before = self.depth.version
+        self.depth.update(seen)
+        if self.depth.version != before and len(self.depth):
+            ctx.extra_summary["depth_obstacle_cells"] = len(self.depth)
+        return True
+
+    def depth_obstacles(self) -> np.ndarray:
+        """The remembered depth obstacle points within 3 m of the base (map frame, n x 2)."""
+        return self.depth.points(self.ctx.base_pose[:2], 3.0)
 
     def costmap(self, unknown_is_free: bool = False, margin: float | None = None) -> CostMap:
         """The inflated cost map of the current SLAM map with ``margin`` (default
         :attr:`margin`; cached per map version)."""
         margin = self.margin if margin is None else float(margin)
-        key = (self.estimator.map_version, self._objects_version)
+        key = (self.estimator.map_version, self._objects_version, self.depth.version)
         cached = self._cache.get(margin)
         if cached is not None and cached[0] == key and not unknown_is_free:
             return cached[1]
         grid = self.estimator.grid
-        if self.objects:
+        if self.objects or len(self.depth):
             grid = copy.copy(grid)
             grid.log_odds = self.estimator.grid.log_odds.copy()
             res, r = grid.resolution, self.object_radius
+            cells = np.floor((self.depth.points() - grid.origin) / res).astype(int)
+            inside = ((cells >= 0) & (cells < np.asarray(grid.shape))).all(axis=1)
+            grid.log_odds[cells[inside, 0], cells[inside, 1]] = grid.clamp
             for xy in self.objects.values():
                 # The cells of the disc, in the window round it only.
                 lo = np.maximum(np.floor((xy - r - grid.origin) / res).astype(int), 0)
@@ -304,7 +370,7 @@ class Navigator:
         self.backout.count = 0
         self.backout.cancel()
         self._dwa_margin(margin)
-        self.path_map_version = self.estimator.map_version
+        self.path_map_version = self.estimator.map_version + self.depth.version * 1_000_003
         self.dwa.set_path(path, goal_yaw)
         self.dwa.reset_velocity(*self.estimator.velocity)
         self._last_dwa = -math.inf
@@ -313,10 +379,10 @@ class Navigator:
     def blocked(self) -> bool:
         """Whether the map changed under the rest of the path so that it is now blocked
         (never while backing out: that plans again from where it gets out)."""
-        if (self.estimator.map_version == self.path_map_version or len(self.path) == 0
-                or self.backout.active):
+        version = self.estimator.map_version + self.depth.version * 1_000_003
+        if version == self.path_map_version or len(self.path) == 0 or self.backout.active:
             return False
-        self.path_map_version = self.estimator.map_version
+        self.path_map_version = version
         cm = self.costmap(margin=self.path_margin)
         # Where the robot stands pressed to an obstacle (a path from there begins with a
         # step out to free space) the path's first cells are not traversable: that is
@@ -338,6 +404,7 @@ class Navigator:
         self._last_pose = pose
         if not self.backout.active:
             self.backout.record(pose)
+        self.observe_depth()
         status = DwaStatus.MOVING
         if self.lidar_holding():  # driving blind: hold still until scans come back
             self._command = (0.0, 0.0)
@@ -390,11 +457,15 @@ class Navigator:
         return points
 
     def obstacles(self, exclude: str | None = None) -> np.ndarray:
-        """What the DWA keeps clear of: the latest scan and the known objects' rims (map
-        frame, n x 2), without the object called ``exclude`` (the one being picked: the
-        base must come close to it): neither its rim nor the scan's points inside it (a
-        lidar whose plane crosses the box sees it)."""
+        """What the DWA keeps clear of: the latest scan, the depth obstacles
+        (:meth:`depth_obstacles`) and the known objects' rims (map frame, n x 2), without
+        the object called ``exclude`` (the one being picked: the base must come close to
+        it): neither its rim nor the scan's or depth's points inside it (a lidar whose plane
+        crosses the box sees it)."""
         obstacles = self.scan_points()
+        low = self.depth_obstacles()
+        if len(low):
+            obstacles = np.vstack([obstacles, low])
         skip = self.objects.get(exclude) if exclude is not None else None
         if skip is not None and len(obstacles):
             far = np.hypot(*(obstacles - skip).T) > self.object_radius + 0.02

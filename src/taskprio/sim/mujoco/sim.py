@@ -64,6 +64,8 @@ class MujocoSim(SimulatedRobot):
         base = settings or ModelSettings()
         self.settings = ModelSettings(**{**base.__dict__, "timestep": float(timestep)})
         self.render_enabled = bool(render)
+        #: Farthest depth :meth:`depth_image` returns (a RealSense D435's useful range), m.
+        self.depth_range = 6.0
         self._warnings: list[str] = []
         #: MuJoCo warnings dropped because :data:`MAX_WARNINGS` were waiting.
         self.dropped_warnings = 0
@@ -300,6 +302,22 @@ class MujocoSim(SimulatedRobot):
         self._sync()
         r.update_scene(self.data, camera="realsense", scene_option=self._camera_option)
         return r.render()  # a new array each call (no copy needed)
+
+    def depth_image(self) -> np.ndarray:
+        """The RealSense depth image now, ``480 x 640`` float32 metres along the optical
+        axis (aligned with :meth:`camera_image`); ``NaN`` beyond ``depth_range`` (m) where
+        a real RGB-D camera returns nothing. Costs about one colour render."""
+        p = self.params
+        r = self._renderer(p.camera_width, p.camera_height_px)
+        self._sync()
+        r.update_scene(self.data, camera="realsense", scene_option=self._camera_option)
+        r.enable_depth_rendering()
+        try:
+            depth = np.asarray(r.render(), dtype=np.float32)
+        finally:
+            r.disable_depth_rendering()
+        depth[~(depth <= self.depth_range)] = np.nan
+        return depth
 
     def render_follow(
         self,
