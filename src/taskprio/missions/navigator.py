@@ -211,11 +211,28 @@ class Navigator:
         keep_out += [KeepOut(xy, xy, self.object_radius + 0.05) for xy in self.objects.values()]
         seen = depth_points(depth, self._camera, pose, ctx.robot.params.body_radius,
                             self.depth_config, keep_out)
+        if len(seen.obstacles):
+            # What the lidar maps already (walls, furniture legs) is not remembered twice.
+            seen = dataclasses.replace(seen, obstacles=seen.obstacles[
+                ~self._near_mapped(seen.obstacles)])
         before = self.depth.version
         self.depth.update(seen)
         if self.depth.version != before and len(self.depth):
             ctx.extra_summary["depth_obstacle_cells"] = len(self.depth)
         return True
+
+    def _near_mapped(self, points: np.ndarray) -> np.ndarray:
+        """Mask of the ``points`` within one cell of a cell the SLAM map holds occupied."""
+        grid = self.estimator.grid
+        occupied = grid.occupied()
+        cells = grid.world_to_cell(points)
+        out = np.zeros(len(points), dtype=bool)
+        for di in (-1, 0, 1):
+            for dj in (-1, 0, 1):
+                c = cells + (di, dj)
+                ok = ((c >= 0) & (c < np.asarray(occupied.shape))).all(axis=1)
+                out[ok] |= occupied[c[ok, 0], c[ok, 1]]
+        return out
 
     def depth_obstacles(self) -> np.ndarray:
         """The remembered depth obstacle points within 3 m of the base (map frame, n x 2)."""
