@@ -185,3 +185,34 @@ def test_each_image_is_a_new_array() -> None:
         assert a.flags.c_contiguous and a.shape == (480, 640, 3)
         assert not np.shares_memory(a, b) and not np.shares_memory(c, d)
         assert np.array_equal(a, b)
+
+
+def test_depth_image_is_aligned_and_sees_a_box_face_as_low_obstacle_points() -> None:
+    from taskprio.navigation.depth_obstacles import depth_points
+
+    pose = (1.0, -0.5, math.pi / 3)
+    c, s = math.cos(pose[2]), math.sin(pose[2])
+    centre = np.array(pose[:2]) + 1.06 * np.array([c, s])  # near face 1.0 m ahead
+    box = Box("b", size=(0.12, 0.12, 0.12), position=(*centre, -0.06), yaw=pose[2])
+    sim = MujocoSim(World(start_pose=pose, boxes=(box,)))
+    cam = sim.camera_info()
+    depth = sim.depth_image()
+    assert depth.shape == (cam.height, cam.width) and depth.dtype == np.float32
+    # Above the horizon nothing is within range (NaN); the optical axis meets the floor
+    # at camera_height / sin(pitch) along it.
+    assert np.isnan(depth[0]).all()
+    p = sim.params
+    col = depth[int(cam.K[1, 2]) - 1: int(cam.K[1, 2]) + 2, int(cam.K[0, 2])]
+    seen = depth_points(depth, cam, sim.ground_truth_pose(), p.body_radius)
+    local = np.column_stack([c * (seen.obstacles[:, 0] - pose[0]) + s * (seen.obstacles[:, 1]
+                                                                       - pose[1]),
+                             -s * (seen.obstacles[:, 0] - pose[0]) + c * (seen.obstacles[:, 1]
+                                                                        - pose[1])])
+    assert len(local) > 20
+    assert np.abs(local[:, 0] - 1.0).max() < 0.02 and np.abs(local[:, 1]).max() < 0.08
+    assert np.isfinite(col).all()
+    empty = MujocoSim(World(start_pose=pose))
+    floor = depth_points(empty.depth_image(), cam, pose, p.body_radius)
+    assert len(floor.obstacles) == 0 and len(floor.floor) > 1000
+    d_axis = empty.depth_image()[int(cam.K[1, 2]), int(cam.K[0, 2])]
+    assert abs(d_axis - p.camera_height / math.sin(p.camera_pitch)) < 0.01
