@@ -83,3 +83,25 @@ def test_no_depth_image_is_named_once_and_changes_nothing():
 def test_kinematic_robot_has_no_depth_image():
     _, nav = _nav()
     assert not nav.observe_depth(force=True)
+
+
+def test_bad_depth_frames_are_skipped_and_named_and_faults_propagate():
+    import pytest
+
+    from taskprio.interface import RobotFaultError
+
+    ctx, nav = _nav()
+    said = []
+    ctx.say = said.append  # type: ignore[method-assign]
+    ctx.robot.depth_image = lambda: np.zeros((3, 4))
+    assert nav.observe_depth(force=True) and nav.depth_available
+    assert nav.observe_depth(force=True)
+    assert nav.depth_bad_frames == 2 and len(said) == 1 and "depth image is" in said[0]
+    assert ctx.extra_summary["depth_bad_frames"] == 2 and len(nav.depth) == 0
+
+    def fault():
+        raise RobotFaultError("bumper")
+
+    ctx.robot.depth_image = fault
+    with pytest.raises(RobotFaultError):
+        nav.observe_depth(force=True)

@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from py_trees.common import Status
 
-from taskprio.interface import NotAvailableError
+from taskprio.interface import NotAvailableError, RobotFaultError
 from taskprio.navigation import (
     CostMap,
     DwaConfig,
@@ -103,6 +103,8 @@ class Navigator:
         self.depth_config = DepthObstacleConfig(max_height=p.lidar_height)
         #: ``None`` until the first try; ``False`` where the robot has no depth image.
         self.depth_available: bool | None = None
+        #: Depth images that could not be used (wrong size, not numbers): skipped.
+        self.depth_bad_frames = 0
         self._last_depth = -math.inf
         self._depth_pose: np.ndarray | None = None
         self._camera = None
@@ -199,18 +201,27 @@ class Navigator:
             if self._camera is None:
                 self._camera = ctx.robot.camera_info()
             depth = ctx.robot.depth_image()
+        except RobotFaultError:
+            raise  # the mission's named fault, not a missing sensor
         except (NotAvailableError, RuntimeError) as exc:
             self.depth_available = False
             ctx.say(f"no depth image ({exc}): low obstacles only from identified markers")
             return False
         self.depth_available = True
-        self._depth_pose = pose.copy()
         cup = ctx.ee_position()[:2]
         held = ctx.robot.object_held
         keep_out = [KeepOut(cup, cup, self.object_radius + 0.03 if held else 0.06)]
         keep_out += [KeepOut(xy, xy, self.object_radius + 0.05) for xy in self.objects.values()]
-        seen = depth_points(depth, self._camera, pose, ctx.robot.params.body_radius,
-                            self.depth_config, keep_out)
+        try:
+            seen = depth_points(depth, self._camera, pose, ctx.robot.params.body_radius,
+                                self.depth_config, keep_out)
+        except (ValueError, TypeError) as exc:  # a bad frame: skipped, named once
+            self.depth_bad_frames += 1
+            if self.depth_bad_frames == 1:
+                ctx.say(f"depth image skipped: {exc}")
+            ctx.extra_summary["depth_bad_frames"] = self.depth_bad_frames
+            return True
+        self._depth_pose = pose.copy()
         if len(seen.obstacles):
             # What the lidar maps already (walls, furniture legs) is not remembered twice.
             seen = dataclasses.replace(seen, obstacles=seen.obstacles[
