@@ -15,6 +15,7 @@ from taskprio.navigation import (
     CoverageSearch,
     OccupancyGrid,
     floor_targets,
+    object_cells,
     visible_cells,
 )
 from taskprio.perception import camera_info_from_params
@@ -245,3 +246,133 @@ def test_a_small_pocket_is_looked_into_even_past_the_threshold():
     _sweep(search.coverage, g, vp)
     search.visited(vp)
     assert search.coverage.seen[pocket[0], pocket[1]]
+
+
+#: A box (10 cm square) 10 cm north of a wall along y = 2 (x = 1 to 4): the lidar maps it.
+BOX_XY, BOX_HALF = np.array([2.5, 2.2]), 0.05
+
+
+def _box_grid(gap_cells: int = 2) -> OccupancyGrid:
+    """The wall of :data:`BOX_XY` with the box's cells occupied ``gap_cells`` cells north of
+    the wall's cells (0: merged with it), the box's inside cell unknown where it has one."""
+    g = _grid([((1.0, 2.0), (4.0, 2.0))])
+    wall_col = g.world_to_cell(np.array([2.5, 2.0]))[0][1]
+    centre = g.world_to_cell(BOX_XY)[0]
+    lo = wall_col + 1 + gap_cells
+    g.log_odds[centre[0] - 1:centre[0] + 2, lo:lo + 3] = g.clamp
+    g.log_odds[centre[0], lo + 1] = 0.0
+    return g
+
+
+def _box_faces(g: OccupancyGrid, gap_cells: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(centre, outward normal) of the faces of the mapped box of ``_box_grid(gap_cells)``
+    that do not face the wall."""
+    wall_col = g.world_to_cell(np.array([2.5, 2.0]))[0][1]
+    row = g.world_to_cell(BOX_XY)[0][0]
+    mid = g.origin + (np.array([row, wall_col + 1 + gap_cells + 1]) + 0.5) * g.resolution
+    return [(mid + (1.5 * g.resolution) * n, n) for n in
+            (np.array([1.0, 0.0]), np.array([-1.0, 0.0]), np.array([0.0, 1.0]))]
+
+
+def _frames(pose, face: tuple[np.ndarray, np.ndarray], g: OccupancyGrid) -> bool:
+    """Whether an image at base ``pose`` frames a marker on ``face`` wholly (in range, in
+    the field of view with the face's half width to spare, within 75 deg of the face's
+    normal, the line of sight clear of occupied cells but the box's)."""
+    cam = VIEW.camera_pose(pose)
+    centre, normal = face
+    d = centre - cam[:2]
+    r = float(np.linalg.norm(d))
+    if not VIEW.min_range <= r <= VIEW.max_range:
+        return False
+    bearing = abs(math.remainder(math.atan2(d[1], d[0]) - cam[2], 2 * math.pi))
+    if bearing + math.atan2(BOX_HALF, r) > VIEW.half_fov:
+        return False
+    if float(np.dot(-d / r, normal)) < math.cos(math.radians(75.0)):
+        return False
+    pts = cam[:2] + np.linspace(0.0, 1.0, int(r / 0.01))[:, None] * (d - 0.03 * d / r)
+    c = g.world_to_cell(pts)
+    return not g.occupied()[c[:, 0], c[:, 1]].any()
+
+
+def _images_missing_the_box(g: OccupancyGrid, faces: list) -> list:
+    """Images from all over the room, all round, except those that would frame the box or
+    end a ray on it: the floor round it is seen, the box is not."""
+    cov = CameraCoverage.for_grid(VIEW, g)
+    box = object_cells(g, 0.1)
+    out = []
+    for p in [(x, y, a) for x in np.arange(0.5, 4.6, 0.6) for y in np.arange(0.5, 4.6, 0.6)
+              for a in np.arange(0.0, 2 * math.pi, 0.4) if abs(y - 2.0) > 0.35]:
+        if not any(_frames(p, f, g) for f in faces) and not box.reshape(-1)[
+                cov.view_from(p, _blocking(g), surfaces=box)].any():
+            out.append(p)
+    return out
+
+
+def _box_search(g: OccupancyGrid, before: list, object_size: float) -> tuple[list, int, bool]:
+    """The coverage search after the images ``before``, to its end: the images it takes,
+    its number of viewpoints and whether it is done."""
+    cov = CameraCoverage.for_grid(VIEW, g)
+    for p in before:
+        cov.observe(p, _blocking(g))
+    cm = CostMap(g, TURTLEBOT.body_radius, safety_margin=0.1)
+    search = CoverageSearch(cov, turn_radius=0.25, min_patch=9, object_size=object_size)
+    search.prepare(g, cm, np.array([2.5, 4.0]))
+    images, visits = [], 0
+    vp = search.next_viewpoint(cm, np.array([2.5, 4.0]))
+    while vp is not None and visits < 10:
+        n = max(1, math.ceil(vp.sweep / 0.3))
+        for k in range(n + 1):
+            pose = (vp.xy[0], vp.xy[1], vp.heading + vp.sweep * k / n)
+            images.append(pose)
+            cov.observe(pose, _blocking(g))
+        search.visited(vp)
+        visits += 1
+        vp = search.next_viewpoint(cm, vp.xy)
+    return images, visits, search.done()
+
+
+@pytest.mark.parametrize("gap_cells", [2, 0])
+def test_a_box_mapped_next_to_a_wall_gets_viewpoints_that_frame_its_free_faces(gap_cells):
+    """A lidar that sees low boxes maps one next to a wall as a blob of occupied cells,
+    apart from the wall or merged with it. Images had seen the floor all round it, yet
+    none framed the box (a mission I layout failed "objects never found"). Its cells are
+    object cells, seen only where an image's ray ends on them: the search looks at them,
+    and one of its images frames a free face of the box."""
+    g = _box_grid(gap_cells)
+    objects = object_cells(g, 0.1)
+    centre = g.world_to_cell(BOX_XY)[0]
+    box = np.zeros(g.shape, dtype=bool)
+    box[centre[0] - 1:centre[0] + 2, :] = g.occupied()[centre[0] - 1:centre[0] + 2, :]
+    box[:, :g.world_to_cell(np.array([2.5, 2.0]))[0][1] + 1 + gap_cells] = False
+    assert objects[box].sum() >= 5  # the box's far side at least
+    assert not (objects & ~box).any()  # no wall cell
+    assert not object_cells(g, 0.0).any()
+    faces = _box_faces(g, gap_cells)
+    before = _images_missing_the_box(g, faces)
+    images, visits, done = _box_search(g, before, 0.1)
+    assert done and 1 <= visits <= 4
+    assert any(_frames(p, f, g) for p in images for f in faces)
+    # Floor targets alone (object_size 0, as before): the floor round the box is seen, the
+    # search ends at once and no image frames the box.
+    images, visits, done = _box_search(g, before, 0.0)
+    assert not any(_frames(p, f, g) for p in images for f in faces)
+
+
+def test_object_cells_leave_walls_blocks_and_broken_walls_out():
+    # A thin wall with gaps (grazing lidar rays), a block mapped as its outline round
+    # unknown cells and a post (a blob of an object's size: it may be one).
+    g = _grid([((1.0, 1.0), (1.0, 4.0))])
+    col = g.world_to_cell(np.array([1.0, 0.0]))[0][0]
+    g.log_odds[col, 30:70:4] = -g.clamp  # one-cell gaps every 20 cm
+    g.log_odds[col, 45:48] = -g.clamp  # and one of 15 cm
+    lo, hi = g.world_to_cell(np.array([[3.0, 1.0], [4.0, 2.0]]))
+    g.log_odds[lo[0]:hi[0] + 1, lo[1]:hi[1] + 1] = g.clamp
+    g.log_odds[lo[0] + 1:hi[0], lo[1] + 1:hi[1]] = 0.0
+    post = g.world_to_cell(np.array([2.5, 3.5]))[0]
+    g.log_odds[post[0] - 1:post[0] + 2, post[1] - 1:post[1] + 2] = g.clamp
+    objects = object_cells(g, 0.1)
+    assert objects[post[0] - 1:post[0] + 2, post[1] - 1:post[1] + 2].all()
+    objects[post[0] - 1:post[0] + 2, post[1] - 1:post[1] + 2] = False
+    assert not objects.any()
+    with pytest.raises(ValueError, match="object_size"):
+        CoverageSearch(CameraCoverage.for_grid(VIEW, g), object_size=-0.1)

@@ -163,7 +163,9 @@ class Explore(MissionBehaviour):
             self.search = self._new_search()
             ctx.say(f"{self.name}: camera coverage search: "
                     f"{self.search.fraction() * 100:.1f} % of the viewable floor seen, "
-                    f"{int(self.search.unseen().sum())} cell(s) unseen, "
+                    f"{int(self.search.unseen().sum())} cell(s) unseen ("
+                    f"{int((self.search.unseen() & self.search.objects).sum())} of them on "
+                    "mapped objects), "
                     f"{len(self.search.candidates)} candidate viewpoint(s)")
         if self.state.missing():
             vp = self.search.next_viewpoint(nav.costmap(margin=self.search_margin), pose[:2])
@@ -199,13 +201,15 @@ class Explore(MissionBehaviour):
                                 min_gain=self.min_view_gain, min_patch=side * side,
                                 turn_rate=self.spin_rate,
                                 turn_radius=Footprint(self.ctx.robot.params).turn_radius,
-                                target_clearance=0.5 * min(self.watcher.object_size[:2]))
+                                target_clearance=0.5 * min(self.watcher.object_size[:2]),
+                                object_size=max(self.watcher.object_size[:2]))
         # The normal margin; where the robot stands outside its free space (pressed to an
         # obstacle after a stuck drive), the narrow one, as the planner does.
         for margin in (nav.margin, nav.narrow_margin):
             self.search_margin = margin
+            # Boxes identified already (found, placed, other ids) are not looked at again.
             search.prepare(nav.estimator.grid, nav.costmap(margin=margin),
-                           self.ctx.base_pose[:2])
+                           self.ctx.base_pose[:2], known_objects=list(nav.objects.values()))
             if len(search.candidates) or not search.targets.any():
                 break
         if not len(search.candidates):

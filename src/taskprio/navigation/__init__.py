@@ -34,7 +34,12 @@ if TYPE_CHECKING:
         scan_points,
     )
     from taskprio.navigation.slam import Keyframe, PoseGraphSlam, SlamConfig
-    from taskprio.navigation.viewpoints import CoverageSearch, Viewpoint, floor_targets
+    from taskprio.navigation.viewpoints import (
+        CoverageSearch,
+        Viewpoint,
+        floor_targets,
+        object_cells,
+    )
 
 #: Where each exported name lives. The modules are imported on first use (PEP 562): a
 #: mission that never plans or maps (G) does not load gtsam, OMPL, small-gicp or
@@ -67,6 +72,7 @@ _MODULE_OF = {
     "explored_fraction": "frontiers",
     "find_frontiers": "frontiers",
     "floor_targets": "viewpoints",
+    "object_cells": "viewpoints",
     "match_scans": "scan_matching",
     "path_blocked": "planner",
     "scan_points": "scan_matching",
@@ -120,6 +126,7 @@ __all__ = [
     "find_frontiers",
     "floor_targets",
     "match_scans",
+    "object_cells",
     "path_blocked",
     "scan_points",
     "visible_cells",

@@ -112,13 +112,18 @@ class CameraView:
 
 def visible_cells(blocking: np.ndarray, origin: np.ndarray, resolution: float,
                   xy: np.ndarray, heading: float, half_fov: float, min_range: float,
-                  max_range: float, target_half_width: float = 0.0) -> np.ndarray:
+                  max_range: float, target_half_width: float = 0.0,
+                  surfaces: np.ndarray | None = None) -> np.ndarray:
     """Flat indices (row-major into ``blocking``) of the cells seen from map point ``xy``
     looking along ``heading`` (rad) with a half field of view ``half_fov`` (rad; ``pi``: all
     round), between ``min_range`` and ``max_range`` (m), by ray casting: a ray stops at its
     first ``blocking`` cell (or the grid's edge); the cell the viewer stands in does not
     block. A cell counts only where a target ``target_half_width`` wide centred there lies
-    wholly inside the field of view."""
+    wholly inside the field of view.
+
+    ``surfaces`` (boolean grid, optional): blocking cells whose face is what the camera
+    looks at (an object the lidar mapped): such a cell counts as seen where a ray ends on
+    it (within range and the field of view as above)."""
     shape = blocking.shape
     res = float(resolution)
     p = np.asarray(xy, dtype=float).reshape(2)
@@ -140,11 +145,22 @@ def visible_cells(blocking: np.ndarray, origin: np.ndarray, resolution: float,
     own = math.floor((p[0] - origin[0]) / res) * shape[1] + math.floor((p[1] - origin[1]) / res)
     blocked = ~inside | (blocking.reshape(-1)[flat] & (flat != own))
     clear = ~np.logical_or.accumulate(blocked, axis=1)
+    if surfaces is not None:
+        clear |= _surface_hits(blocked, clear, inside, surfaces.reshape(-1)[flat])
     ok = clear & (r[None, :] >= min_range)
     if not full and target_half_width > 0:
         margin = np.arctan2(target_half_width, r)
         ok &= (np.abs(bearings)[:, None] + margin[None, :]) <= half_fov
     return np.unique(flat[ok])
+
+
+def _surface_hits(blocked: np.ndarray, clear: np.ndarray, inside: np.ndarray,
+                  surface: np.ndarray) -> np.ndarray:
+    """Per ray (rows) and sample (columns): the first blocked sample of each ray, where it
+    lies inside the grid on a ``surface`` cell."""
+    first = blocked & np.concatenate([np.ones((len(blocked), 1), dtype=bool), clear[:, :-1]],
+                                     axis=1)
+    return first & inside & surface
 
 
 class CameraCoverage:
@@ -170,6 +186,11 @@ class CameraCoverage:
         self.seen = np.zeros(self.shape, dtype=bool)
         #: Base poses of the images observed, map frame (for :meth:`recompute`).
         self.poses: list[np.ndarray] = []
+        #: Blocking cells that :meth:`observe` and :meth:`recompute` count as seen where a
+        #: ray ends on them (boolean grid, or None): objects the lidar mapped, whose faces
+        #: are what the camera looks at (:class:`~taskprio.navigation.CoverageSearch` sets
+        #: its object cells here).
+        self.surfaces: np.ndarray | None = None
 
     @classmethod
     def for_grid(cls, view: CameraView, grid: object) -> CameraCoverage:
@@ -177,26 +198,30 @@ class CameraCoverage:
         return cls(view, grid.shape, grid.origin, grid.resolution)  # type: ignore[attr-defined]
 
     def view_from(self, base_pose: object, blocking: np.ndarray,
-                  all_round: bool = False) -> np.ndarray:
+                  all_round: bool = False, surfaces: np.ndarray | None = None) -> np.ndarray:
         """Flat indices of the cells one image at ``base_pose`` sees (``all_round``: a
-        full turn in place, seen from the base centre)."""
+        full turn in place, seen from the base centre); ``surfaces``: blocking cells seen
+        where a ray ends on them (:func:`visible_cells`)."""
         b = self._check_blocking(blocking)
+        s = None if surfaces is None else self._check_blocking(surfaces)
         v = self.view
         if all_round:
             x = check_vector("base pose", base_pose, 3, ("x", "y", "theta"))
             reach = v.max_range + math.hypot(*v.offset)
             return visible_cells(b, self.origin, self.resolution, x[:2], 0.0, math.pi,
-                                 v.min_range, reach)
+                                 v.min_range, reach, surfaces=s)
         cam = v.camera_pose(base_pose)
         return visible_cells(b, self.origin, self.resolution, cam[:2], cam[2], v.half_fov,
-                             v.min_range, v.max_range, v.target_half_width)
+                             v.min_range, v.max_range, v.target_half_width, surfaces=s)
 
-    def all_round(self, cells: np.ndarray, blocking: np.ndarray) -> list[np.ndarray]:
+    def all_round(self, cells: np.ndarray, blocking: np.ndarray,
+                  surfaces: np.ndarray | None = None) -> list[np.ndarray]:
         """For base positions at the centres of grid ``cells`` (n x 2 ``[row, col]``):
         the flat indices of the cells a full turn in place sees from each (as
         ``view_from(..., all_round=True)``, a ray every cell of arc at the far end). Fast for
         many positions: one table of integer ray offsets serves every cell centre."""
         b = self._check_blocking(blocking)
+        s = None if surfaces is None else self._check_blocking(surfaces)
         v = self.view
         reach = v.max_range + math.hypot(*v.offset)
         res = self.resolution
@@ -206,6 +231,11 @@ class CameraCoverage:
         padded = np.ones((h + 2 * pad, wp), dtype=bool)
         padded[pad:pad + h, pad:pad + w] = b
         flat_blocking = padded.reshape(-1)
+        flat_surface = None
+        if s is not None:
+            ps = np.zeros_like(padded)
+            ps[pad:pad + h, pad:pad + w] = s
+            flat_surface = ps.reshape(-1)
         step = 0.5 * res
         n_rays = max(8, math.ceil(2.0 * math.pi * reach / res))
         angles = np.arange(n_rays) * (2.0 * math.pi / n_rays)
@@ -223,6 +253,8 @@ class CameraCoverage:
             idx = base + table
             blocked = flat_blocking[idx] & (idx != base)
             clear = ~np.logical_or.accumulate(blocked, axis=1)
+            if flat_surface is not None:
+                clear |= _surface_hits(blocked, clear, True, flat_surface[idx])
             clear[:, near] = False
             hit = idx[clear]
             scratch[hit] = True
@@ -233,9 +265,9 @@ class CameraCoverage:
 
     def observe(self, base_pose: object, blocking: np.ndarray) -> int:
         """Mark what an image taken at ``base_pose`` (map frame) sees, with ``blocking``
-        (boolean grid: cells the camera cannot see through). Returns how many cells are
-        newly seen."""
-        cells = self.view_from(base_pose, blocking)
+        (boolean grid: cells the camera cannot see through) and :attr:`surfaces`. Returns
+        how many cells are newly seen."""
+        cells = self.view_from(base_pose, blocking, surfaces=self._surfaces())
         flat = self.seen.reshape(-1)
         new = int(np.count_nonzero(~flat[cells]))
         flat[cells] = True
@@ -243,11 +275,20 @@ class CameraCoverage:
         return new
 
     def recompute(self, blocking: np.ndarray) -> None:
-        """Rebuild :attr:`seen` from every observed pose against a newer map."""
+        """Rebuild :attr:`seen` from every observed pose against a newer map (and the
+        current :attr:`surfaces`)."""
         self.seen[:] = False
         flat = self.seen.reshape(-1)
+        surfaces = self._surfaces()
         for pose in self.poses:
-            flat[self.view_from(pose, blocking)] = True
+            flat[self.view_from(pose, blocking, surfaces=surfaces)] = True
+
+    def _surfaces(self) -> np.ndarray | None:
+        s = self.surfaces
+        if s is not None and np.asarray(s).shape != self.shape:
+            raise ValueError(f"surfaces have shape {np.asarray(s).shape}, the coverage grid "
+                             f"{self.shape}")
+        return s
 
     def fraction(self, target: np.ndarray) -> float:
         """Fraction of the ``target`` cells (boolean grid) seen (1.0 for no target)."""

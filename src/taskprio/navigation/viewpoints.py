@@ -5,7 +5,11 @@ the floor the camera has not seen yet.
 occupancy grid and its cost map:
 
 * **targets** (:func:`floor_targets`): known free cells at least ``target_clearance`` from
-  an occupied cell, where an object could stand;
+  an occupied cell, where an object could stand; and, with an ``object_size``, the
+  **object cells** (:func:`object_cells`): occupied cells that may be an object the lidar
+  mapped (a box on its own or against a wall), not a wall. An object cell is seen where a
+  ray of an image ends on it (:attr:`CameraCoverage.surfaces`): seeing the floor round a
+  mapped box is not seeing the box (its face may lie outside the image);
 * **candidates**: traversable cells of the robot's region of the cost map on a lattice of
   ``spacing`` (room for the robot by construction), each with the target cells it sees
   turning all round (ray casting with the map's occupied and unknown cells blocking; only
@@ -20,7 +24,8 @@ occupancy grid and its cost map:
   the field of view, plus ``sweep_margin`` at each end);
 * the end: below ``threshold`` every unseen viewable cell is wanted; past it only unseen
   patches of at least ``min_patch`` cells (where an object could still hide: a fraction
-  alone would let a pocket of a few per cent of the floor go unseen). The search is done
+  alone would let a pocket of a few per cent of the floor go unseen) and unseen object
+  cells (each counts as a patch: it may be the object). The search is done
   (``None``) when no candidate sees ``min_gain`` wanted cells.
 
 Every candidate is offered at most once (:meth:`~CoverageSearch.visited` or
@@ -41,7 +46,60 @@ from taskprio.navigation.camera_coverage import CameraCoverage
 from taskprio.navigation.costmap import CostMap
 from taskprio.navigation.occupancy_grid import OccupancyGrid
 
-__all__ = ["CoverageSearch", "Viewpoint", "floor_targets"]
+__all__ = ["CoverageSearch", "Viewpoint", "floor_targets", "object_cells"]
+
+#: Directions (rad) of the straight runs that :func:`object_cells` takes for walls.
+_RUN_ANGLES = tuple(k * math.pi / 8 for k in range(8))
+
+
+def _line(length: int, angle: float) -> np.ndarray:
+    """A digital line of ``length`` cells at ``angle`` (rad) as a structuring element."""
+    t = np.linspace(-0.5 * (length - 1), 0.5 * (length - 1), 4 * length)
+    rows = np.round(t * math.cos(angle)).astype(int)
+    cols = np.round(t * math.sin(angle)).astype(int)
+    half = int(max(np.abs(rows).max(), np.abs(cols).max()))
+    se = np.zeros((2 * half + 1, 2 * half + 1), dtype=bool)
+    se[rows + half, cols + half] = True
+    return se
+
+
+def object_cells(grid: OccupancyGrid, object_size: float) -> np.ndarray:
+    """Occupied cells that may be one of the objects looked for rather than a wall (a lidar
+    that sees low objects maps them): those more than a cell from every block (where a
+    square an object and a cell each way wide fits in the occupied cells) and from every
+    straight run (in any of eight directions) three such widths long, gaps shorter than
+    that closed (grazing lidar rays leave gaps in a wall). So a box on its own, and a box
+    against a wall or a block (it merges with it in the map), whose far side stands out.
+    Boolean grid; empty for ``object_size <= 0``."""
+    occ = grid.occupied()
+    if not (math.isfinite(object_size) and object_size > 0) or not occ.any():
+        return np.zeros(occ.shape, dtype=bool)
+    width = math.ceil(object_size / grid.resolution) + 2
+    runs = np.zeros(occ.shape, dtype=bool)
+    for angle in _RUN_ANGLES:
+        # Gaps closed first (| occ: scipy's closing erodes at the grid's edge).
+        closed = occ | ndimage.binary_closing(occ, structure=_line(2 * width - 2, angle))
+        runs |= ndimage.binary_opening(closed, structure=_line(4 * width, angle))
+    # Blocks: a thick wall maps as its outline (runs and short faces) round unknown cells
+    # (a hole with free cells in it is a room).
+    outline = runs | occ
+    holes, _ = ndimage.label(ndimage.binary_fill_holes(outline) & ~outline)
+    roomy = np.bincount(holes.ravel(), weights=grid.free().ravel()) > 0
+    roomy[0] = True
+    solid = outline | ~roomy[holes]
+    wall = runs | ndimage.binary_opening(solid, structure=np.ones((width, width), dtype=bool))
+    ring = np.ones((3, 3), dtype=bool)
+    rest = occ & ~ndimage.binary_dilation(wall & occ, structure=ring)
+    # What stands out must look like an object: two cells or more, within a square an
+    # object and two cells each way wide (a block's short face, broken off, does not).
+    labels, _ = ndimage.label(rest, structure=ring)
+    out = np.zeros(occ.shape, dtype=bool)
+    for i, box in enumerate(ndimage.find_objects(labels), start=1):
+        mine = labels[box] == i
+        if (box is not None and np.count_nonzero(mine) >= 2
+                and all(sl.stop - sl.start <= width + 2 for sl in box)):
+            out[box] |= mine
+    return out
 
 
 def floor_targets(grid: OccupancyGrid, target_clearance: float) -> np.ndarray:
@@ -63,7 +121,8 @@ class Viewpoint:
         xy: base position, map frame, m.
         heading: heading to arrive with (the start of the sweep), rad.
         sweep: turn in place from ``heading`` (positive: theta increasing), rad.
-        gain: unseen target cells expected to come into view.
+        gain: unseen target cells expected to come into view (an object cell counting
+            as ``min_patch``).
         turn_room: whether the base can turn all round there.
     """
 
@@ -90,13 +149,15 @@ class CoverageSearch:
             ``turn_margin`` (m) a candidate's clearance above it gives ``turn_room``.
         sweep_margin: extra turn at both ends of a sweep, rad (images are taken at
             intervals, not continuously).
+        object_size: footprint of the objects looked for, m (for :func:`object_cells`;
+            0: occupied cells are never targets).
     """
 
     def __init__(self, coverage: CameraCoverage, spacing: float = 0.2,
                  target_clearance: float = 0.05, threshold: float = 0.97,
                  min_gain: int = 4, min_patch: int = 9, speed: float = 0.2, turn_rate: float = 0.6,
                  overhead: float = 3.0, turn_radius: float = 0.0, turn_margin: float = 0.03,
-                 sweep_margin: float = 0.3) -> None:
+                 sweep_margin: float = 0.3, object_size: float = 0.0) -> None:
         if not 0.0 < threshold <= 1.0:
             raise ValueError(f"threshold must be in (0, 1], got {threshold!r}")
         for name, value in (("spacing", spacing), ("speed", speed), ("turn_rate", turn_rate)):
@@ -111,10 +172,15 @@ class CoverageSearch:
         self.speed, self.turn_rate, self.overhead = float(speed), float(turn_rate), float(overhead)
         self.turn_radius, self.turn_margin = float(turn_radius), float(turn_margin)
         self.sweep_margin = float(sweep_margin)
+        if not (math.isfinite(object_size) and object_size >= 0):
+            raise ValueError(f"object_size must be finite and >= 0, got {object_size!r}")
+        self.object_size = float(object_size)
         #: Candidates ranked with their exact turn in :meth:`next_viewpoint`.
         self.shortlist = 30
         #: Target cells (boolean grid) of the last :meth:`prepare`.
         self.targets = np.zeros(coverage.shape, dtype=bool)
+        #: Object cells of the last :meth:`prepare` (targets too).
+        self.objects = np.zeros(coverage.shape, dtype=bool)
         #: Targets some candidate (or an image taken) sees.
         self.viewable = np.zeros(coverage.shape, dtype=bool)
         self._candidates = np.zeros((0, 2))
@@ -124,16 +190,27 @@ class CoverageSearch:
         self._rejected = np.zeros(0, dtype=bool)
 
     # ------------------------------------------------------------------ setup
-    def prepare(self, grid: OccupancyGrid, costmap: CostMap, robot_xy: np.ndarray) -> None:
+    def prepare(self, grid: OccupancyGrid, costmap: CostMap, robot_xy: np.ndarray,
+                known_objects: object = ()) -> None:
         """Targets, candidates and what each candidate sees, for the current map (call
-        again when the map has changed much, e.g. after more exploration)."""
+        again when the map has changed much, e.g. after more exploration).
+        ``known_objects``: centres (m, map frame) of objects already identified, whose
+        cells (within ``object_size`` of a centre) are no object cells to look at."""
         cov = self.coverage
         if grid.shape != cov.shape or costmap.shape != cov.shape:
             raise ValueError(f"grid {grid.shape} / cost map {costmap.shape} do not match the "
                              f"coverage grid {cov.shape}")
         blocking = grid.occupied() | grid.unknown()
+        self.objects = object_cells(grid, self.object_size)
+        known = np.asarray(list(known_objects), dtype=float).reshape(-1, 2)
+        if self.objects.any() and len(known):
+            cells = np.argwhere(self.objects)
+            centres = grid.origin + (cells + 0.5) * grid.resolution
+            d = np.linalg.norm(centres[:, None, :] - known[None, :, :], axis=2).min(axis=1)
+            self.objects[tuple(cells[d <= self.object_size].T)] = False
+        cov.surfaces = self.objects if self.objects.any() else None
         cov.recompute(blocking)
-        self.targets = floor_targets(grid, self.target_clearance)
+        self.targets = floor_targets(grid, self.target_clearance) | self.objects
         region = costmap.region(np.asarray(robot_xy, dtype=float).reshape(2), snap_radius=0.5)
         k = max(1, round(self.spacing / costmap.resolution))
         lattice = np.zeros(cov.shape, dtype=bool)
@@ -150,7 +227,8 @@ class CoverageSearch:
         clearance = costmap.distance[cells[:, 0], cells[:, 1]] if len(cells) else np.zeros(0)
         self._turn_room = clearance >= self.turn_radius + self.turn_margin
         target_flat = self.targets.reshape(-1)
-        self._sees = [seen[target_flat[seen]] for seen in cov.all_round(cells, blocking)]
+        self._sees = [seen[target_flat[seen]]
+                      for seen in cov.all_round(cells, blocking, surfaces=cov.surfaces)]
         self._open = np.ones(len(self._candidates), dtype=bool)
         self._rejected = np.zeros(len(self._candidates), dtype=bool)
         self._update_viewable()
@@ -162,6 +240,10 @@ class CoverageSearch:
             if not self._rejected[i]:
                 flat[s] = True
         self.viewable = viewable
+
+    @property
+    def _objects_flat(self) -> np.ndarray:
+        return self.objects.reshape(-1)
 
     # ------------------------------------------------------------------ queries
     @property
@@ -178,8 +260,9 @@ class CoverageSearch:
         return self.viewable & ~self.coverage.seen
 
     def patches(self) -> np.ndarray:
-        """Unseen viewable cells in 8-connected patches of at least ``min_patch`` cells
-        (boolean grid): where an object could still be hidden."""
+        """Unseen viewable cells in 8-connected patches of at least ``min_patch`` cells,
+        and unseen viewable object cells (boolean grid): where an object could still be
+        hidden."""
         unseen = self.unseen()
         if self.min_patch <= 1 or not unseen.any():
             return unseen
@@ -187,7 +270,14 @@ class CoverageSearch:
         sizes = np.bincount(labels.ravel())
         big = sizes >= self.min_patch
         big[0] = False
-        return big[labels]
+        return big[labels] | (unseen & self.objects)
+
+    def _worth(self, cells: np.ndarray, i: int) -> int:
+        """Cells of the flat mask ``cells`` that candidate ``i`` sees, an object cell
+        counting as ``min_patch`` (a look at it may find the object)."""
+        s = self._sees[i]
+        hit = s[cells[s]]
+        return int(len(hit) + (self.min_patch - 1) * np.count_nonzero(self._objects_flat[hit]))
 
     def wanted(self) -> np.ndarray:
         """The unseen cells a viewpoint should bring into view: every unseen viewable cell
@@ -198,9 +288,9 @@ class CoverageSearch:
         """Cells of :meth:`wanted` each open candidate would see (0 for closed ones)."""
         wanted = self.wanted().reshape(-1)
         out = np.zeros(len(self._candidates), dtype=np.int64)
-        for i, s in enumerate(self._sees):
+        for i in range(len(self._sees)):
             if self._open[i]:
-                out[i] = int(np.count_nonzero(wanted[s]))
+                out[i] = self._worth(wanted, i)
         return out
 
     def done(self) -> bool:
@@ -220,8 +310,8 @@ class CoverageSearch:
         # Ranked by what could hide an object first: cells of unseen patches count in
         # full, other wanted cells (thin slivers, below the threshold) a quarter.
         patches = self.patches().reshape(-1)
-        value = np.array([np.count_nonzero(patches[s]) if self._open[i] else 0
-                          for i, s in enumerate(self._sees)], dtype=float)
+        value = np.array([self._worth(patches, i) if self._open[i] else 0
+                          for i in range(len(self._sees))], dtype=float)
         value += 0.25 * (gains - value).clip(min=0)
         robot = np.asarray(robot_xy, dtype=float).reshape(2)
         start = robot
