@@ -81,6 +81,28 @@ def test_target_width_narrows_the_view_near_the_camera():
     assert _cells(g, xy) not in set(visible_cells(*args, target_half_width=0.05).tolist())
 
 
+def test_a_surface_cell_is_seen_where_a_ray_ends_on_it_with_a_face_to_spare():
+    # A wall across the view at x = 3.5: its cells block; as surfaces they are seen where
+    # a ray ends on them, not behind, and at the edge of the field of view only with twice
+    # the target's half width to spare (the face's centre may lie that far off).
+    g = _grid([((3.5, 1.0), (3.5, 4.0))])
+    surfaces = g.occupied()
+    surfaces[[0, -1], :] = False
+    surfaces[:, [0, -1]] = False
+    args = (_blocking(g), g.origin, g.resolution, np.array([2.5, 2.5]), 0.0,
+            math.radians(27.0), 0.15, 2.0, 0.05)
+    plain = set(visible_cells(*args).tolist())
+    hits = set(visible_cells(*args, surfaces=surfaces).tolist())
+    ahead = _cells(g, (3.52, 2.5))
+    assert ahead not in plain and ahead in hits
+    assert _cells(g, (3.7, 2.5)) not in hits  # behind the wall
+    assert plain <= hits
+    edge = _cells(g, (3.52, 2.5 + 1.02 * math.tan(math.radians(23.0))))
+    inner = _cells(g, (3.52, 2.5 + 1.02 * math.tan(math.radians(20.0))))
+    assert inner in hits and edge not in hits
+    assert _cells(g, (3.4, 2.5 + 0.9 * math.tan(math.radians(23.0)))) in plain  # the floor
+
+
 def test_pocket_behind_a_wall_is_unseen_until_a_viewpoint_looks_in():
     g = _grid(POCKET_WALLS)
     cov = CameraCoverage.for_grid(VIEW, g)

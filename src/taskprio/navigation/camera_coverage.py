@@ -123,7 +123,8 @@ def visible_cells(blocking: np.ndarray, origin: np.ndarray, resolution: float,
 
     ``surfaces`` (boolean grid, optional): blocking cells whose face is what the camera
     looks at (an object the lidar mapped): such a cell counts as seen where a ray ends on
-    it (within range and the field of view as above)."""
+    it, with twice the target's half width to spare inside the field of view and one short
+    of ``max_range`` (the face's centre may lie that far from the cell hit)."""
     shape = blocking.shape
     res = float(resolution)
     p = np.asarray(xy, dtype=float).reshape(2)
@@ -145,12 +146,20 @@ def visible_cells(blocking: np.ndarray, origin: np.ndarray, resolution: float,
     own = math.floor((p[0] - origin[0]) / res) * shape[1] + math.floor((p[1] - origin[1]) / res)
     blocked = ~inside | (blocking.reshape(-1)[flat] & (flat != own))
     clear = ~np.logical_or.accumulate(blocked, axis=1)
-    if surfaces is not None:
-        clear |= _surface_hits(blocked, clear, inside, surfaces.reshape(-1)[flat])
     ok = clear & (r[None, :] >= min_range)
+    hit = None
+    if surfaces is not None:
+        # The face's centre may lie a target's half width beyond the cell hit: the image
+        # must hold both.
+        hit = (_surface_hits(blocked, clear, inside, surfaces.reshape(-1)[flat])
+               & (r[None, :] >= min_range) & (r[None, :] <= max_range - target_half_width))
     if not full and target_half_width > 0:
-        margin = np.arctan2(target_half_width, r)
-        ok &= (np.abs(bearings)[:, None] + margin[None, :]) <= half_fov
+        b = np.abs(bearings)[:, None]
+        ok &= (b + np.arctan2(target_half_width, r)[None, :]) <= half_fov
+        if hit is not None:
+            hit &= (b + np.arctan2(2.0 * target_half_width, r)[None, :]) <= half_fov
+    if hit is not None:
+        ok |= hit
     return np.unique(flat[ok])
 
 
