@@ -66,7 +66,7 @@ class Explore(MissionBehaviour):
         #: The camera coverage search once frontier exploration is complete (None before).
         self.search: CoverageSearch | None = None
         self.viewpoint: Viewpoint | None = None
-        #: Cost-map margin of the search's candidates (m).
+        #: Cost-map margin of the search's candidates (m; paths to them: the narrow one).
         self.search_margin = nav.margin
         #: Viewpoints looked from, for the summary and the markers.
         self.viewpoints_visited: list[np.ndarray] = []
@@ -168,7 +168,7 @@ class Explore(MissionBehaviour):
                     "mapped objects), "
                     f"{len(self.search.candidates)} candidate viewpoint(s)")
         if self.state.missing():
-            vp = self.search.next_viewpoint(nav.costmap(margin=self.search_margin), pose[:2])
+            vp = self.search.next_viewpoint(nav.costmap(margin=nav.narrow_margin), pose[:2])
             if vp is not None:
                 self.viewpoint = vp
                 yaw = None if vp.sweep >= 2 * math.pi - 1e-9 else vp.heading
@@ -203,13 +203,18 @@ class Explore(MissionBehaviour):
                                 turn_radius=Footprint(self.ctx.robot.params).turn_radius,
                                 target_clearance=0.5 * min(self.watcher.object_size[:2]),
                                 object_size=max(self.watcher.object_size[:2]))
-        # The normal margin; where the robot stands outside its free space (pressed to an
-        # obstacle after a stuck drive), the narrow one, as the planner does.
+        # Candidates with the normal margin; where the robot stands outside its free space
+        # (pressed to an obstacle after a stuck drive), the narrow one, as the planner
+        # does. Where it can go is what the narrow margin connects: the normal margin's
+        # region round the robot may be an island (a box in a corridor), and a search
+        # from there ended with most of the floor not viewable.
+        reach = nav.costmap(margin=nav.narrow_margin)
         for margin in (nav.margin, nav.narrow_margin):
             self.search_margin = margin
             # Boxes identified already (found, placed, other ids) are not looked at again.
             search.prepare(nav.estimator.grid, nav.costmap(margin=margin),
-                           self.ctx.base_pose[:2], known_objects=list(nav.objects.values()))
+                           self.ctx.base_pose[:2], known_objects=list(nav.objects.values()),
+                           reach=reach)
             if len(search.candidates) or not search.targets.any():
                 break
         if not len(search.candidates):

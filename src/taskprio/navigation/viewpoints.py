@@ -11,9 +11,10 @@ occupancy grid and its cost map:
   ray of an image ends on it (:attr:`CameraCoverage.surfaces`): seeing the floor round a
   mapped box is not seeing the box (its face may lie outside the image);
 * **candidates**: traversable cells of the robot's region of the cost map on a lattice of
-  ``spacing`` (room for the robot by construction), each with the target cells it sees
-  turning all round (ray casting with the map's occupied and unknown cells blocking; only
-  candidates within reach of an unseen target are cast);
+  ``spacing`` (room for the robot by construction; with a ``reach`` cost map of a narrower
+  margin, its region from the robot: an island of the wider margin is not a trap), each
+  with the target cells it sees turning all round (ray casting with the map's occupied and
+  unknown cells blocking; only candidates within reach of an unseen target are cast);
 * **viewable** targets: those seen already or seen by some candidate. Cells no reachable
   pose can see do not count, so the coverage :meth:`~CoverageSearch.fraction` can reach 1;
 * :meth:`~CoverageSearch.next_viewpoint`: the candidate with the most unseen targets per
@@ -191,14 +192,19 @@ class CoverageSearch:
 
     # ------------------------------------------------------------------ setup
     def prepare(self, grid: OccupancyGrid, costmap: CostMap, robot_xy: np.ndarray,
-                known_objects: object = ()) -> None:
+                known_objects: object = (), reach: CostMap | None = None) -> None:
         """Targets, candidates and what each candidate sees, for the current map (call
         again when the map has changed much, e.g. after more exploration).
         ``known_objects``: centres (m, map frame) of objects already identified, whose
-        cells (within ``object_size`` of a centre) are no object cells to look at."""
+        cells (within ``object_size`` of a centre) are no object cells to look at.
+        ``reach``: the cost map (a narrower margin) whose region from the robot says where
+        it can go; candidates are the traversable cells of ``costmap`` in it. Without it,
+        the robot's region of ``costmap``. Pass the same map to :meth:`next_viewpoint`."""
         cov = self.coverage
-        if grid.shape != cov.shape or costmap.shape != cov.shape:
-            raise ValueError(f"grid {grid.shape} / cost map {costmap.shape} do not match the "
+        if grid.shape != cov.shape or costmap.shape != cov.shape or (
+                reach is not None and reach.shape != cov.shape):
+            raise ValueError(f"grid {grid.shape} / cost maps {costmap.shape} "
+                             f"{None if reach is None else reach.shape} do not match the "
                              f"coverage grid {cov.shape}")
         blocking = grid.occupied() | grid.unknown()
         self.objects = object_cells(grid, self.object_size)
@@ -211,7 +217,11 @@ class CoverageSearch:
         cov.surfaces = self.objects if self.objects.any() else None
         cov.recompute(blocking)
         self.targets = floor_targets(grid, self.target_clearance) | self.objects
-        region = costmap.region(np.asarray(robot_xy, dtype=float).reshape(2), snap_radius=0.5)
+        robot = np.asarray(robot_xy, dtype=float).reshape(2)
+        if reach is None:
+            region = costmap.region(robot, snap_radius=0.5)
+        else:
+            region = reach.region(robot, snap_radius=0.5) & costmap.traversable
         k = max(1, round(self.spacing / costmap.resolution))
         lattice = np.zeros(cov.shape, dtype=bool)
         lattice[k // 2::k, k // 2::k] = True
@@ -300,7 +310,8 @@ class CoverageSearch:
         return not np.any(self.gains() >= self.min_gain)
 
     def next_viewpoint(self, costmap: CostMap, robot_xy: np.ndarray) -> Viewpoint | None:
-        """The best next viewpoint from ``robot_xy`` over ``costmap``, or ``None`` when
+        """The best next viewpoint from ``robot_xy`` over ``costmap`` (path lengths; the
+        ``reach`` map of :meth:`prepare` where one was given), or ``None`` when
         :meth:`done`. The candidate stays open until :meth:`visited` or :meth:`reject`."""
         wanted = self.wanted().reshape(-1)
         gains = self.gains()
