@@ -398,3 +398,33 @@ def test_object_cells_leave_walls_blocks_and_broken_walls_out():
     assert not objects.any()
     with pytest.raises(ValueError, match="object_size"):
         CoverageSearch(CameraCoverage.for_grid(VIEW, g), object_size=-0.1)
+
+
+def test_candidates_are_where_the_narrow_margin_reaches():
+    # A wall at x = 2.5 with a 45 cm gap: wide enough for the base with the narrow margin,
+    # not the normal one. The robot west of it, the east unseen. The normal margin's region
+    # alone holds only western candidates; with the narrow margin's reach the search goes
+    # east to candidates that keep the normal margin.
+    g = _grid([((2.5, 0.0), (2.5, 2.25)), ((2.5, 2.75), (2.5, 4.99))])
+    west = [(x, y, a) for x in (0.8, 1.6) for y in (1.0, 2.5, 4.0)
+            for a in np.arange(0.0, 2 * math.pi, 0.4)]
+    cov = CameraCoverage.for_grid(VIEW, g)
+    for p in west:
+        cov.observe(p, _blocking(g))
+    normal = CostMap(g, TURTLEBOT.body_radius, safety_margin=0.10)
+    narrow = CostMap(g, TURTLEBOT.body_radius, safety_margin=0.05)
+    gap = np.array([2.5, 2.5])
+    assert narrow.is_traversable(gap)[0] and not normal.is_traversable(gap)[0]
+    robot = np.array([1.6, 2.5])
+    island = CoverageSearch(cov, turn_radius=0.25)
+    island.prepare(g, normal, robot)
+    assert len(island.candidates) and (island.candidates[:, 0] < 2.5).all()
+    search = CoverageSearch(cov, turn_radius=0.25)
+    search.prepare(g, normal, robot, reach=narrow)
+    assert (search.candidates[:, 0] > 2.5).any()
+    assert search.viewable.sum() > island.viewable.sum()
+    assert normal.is_traversable(search.candidates).all()
+    vp = search.next_viewpoint(narrow, robot)
+    assert vp is not None and vp.xy[0] > 2.5
+    with pytest.raises(ValueError, match="cost maps"):
+        search.prepare(g, normal, robot, reach=CostMap(_grid([], size=4.0), 0.177))
