@@ -82,6 +82,12 @@ class Explore(MissionBehaviour):
         self.max_strikes = 3
         self.strikes: dict[tuple[float, float], int] = {}
         self.second_pass = False
+        #: Viewpoints dropped in a row while the base stays within ``confined_radius`` m of
+        #: where the first of them was dropped, before the search keeps to the normal
+        #: margin's region round the robot (the way out through a narrow gap fails).
+        self.max_confined_drops, self.confined_radius = 3, 0.5
+        self._confined: tuple[np.ndarray, int] | None = None
+        self._region_only = False
         #: Frontier goals (strike keys) the robot reached at least once.
         self.reached: set[tuple[float, float]] = set()
 
@@ -92,6 +98,8 @@ class Explore(MissionBehaviour):
         self.viewpoint = None
         # After a fetch the map may have grown: frontiers first again, then a new search.
         self.search = None
+        self._confined = None
+        self._region_only = False
 
     def update(self) -> Status:
         ctx, nav = self.ctx, self.nav
@@ -249,12 +257,43 @@ class Explore(MissionBehaviour):
         self.nav.stop()
         if self.goal is not None and self.kind == "frontier":
             self._strike(self.goal)
+        confined = False
         if self.kind == "viewpoint" and self.viewpoint is not None and self.search is not None:
             self.search.reject(self.viewpoint)
             self.viewpoint = None
+            confined = self._count_confined()
         self.ctx.say(f"{self.name}: {self.kind} {np.round(self.goal, 2).tolist()} dropped "
                      f"({why})")
         self.goal = None
+        if confined:
+            self._keep_to_region()
+
+    def _count_confined(self) -> bool:
+        """Count a viewpoint dropped; whether ``max_confined_drops`` were dropped in a row
+        without the base getting ``confined_radius`` away."""
+        if self._region_only:
+            return False
+        here = self.ctx.base_pose[:2].copy()
+        if (self._confined is None
+                or np.linalg.norm(here - self._confined[0]) > self.confined_radius):
+            self._confined = (here, 1)
+        else:
+            self._confined = (self._confined[0], self._confined[1] + 1)
+        return self._confined[1] >= self.max_confined_drops
+
+    def _keep_to_region(self) -> None:
+        """The search keeps to the viewpoints of the normal margin's region round the
+        robot: the narrow way to the others failed ``max_confined_drops`` times."""
+        assert self.search is not None
+        nav = self.nav
+        self.ctx.say(f"{self.name}: {self.max_confined_drops} viewpoints dropped in a row "
+                     f"without the base getting {self.confined_radius:.1f} m from "
+                     f"{np.round(self._confined[0], 2).tolist() if self._confined else '?'}: "
+                     "the camera search keeps to the free space round it")
+        self.search_margin = nav.margin
+        self.search.prepare(nav.estimator.grid, nav.costmap(margin=nav.margin),
+                            self.ctx.base_pose[:2], known_objects=list(nav.objects.values()))
+        self._region_only = True
 
     def _strike(self, goal: np.ndarray, reached: bool = False) -> None:
         key = next((k for k in self.strikes if np.linalg.norm(np.array(k) - goal)
@@ -291,6 +330,7 @@ class Explore(MissionBehaviour):
             if self.viewpoint is not None:
                 if self.search is not None:
                     self.search.visited(self.viewpoint)
+                self._confined = None
                 self.viewpoints_visited.append(self.viewpoint.xy.copy())
                 self.viewpoint = None
             ctx.halt()
