@@ -56,8 +56,8 @@ _RUN_ANGLES = tuple(k * math.pi / 8 for k in range(8))
 def _line(length: int, angle: float) -> np.ndarray:
     """A digital line of ``length`` cells at ``angle`` (rad) as a structuring element."""
     t = np.linspace(-0.5 * (length - 1), 0.5 * (length - 1), 4 * length)
-    rows = np.round(t * math.cos(angle)).astype(int)
-    cols = np.round(t * math.sin(angle)).astype(int)
+    rows = np.floor(t * math.cos(angle) + 0.5).astype(int)
+    cols = np.floor(t * math.sin(angle) + 0.5).astype(int)
     half = int(max(np.abs(rows).max(), np.abs(cols).max()))
     se = np.zeros((2 * half + 1, 2 * half + 1), dtype=bool)
     se[rows + half, cols + half] = True
@@ -66,12 +66,18 @@ def _line(length: int, angle: float) -> np.ndarray:
 
 def object_cells(grid: OccupancyGrid, object_size: float) -> np.ndarray:
     """Occupied cells that may be one of the objects looked for rather than a wall (a lidar
-    that sees low objects maps them): those more than a cell from every block (where a
-    square an object and a cell each way wide fits in the occupied cells) and from every
-    straight run (in any of eight directions) three such widths long, gaps shorter than
-    that closed (grazing lidar rays leave gaps in a wall). So a box on its own, and a box
-    against a wall or a block (it merges with it in the map), whose far side stands out.
-    Boolean grid; empty for ``object_size <= 0``."""
+    that sees low objects maps them). With ``w`` = the object's width in cells plus two:
+
+    * walls: straight runs of ``4 w`` cells in any of eight directions, gaps of up to
+      ``2 w - 3`` cells along them closed first (grazing lidar rays leave gaps in a wall);
+    * blocks: where a ``w`` x ``w`` square fits in the occupied cells, the holes of the
+      outline that hold no free cell filled (a thick wall maps as its outline round
+      unknown cells);
+    * object cells: occupied cells more than a cell from every wall and block cell, in
+      8-connected groups of two cells or more that fit in a ``w + 2`` square.
+
+    So a box on its own, and the far side of a box standing against a wall or a block (it
+    merges with it in the map). Boolean grid; empty for ``object_size <= 0``."""
     occ = grid.occupied()
     if not (math.isfinite(object_size) and object_size > 0) or not occ.any():
         return np.zeros(occ.shape, dtype=bool)
@@ -81,8 +87,7 @@ def object_cells(grid: OccupancyGrid, object_size: float) -> np.ndarray:
         # Gaps closed first (| occ: scipy's closing erodes at the grid's edge).
         closed = occ | ndimage.binary_closing(occ, structure=_line(2 * width - 2, angle))
         runs |= ndimage.binary_opening(closed, structure=_line(4 * width, angle))
-    # Blocks: a thick wall maps as its outline (runs and short faces) round unknown cells
-    # (a hole with free cells in it is a room).
+    # Blocks (a hole with free cells in it is a room, not the inside of a block).
     outline = runs | occ
     holes, _ = ndimage.label(ndimage.binary_fill_holes(outline) & ~outline)
     roomy = np.bincount(holes.ravel(), weights=grid.free().ravel()) > 0
@@ -91,14 +96,15 @@ def object_cells(grid: OccupancyGrid, object_size: float) -> np.ndarray:
     wall = runs | ndimage.binary_opening(solid, structure=np.ones((width, width), dtype=bool))
     ring = np.ones((3, 3), dtype=bool)
     rest = occ & ~ndimage.binary_dilation(wall & occ, structure=ring)
-    # What stands out must look like an object: two cells or more, within a square an
-    # object and two cells each way wide (a block's short face, broken off, does not).
+    # What stands out must look like an object (a block's short face, broken off from
+    # the rest of its outline, does not).
     labels, _ = ndimage.label(rest, structure=ring)
     out = np.zeros(occ.shape, dtype=bool)
     for i, box in enumerate(ndimage.find_objects(labels), start=1):
+        if box is None or any(sl.stop - sl.start > width + 2 for sl in box):
+            continue
         mine = labels[box] == i
-        if (box is not None and np.count_nonzero(mine) >= 2
-                and all(sl.stop - sl.start <= width + 2 for sl in box)):
+        if np.count_nonzero(mine) >= 2:
             out[box] |= mine
     return out
 
