@@ -140,3 +140,48 @@ def test_relocalise_standing_still_is_bounded_and_reported():
     after = float(np.linalg.norm(est.pose[:2] - robot.ground_truth_pose()[:2]))
     assert accepted >= 1 and 0.0 <= moved <= 0.15
     assert after < 0.01
+
+
+def test_explore_keeps_the_search_round_the_robot_after_three_drops_in_place():
+    # Viewpoints beyond a gap only the narrow margin passes: after three dropped in a row
+    # with the base still where the first was dropped, the search keeps to the normal
+    # margin's region round the robot (the way out failed each time); a visited viewpoint
+    # or the base getting away starts the count again.
+    from taskprio.missions.exploration import Explore
+    from taskprio.navigation import Viewpoint
+
+    py_trees.blackboard.Blackboard.clear()
+    sc = load_scenario(mission="I")
+    robot = KinematicSim(sc.world)
+    ctx = MissionContext(robot, sc, out=None)
+    root = build_tree(ctx)
+    root.setup_with_descendants()
+    explore = next(b for b in root.iterate() if isinstance(b, Explore))
+    for _ in range(150):  # a turn in place: a map and images round the start
+        robot.command_base_velocity(0.0, 0.8)
+        robot.advance(ctx.dt)
+        ctx.update_state()
+        explore.watcher.look()
+    robot.command_base_velocity(0.0, 0.0)
+    explore.search = explore._new_search()
+    assert len(explore.search.candidates)
+
+    def drop() -> None:
+        explore.kind = "viewpoint"
+        explore.viewpoint = Viewpoint(ctx.base_pose[:2] + 1.0, 0.0, 1.0, 10, True)
+        explore.goal = explore.viewpoint.xy
+        explore._drop_goal("stuck: test")
+
+    drop()
+    drop()
+    assert not explore._region_only
+    explore._confined = (ctx.base_pose[:2] + 2.0, 2)  # the base got away since
+    drop()
+    assert not explore._region_only and explore._confined[1] == 1
+    drop()
+    drop()
+    assert explore._region_only
+    nav = explore.nav
+    region = nav.costmap(margin=nav.margin).region(ctx.base_pose[:2], snap_radius=0.5)
+    cells = nav.costmap().cells(explore.search.candidates)
+    assert region[cells[:, 0], cells[:, 1]].all()
