@@ -11,7 +11,7 @@ import pytest
 from taskprio.navigation.pose_graph import PoseGraph, PoseGraphError
 from taskprio.navigation.scan_matching import compose, relative
 from taskprio.navigation.slam import PoseGraphSlam
-from tests.navigation.rooms import room, scan_at
+from tests.navigation.rooms import room, scan_at, square_room
 
 
 def _square_loop(step: float = 0.05) -> np.ndarray:
@@ -209,14 +209,15 @@ def test_full_covariance_edge_is_loose_in_the_parent_frame_direction_only():
 
 
 @pytest.mark.parametrize(("odometry_sigmas", "dragged"), [((0.3, 0.3), False),
-                                                           ((0.1, 0.1), True)])
+                                                           ((0.03, 0.03), True)])
 def test_biased_odometry_does_not_drag_the_scan_matched_chain(odometry_sigmas, dragged):
     # 80 steps of the loop with wheels that turn 0.004 rad per step too far (a steady
     # bias, not noise), no loop closure on the way: the keyframes follow the scan matches.
-    # The
-    # first loop closure optimises the whole graph; with odometry sigmas that cover its
-    # bias (the default) the chain stays where ICP put it, with sigmas a third of that
-    # (the old default) the biased odometry edges bend it by centimetres.
+    # The first loop closure optimises the whole graph; with odometry sigmas that cover its
+    # bias (the default) the chain stays where ICP put it, with sigmas a tenth of that the
+    # biased odometry edges bend it by 3 cm (by 14 cm, and by 3 cm at a third of the
+    # default, before an odometry edge was loosened by its disagreement with the scan
+    # match).
     from dataclasses import replace
 
     world = room()
@@ -268,3 +269,60 @@ def test_relocalising_through_a_door_does_not_pair_a_thin_walls_two_faces():
         errors[facing] = float(np.linalg.norm(slam.pose[:2] - truth[-1][:2]))
     assert errors[False] > 0.01  # the pull across the wall this guards against
     assert errors[True] < 0.005, errors
+
+
+@pytest.mark.parametrize(("ground", "seconds", "turn_rate"), [
+    # Before (matches guessed from the odometry since the keyframe): 69, 168, 172 and
+    # 177 deg off; a keyframe's good match was rejected as a jump beyond max_correction
+    # and every later match followed the mis-posed keyframe.
+    (0.5, 3.0, 1.5),
+    (0.3, 6.0, 1.5),
+    (0.0, 3.0, 3.0),  # wheels spinning on the spot: each scan's guess 0.6 rad off
+    (0.2, 6.0, 2.0),  # 0.32 rad off per scan: the retry from the slipped guesses finds it
+])
+def test_a_spin_whose_wheels_slip_keeps_the_heading(ground, seconds, turn_rate):
+    # The robot spins in place in a 3 m x 3 m room (the same under quarter turns) with
+    # its wheels, and so the odometry, turning at turn_rate (rad/s); for `seconds` the
+    # ground turns only `ground` of that. Scans at 5 Hz with 1 cm noise.
+    world = square_room(3.0)
+    truth = np.array([0.6, 0.6, 0.0])
+    odom = truth.copy()
+    slam = PoseGraphSlam(truth)
+    dt, errors = 0.2, []
+    for k in range(round((seconds + 5.0) / dt)):
+        est = slam.update(odom, scan_at(world, truth, noise=0.01, seed=k))
+        errors.append(math.remainder(est[2] - truth[2], 2 * math.pi))
+        slipping = 1.0 <= k * dt < 1.0 + seconds
+        truth = truth + [0.0, 0.0, (ground if slipping else 1.0) * turn_rate * dt]
+        odom = odom + [0.0, 0.0, turn_rate * dt]
+    assert truth[2] > 2 * math.pi  # more than a whole turn
+    assert max(abs(e) for e in errors) < math.radians(1.0), math.degrees(max(errors, key=abs))
+    assert np.hypot(*(slam.pose[:2] - truth[:2])) < 0.02
+    assert not slam.lost
+
+
+@pytest.mark.parametrize("garbled", [False, True])
+def test_slam_is_lost_once_no_scan_matches_over_a_long_drive(garbled):
+    # Drive the loop's first side (3.75 m); with `garbled`, after 1 m the lidar's ranges
+    # come in a random order (a faulty driver): no later scan matches the map, and once
+    # the wheels drove lost_distance (1 m) so, SLAM says it is lost.
+    import dataclasses
+
+    world = room()
+    truth = _square_loop()[:75]
+    rng = np.random.default_rng(2)
+    lost_at = None
+    slam = PoseGraphSlam(truth[0])
+    for k, pose in enumerate(truth):
+        scan = scan_at(world, pose, noise=0.01, seed=k)
+        if garbled and k >= 20:
+            scan = dataclasses.replace(scan, ranges=rng.permutation(scan.ranges))
+        slam.update(pose, scan)
+        if slam.lost and lost_at is None:
+            lost_at, reason = k, slam.lost
+    if not garbled:
+        assert lost_at is None and slam.stats["max_unmatched_m"] < 0.2
+        return
+    assert lost_at is not None and 37 <= lost_at <= 41, lost_at  # 1 m after the last match
+    assert reason.startswith("SLAM lost: no scan matched the map over the last 1.0 m and 0 deg")
+    assert "the scans agree neither with the map nor with the wheel odometry" in reason

@@ -4,16 +4,24 @@
 ``keyframe_distance`` metres or ``keyframe_angle`` radians travelled (by odometry). Each new
 keyframe gets
 
-* an odometry edge from the previous keyframe (sigmas growing with the distance driven),
+* an odometry edge from the previous keyframe (sigmas growing with the distance driven,
+  and by how far the scan match disagrees with the odometry: slipping wheels),
 * a scan-matching edge when ICP of its scan against the last few keyframes (a local submap)
-  is acceptable (converged, enough inliers, small error, close to the odometry guess),
+  is acceptable (converged, enough inliers, small error, close to the guess),
 * loop-closure candidates: older keyframes (at least ``loop_min_separation`` keyframes back)
   within ``loop_search_radius`` in the current estimate; the nearest few are matched by
   ICP and the first acceptable match becomes a Huber-robust loop-closure edge, after which
   the whole graph is optimised and :attr:`PoseGraphSlam.map_revision` goes up (a grid built
   from the keyframes should then be rebuilt).
 
-The current pose is the last keyframe's estimate composed with the odometry since it.
+Between keyframes every scan is matched against the local submap too (*tracking*). The guess
+of each match, a tracked scan's or a keyframe's, is the last tracked pose composed with the
+odometry since it, so a wheel slip sits in it only since the last tracked scan; where that
+match fails and the odometry moved far since, it is tried again from half and from none of
+that motion (slipping wheels turn more than the ground moves). The current pose is the last
+tracked pose (or keyframe estimate) composed with the odometry since it. When no scan
+matched while the odometry drove ``lost_distance`` or turned ``lost_angle``,
+:attr:`PoseGraphSlam.lost` says why: the pose is dead reckoning then.
 
 :meth:`PoseGraphSlam.relocalise` re-localises on demand (e.g. before a precise manoeuvre
 at a known map point): the scan becomes a keyframe matched against every older keyframe
@@ -91,6 +99,18 @@ class SlamConfig:
     loop_min_degeneracy: float = 0.0
     #: Keyframes matched against as the local submap of a new keyframe.
     submap_keyframes: int = 6
+    #: Wheels that slip turn more than the ground moves: when the local match from the
+    #: odometry guess fails, it is tried again from guesses that take these fractions of
+    #: the odometry motion since the last scan-tracked pose (only where that motion is more
+    #: than half the ``max_correction`` gates, so that a slip could have put the guess
+    #: beyond them). ``()``: no retries.
+    slip_fractions: tuple[float, ...] = (0.5, 0.0)
+    #: SLAM is lost (:attr:`PoseGraphSlam.lost`) once the odometry drove this far (m) or
+    #: turned this much (rad) with no scan matching the local submap (neither a tracked
+    #: scan nor a keyframe): the pose is then dead reckoning. In the shipped mission I
+    #: layouts the most between two matches was 0.18 m and 0.31 rad.
+    lost_distance: float = 1.0
+    lost_angle: float = math.pi
     #: ICP acceptance: inlier fraction, inlier RMSE (m), largest jump from the guess.
     min_fitness: float = 0.7
     max_rmse: float = 0.04
@@ -182,13 +202,31 @@ class PoseGraphSlam:
         #: ``(i, j)`` of every accepted loop closure.
         self.loop_closures: list[tuple[int, int]] = []
         #: Counts of scan-matching outcomes, for reports.
-        self.stats = {"scan_edges": 0, "scan_rejected": 0, "loop_tried": 0, "loop_rejected": 0}
+        self.stats = {"scan_edges": 0, "scan_rejected": 0, "max_rejected_in_row": 0,
+                      "slip_matches": 0, "loop_tried": 0, "loop_rejected": 0,
+                      "max_unmatched_m": 0.0, "max_unmatched_rad": 0.0}
+        #: Keyframes since the last one whose scan matched the local submap.
+        self.rejected_in_row = 0
+        #: Odometry path (m, rad) since a scan last matched the local submap.
+        self.unmatched = np.zeros(2)
 
     # ------------------------------------------------------------------ state
     @property
     def initialised(self) -> bool:
         """Whether the first keyframe exists."""
         return bool(self.keyframes)
+
+    @property
+    def lost(self) -> str:
+        """``""`` or, once the odometry moved ``lost_distance`` or turned ``lost_angle``
+        with no scan matching the local submap, why SLAM is lost."""
+        cfg, (dist, turn) = self.config, self.unmatched
+        if dist < cfg.lost_distance and turn < cfg.lost_angle:
+            return ""
+        return (f"SLAM lost: no scan matched the map over the last {dist:.1f} m and "
+                f"{math.degrees(turn):.0f} deg of wheel odometry ({self.rejected_in_row} "
+                f"keyframes in a row): the scans agree neither with the map nor with the "
+                f"wheel odometry (wheels slipping beyond recovery, or a faulty lidar)")
 
     @property
     def pose(self) -> np.ndarray:
@@ -224,7 +262,7 @@ class PoseGraphSlam:
             ValueError: if ``odometry_pose`` is not three finite numbers.
         """
         odom = check_vector("odometry pose", odometry_pose, 3, ("x", "y", "theta"))
-        self._odom = odom
+        self._odometry_moved(odom)
         if scan is None:
             return self.pose
         if self.keyframes:
@@ -233,7 +271,7 @@ class PoseGraphSlam:
             if (math.hypot(moved[0], moved[1]) < cfg.keyframe_distance
                     and abs(moved[2]) < cfg.keyframe_angle):
                 if cfg.track_scans:
-                    self._track_scan(scan, odom, moved)
+                    self._track_scan(scan, odom)
                 return self.pose
         try:
             points = scan_points(
@@ -244,7 +282,18 @@ class PoseGraphSlam:
         self._add_keyframe(scan, points, odom)
         return self.pose
 
-    def _track_scan(self, scan: LaserScan, odom: np.ndarray, moved: np.ndarray) -> None:
+    def _odometry_moved(self, odom: np.ndarray) -> None:
+        """Store the odometry pose ``odom`` and add its step to :attr:`unmatched`."""
+        if self._odom is not None and self.keyframes:
+            step = relative(self._odom, odom)
+            self.unmatched += (math.hypot(step[0], step[1]), abs(step[2]))
+            self.stats["max_unmatched_m"] = max(self.stats["max_unmatched_m"],
+                                                round(float(self.unmatched[0]), 3))
+            self.stats["max_unmatched_rad"] = max(self.stats["max_unmatched_rad"],
+                                                  round(float(self.unmatched[1]), 3))
+        self._odom = odom
+
+    def _track_scan(self, scan: LaserScan, odom: np.ndarray) -> None:
         """Pose between keyframes by matching ``scan`` against the local submap."""
         cfg = self.config
         try:
@@ -259,15 +308,47 @@ class PoseGraphSlam:
         last = self.keyframes[-1]
         ref = self.graph.pose(last.index)
         submap = self._submap(self.keyframes[-cfg.submap_keyframes:], ref)
-        match = self._match(submap, points, moved, cfg.min_fitness)
+        match, _ = self._match_local(submap, points, odom)
         if match is not None:
             self._track = (odom.copy(), np.asarray(match.transform, dtype=float))
+            self.unmatched[:] = 0.0
+
+    def _since_track(self, odom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(last scan-tracked pose relative to the last keyframe's estimate, odometry
+        motion since it)``; without a tracked pose since the keyframe ``(0, odometry since
+        it)``. Composed, they are the guess of a local match: a slip of the wheels sits in
+        it only since the last tracked scan, not since the keyframe."""
+        if self._track is not None:
+            odom_then, rel = self._track
+            return rel, relative(odom_then, odom)
+        return np.zeros(3), relative(self.keyframes[-1].odometry_pose, odom)
+
+    def _match_local(self, target: tuple[np.ndarray, np.ndarray], points: np.ndarray,
+                     odom: np.ndarray) -> tuple[ScanMatch | None, np.ndarray]:
+        """Match ``points`` (the scan at odometry pose ``odom``) against the local submap
+        ``target`` (in the last keyframe's frame) from the guess of :meth:`_since_track`;
+        if that fails, from the guesses of ``slip_fractions``. Returns ``(match or None,
+        the guess)``."""
+        cfg = self.config
+        base, increment = self._since_track(odom)
+        guess = compose(base, increment)
+        match = self._match(target, points, guess, cfg.min_fitness)
+        if match is None and (
+                math.hypot(increment[0], increment[1]) > 0.5 * cfg.max_correction[0]
+                or abs(increment[2]) > 0.5 * cfg.max_correction[1]):
+            for fraction in cfg.slip_fractions:
+                match = self._match(target, points, compose(base, fraction * increment),
+                                    cfg.min_fitness)
+                if match is not None:
+                    self.stats["slip_matches"] += 1
+                    break
+        return match, guess
 
     def _add_keyframe(self, scan: LaserScan, points: np.ndarray, odom: np.ndarray,
                       close_loops: bool = True) -> None:
         cfg = self.config
-        self._track = None
         if not self.keyframes:
+            self._track = None
             idx = self.graph.add_node(self._initial)
             self.keyframes.append(Keyframe(idx, scan, points, odom.copy(),
                                            self._normals(points)))
@@ -275,22 +356,35 @@ class PoseGraphSlam:
         prev = self.keyframes[-1]
         odo_delta = relative(prev.odometry_pose, odom)
         prev_est = self.graph.pose(prev.index)
-        idx = self.graph.add_node(compose(prev_est, odo_delta))
         dist, ang = math.hypot(odo_delta[0], odo_delta[1]), abs(odo_delta[2])
         grow = dist * cfg.odometry_sigma_per_m
         turn = (dist + ang) * cfg.odometry_sigma_per_rad
         sig = np.asarray(cfg.odometry_sigma_base) + np.array([grow, grow, turn])
-        self.graph.add_between(prev.index, idx, odo_delta, sig, "odometry")
 
         # Scan matching against the local submap, in the previous keyframe's frame.
         submap = self._submap(self.keyframes[-cfg.submap_keyframes:], prev_est)
-        match = self._match(submap, points, odo_delta, cfg.min_fitness)
+        match, guess = self._match_local(submap, points, odom)
+        self._track = None
+        idx = self.graph.add_node(compose(prev_est, guess))
+        # The odometry edge. Where the scans disagree with the wheel odometry (the wheels
+        # slipped), it is looser by the disagreement, so that an optimisation does not pull
+        # the scan-matched chain back toward the slip; without a match, it carries the
+        # guess (the scan-tracked pose plus the odometry since), not the raw odometry.
+        measured = odo_delta if match is not None else guess
+        seen = match.transform if match is not None else guess
+        slip = np.abs(relative(odo_delta, seen))
+        self.graph.add_between(prev.index, idx, measured, sig + slip, "odometry")
         if match is not None:
             self._add_match(prev.index, idx, match, "scan")
             self.graph.set_pose(idx, compose(prev_est, match.transform))
             self.stats["scan_edges"] += 1
+            self.rejected_in_row = 0
+            self.unmatched[:] = 0.0
         else:
             self.stats["scan_rejected"] += 1
+            self.rejected_in_row += 1
+            self.stats["max_rejected_in_row"] = max(self.stats["max_rejected_in_row"],
+                                                    self.rejected_in_row)
         self.keyframes.append(Keyframe(idx, scan, points, odom.copy(), self._normals(points)))
         if close_loops:
             self._close_loops(idx, points)
@@ -310,7 +404,7 @@ class PoseGraphSlam:
             ValueError: if ``odometry_pose`` is not three finite numbers.
         """
         odom = check_vector("odometry pose", odometry_pose, 3, ("x", "y", "theta"))
-        self._odom = odom
+        self._odometry_moved(odom)
         cfg = self.config
         try:
             points = scan_points(scan, cfg.sensor_pose, cfg.max_range, min_points=20)
