@@ -66,7 +66,7 @@ class Explore(MissionBehaviour):
         #: The camera coverage search once frontier exploration is complete (None before).
         self.search: CoverageSearch | None = None
         self.viewpoint: Viewpoint | None = None
-        #: Cost-map margin of the search's candidates (m).
+        #: Cost-map margin of the search's candidates (m; paths to them: the narrow one).
         self.search_margin = nav.margin
         #: Viewpoints looked from, for the summary and the markers.
         self.viewpoints_visited: list[np.ndarray] = []
@@ -82,6 +82,12 @@ class Explore(MissionBehaviour):
         self.max_strikes = 3
         self.strikes: dict[tuple[float, float], int] = {}
         self.second_pass = False
+        #: Viewpoints dropped in a row while the base stays within ``confined_radius`` m of
+        #: where the first of them was dropped, before the search keeps to the normal
+        #: margin's region round the robot (the way out through a narrow gap fails).
+        self.max_confined_drops, self.confined_radius = 3, 0.5
+        self._confined: tuple[np.ndarray, int] | None = None
+        self._region_only = False
         #: Frontier goals (strike keys) the robot reached at least once.
         self.reached: set[tuple[float, float]] = set()
 
@@ -92,6 +98,8 @@ class Explore(MissionBehaviour):
         self.viewpoint = None
         # After a fetch the map may have grown: frontiers first again, then a new search.
         self.search = None
+        self._confined = None
+        self._region_only = False
 
     def update(self) -> Status:
         ctx, nav = self.ctx, self.nav
@@ -163,10 +171,12 @@ class Explore(MissionBehaviour):
             self.search = self._new_search()
             ctx.say(f"{self.name}: camera coverage search: "
                     f"{self.search.fraction() * 100:.1f} % of the viewable floor seen, "
-                    f"{int(self.search.unseen().sum())} cell(s) unseen, "
+                    f"{int(self.search.unseen().sum())} cell(s) unseen ("
+                    f"{int((self.search.unseen() & self.search.objects).sum())} of them on "
+                    "mapped objects), "
                     f"{len(self.search.candidates)} candidate viewpoint(s)")
         if self.state.missing():
-            vp = self.search.next_viewpoint(nav.costmap(margin=self.search_margin), pose[:2])
+            vp = self.search.next_viewpoint(nav.costmap(margin=nav.narrow_margin), pose[:2])
             if vp is not None:
                 self.viewpoint = vp
                 yaw = None if vp.sweep >= 2 * math.pi - 1e-9 else vp.heading
@@ -199,13 +209,20 @@ class Explore(MissionBehaviour):
                                 min_gain=self.min_view_gain, min_patch=side * side,
                                 turn_rate=self.spin_rate,
                                 turn_radius=Footprint(self.ctx.robot.params).turn_radius,
-                                target_clearance=0.5 * min(self.watcher.object_size[:2]))
-        # The normal margin; where the robot stands outside its free space (pressed to an
-        # obstacle after a stuck drive), the narrow one, as the planner does.
+                                target_clearance=0.5 * min(self.watcher.object_size[:2]),
+                                object_size=max(self.watcher.object_size[:2]))
+        # Candidates with the normal margin; where the robot stands outside its free space
+        # (pressed to an obstacle after a stuck drive), the narrow one, as the planner
+        # does. Where it can go is what the narrow margin connects: the normal margin's
+        # region round the robot may be an island (a box in a corridor), and a search
+        # from there ended with most of the floor not viewable.
+        reach = nav.costmap(margin=nav.narrow_margin)
         for margin in (nav.margin, nav.narrow_margin):
             self.search_margin = margin
+            # Boxes identified already (found, placed, other ids) are not looked at again.
             search.prepare(nav.estimator.grid, nav.costmap(margin=margin),
-                           self.ctx.base_pose[:2])
+                           self.ctx.base_pose[:2], known_objects=list(nav.objects.values()),
+                           reach=reach)
             if len(search.candidates) or not search.targets.any():
                 break
         if not len(search.candidates):
@@ -240,12 +257,43 @@ class Explore(MissionBehaviour):
         self.nav.stop()
         if self.goal is not None and self.kind == "frontier":
             self._strike(self.goal)
+        confined = False
         if self.kind == "viewpoint" and self.viewpoint is not None and self.search is not None:
             self.search.reject(self.viewpoint)
             self.viewpoint = None
+            confined = self._count_confined()
         self.ctx.say(f"{self.name}: {self.kind} {np.round(self.goal, 2).tolist()} dropped "
                      f"({why})")
         self.goal = None
+        if confined:
+            self._keep_to_region()
+
+    def _count_confined(self) -> bool:
+        """Count a viewpoint dropped; whether ``max_confined_drops`` were dropped in a row
+        without the base getting ``confined_radius`` away."""
+        if self._region_only:
+            return False
+        here = self.ctx.base_pose[:2].copy()
+        if (self._confined is None
+                or np.linalg.norm(here - self._confined[0]) > self.confined_radius):
+            self._confined = (here, 1)
+        else:
+            self._confined = (self._confined[0], self._confined[1] + 1)
+        return self._confined[1] >= self.max_confined_drops
+
+    def _keep_to_region(self) -> None:
+        """The search keeps to the viewpoints of the normal margin's region round the
+        robot: the narrow way to the others failed ``max_confined_drops`` times."""
+        assert self.search is not None
+        nav = self.nav
+        self.ctx.say(f"{self.name}: {self.max_confined_drops} viewpoints dropped in a row "
+                     f"without the base getting {self.confined_radius:.1f} m from "
+                     f"{np.round(self._confined[0], 2).tolist() if self._confined else '?'}: "
+                     "the camera search keeps to the free space round it")
+        self.search_margin = nav.margin
+        self.search.prepare(nav.estimator.grid, nav.costmap(margin=nav.margin),
+                            self.ctx.base_pose[:2], known_objects=list(nav.objects.values()))
+        self._region_only = True
 
     def _strike(self, goal: np.ndarray, reached: bool = False) -> None:
         key = next((k for k in self.strikes if np.linalg.norm(np.array(k) - goal)
@@ -282,6 +330,7 @@ class Explore(MissionBehaviour):
             if self.viewpoint is not None:
                 if self.search is not None:
                     self.search.visited(self.viewpoint)
+                self._confined = None
                 self.viewpoints_visited.append(self.viewpoint.xy.copy())
                 self.viewpoint = None
             ctx.halt()
