@@ -211,7 +211,9 @@ class Navigator:
         cup = ctx.ee_position()[:2]
         held = ctx.robot.object_held
         keep_out = [KeepOut(cup, cup, self.object_radius + 0.03 if held else 0.06)]
-        keep_out += [KeepOut(xy, xy, self.object_radius + 0.05) for xy in self.objects.values()]
+        reach = self.depth_config.max_range + 0.5  # objects farther off are not in view
+        keep_out += [KeepOut(xy, xy, self.object_radius + 0.05) for xy in self.objects.values()
+                     if math.hypot(*(xy - pose[:2])) < reach]
         try:
             seen = depth_points(depth, self._camera, pose, ctx.robot.params.body_radius,
                                 self.depth_config, keep_out)

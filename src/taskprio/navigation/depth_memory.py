@@ -11,6 +11,12 @@ from .depth_obstacles import DepthPoints
 __all__ = ["DepthMemory"]
 
 
+def _code(keys: np.ndarray) -> np.ndarray:
+    """One int64 per ``[i, j]`` cell key (rows of ``keys``), for set tests in numpy."""
+    k = np.asarray(keys, dtype=np.int64).reshape(-1, 2)
+    return (k[:, 0] << 32) + (k[:, 1] & 0xFFFFFFFF)
+
+
 class DepthMemory:
     """Cells of ``resolution`` m (map frame) seen occupied by depth; one point per cell (the
     mean of the latest image's points in it). :attr:`version` grows on every change."""
@@ -33,10 +39,15 @@ class DepthMemory:
         for key, xy in zip(map(tuple, self._keys(seen.obstacles)), seen.obstacles,
                            strict=True):
             new.setdefault(key, []).append(xy)
-        for key in {tuple(k) for k in self._keys(seen.floor)}:
-            if key not in new and key in self.cells:
-                del self.cells[key]
-                changed = True
+        if self.cells and len(seen.floor):
+            # Vectorised: thousands of floor points an image, a few remembered cells.
+            known = list(self.cells)
+            floor = self._keys(seen.floor)
+            on_floor = np.isin(_code(np.array(known, dtype=np.int64)), _code(floor))
+            for key, hit in zip(known, on_floor, strict=True):
+                if hit and key not in new:
+                    del self.cells[key]
+                    changed = True
         for key, pts in new.items():
             if key not in self.cells:
                 changed = True
