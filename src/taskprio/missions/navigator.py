@@ -100,6 +100,9 @@ class Navigator:
         self.depth = DepthMemory(0.05)
         #: Seconds between depth images while the base drives (each costs a render).
         self.depth_period = 0.5
+        #: ... and once the base moved this far (m) or turned this much (rad) since the
+        #: last: 2 m of range see a box many frames ahead, the 54 deg field overlaps.
+        self.depth_travel = (0.2, 0.3)
         self.depth_config = DepthObstacleConfig(max_height=p.lidar_height)
         #: ``None`` until the first try; ``False`` where the robot has no depth image.
         self.depth_available: bool | None = None
@@ -180,8 +183,8 @@ class Navigator:
 
     # ------------------------------------------------------------------ depth
     def observe_depth(self, force: bool = False) -> bool:
-        """Take a depth image (every :attr:`depth_period` s, once the base moved 10 cm or
-        turned 0.15 rad since the last) and remember the low obstacles in it that are not
+        """Take a depth image (every :attr:`depth_period` s, once the base moved or turned
+        :attr:`depth_travel` since the last) and remember the low obstacles in it that are not
         known objects, forget those where it sees the floor. Left out: the footprint, the
         cup (and the box it holds) and the known objects' discs. ``False`` where the robot
         has no depth image (then never asked again: the mission works without it)."""
@@ -193,8 +196,8 @@ class Navigator:
         pose = ctx.base_pose
         if not force and self._depth_pose is not None:
             moved = pose - self._depth_pose
-            if (math.hypot(moved[0], moved[1]) < 0.1
-                    and abs(math.remainder(moved[2], 2 * math.pi)) < 0.15):
+            if (math.hypot(moved[0], moved[1]) < self.depth_travel[0]
+                    and abs(math.remainder(moved[2], 2 * math.pi)) < self.depth_travel[1]):
                 return True
         self._last_depth = ctx.time
         try:
