@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from py_trees.common import Status
 
+from taskprio.interface import NotAvailableError
 from taskprio.missions.integration_metrics import footprint_wall_clearance
 from taskprio.missions.navigator import Navigator
 from taskprio.navigation.costmap import CostMap
@@ -33,6 +34,10 @@ def footprint_clearance(world: World, pose: np.ndarray) -> float:
     return float(footprint_wall_clearance(world, np.asarray(pose)[None, :3], TURTLEBOT)[0])
 
 
+def _no_camera() -> None:
+    raise NotAvailableError("this test robot has no camera")
+
+
 class SimContext:
     """The slice of a mission context the navigator uses, over a kinematic simulator with
     a perfect pose and a known map."""
@@ -44,7 +49,8 @@ class SimContext:
 
         self.world = world
         self.sim = KinematicSim(dataclasses.replace(world, start_pose=pose, lidar_noise=0.0))
-        self.robot = SimpleNamespace(params=TURTLEBOT, object_held=False)
+        self.robot = SimpleNamespace(params=TURTLEBOT, object_held=False,
+                                     camera_info=_no_camera, depth_image=_no_camera)
         self.settings = SimpleNamespace(max_velocity=[0.3, 0.6, 1.0, 1.0, 1.0, 1.0])
         self.scenario = SimpleNamespace(home_arm=HOME_ARM)
         self.whole = TurtlebotSwiftPro()
