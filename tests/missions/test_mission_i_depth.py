@@ -8,6 +8,7 @@ from __future__ import annotations
 import pytest
 
 from taskprio.missions import load_scenario, run_mission
+from tests.helpers import rectangle_walls_toml
 
 SCENARIO = '''
 [mission]
@@ -32,18 +33,7 @@ seed = 3
 lidar_noise = 0.01
 kinematic_camera = true
 
-[[walls]]
-start = [0.0, 0.0]
-end = [3.6, 0.0]
-[[walls]]
-start = [3.6, 0.0]
-end = [3.6, 2.0]
-[[walls]]
-start = [3.6, 2.0]
-end = [0.0, 2.0]
-[[walls]]
-start = [0.0, 2.0]
-end = [0.0, 0.0]
+WALLS
 
 # Marker only on the face away from the start: the camera cannot identify it on the way.
 [[boxes]]
@@ -81,7 +71,7 @@ drive_velocity = [0.3, 1.0]
 def test_box_with_its_marker_facing_away_is_not_pushed_in_mujoco(tmp_path):
     pytest.importorskip("taskprio.sim.mujoco")
     path = tmp_path / "hidden.toml"
-    path.write_text(SCENARIO)
+    path.write_text(SCENARIO.replace("WALLS\n", rectangle_walls_toml(3.6, 2.0)))
     s = run_mission(load_scenario(path), sim="mujoco", out_dir=tmp_path / "run",
                     quiet=True, make_plots=False).summary
     pushed = {k: o["pushed_m"] for k, o in s["objects"].items()}
