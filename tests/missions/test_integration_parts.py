@@ -13,6 +13,17 @@ from taskprio.missions.slam_estimator import SlamEstimator
 from taskprio.sim.kinematic import KinematicSim
 
 
+def _default_tree() -> tuple[KinematicSim, MissionContext, py_trees.behaviour.Behaviour]:
+    """The default mission I tree over a kinematic simulator, set up (a fresh blackboard)."""
+    py_trees.blackboard.Blackboard.clear()
+    sc = load_scenario(mission="I")
+    robot = KinematicSim(sc.world)
+    ctx = MissionContext(robot, sc, out=None)
+    root = build_tree(ctx)
+    root.setup_with_descendants()
+    return robot, ctx, root
+
+
 def test_scenario_and_alias():
     sc = load_scenario(mission="integration")
     assert sc.name == "I"
@@ -68,17 +79,12 @@ def test_watcher_keeps_the_camera_coverage_that_explore_searches():
 
     from taskprio.missions.exploration import Explore, WatchForObjects
 
-    py_trees.blackboard.Blackboard.clear()
-    sc = load_scenario(mission="I")
-    robot = KinematicSim(sc.world)
-    ctx = MissionContext(robot, sc, out=None)
-    root = build_tree(ctx)
-    root.setup_with_descendants()
+    robot, ctx, root = _default_tree()
     watcher = next(b for b in root.iterate() if isinstance(b, WatchForObjects))
     explore = next(b for b in root.iterate() if isinstance(b, Explore))
     assert explore.watcher is watcher and watcher.coverage is not None
     view = watcher.coverage.view
-    assert view.max_range == sc.targets["detection_range"]
+    assert view.max_range == ctx.scenario.targets["detection_range"]
     cam = robot.camera_info()
     assert view.half_fov == pytest.approx(math.atan(cam.width / 2 / cam.K[0, 0]))
     for _ in range(20):
@@ -150,12 +156,7 @@ def test_explore_keeps_the_search_round_the_robot_after_three_drops_in_place():
     from taskprio.missions.exploration import Explore
     from taskprio.navigation import Viewpoint
 
-    py_trees.blackboard.Blackboard.clear()
-    sc = load_scenario(mission="I")
-    robot = KinematicSim(sc.world)
-    ctx = MissionContext(robot, sc, out=None)
-    root = build_tree(ctx)
-    root.setup_with_descendants()
+    robot, ctx, root = _default_tree()
     explore = next(b for b in root.iterate() if isinstance(b, Explore))
     for _ in range(150):  # a turn in place: a map and images round the start
         robot.command_base_velocity(0.0, 0.8)
