@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -181,3 +183,74 @@ def test_costmap_keeps_clear_of_unknown_space():
     assert not cm.is_lethal(np.array([[0.85, 1.0]]))[0]
     optimistic = CostMap(g, footprint_radius=0.2, safety_margin=0.05, unknown_is_free=True)
     assert optimistic.is_traversable(np.array([[0.85, 1.0], [1.5, 1.0]])).all()
+
+
+# ----------------------------------------------------------------------------- cleared areas
+BOX_XY = np.array([1.5, 1.5])
+
+
+def _box_room(with_box: bool):
+    from taskprio.sim.world import Box
+    from tests.navigation.rooms import square_room
+
+    w = square_room(3.0)
+    if with_box:
+        w = dataclasses.replace(w, boxes=(Box("box", (0.1, 0.1, 0.12), (*BOX_XY, -0.06)),))
+    return w
+
+
+def _box_cells(g: OccupancyGrid, radius: float = 0.15) -> np.ndarray:
+    pts = g.occupied_points()
+    return pts[np.linalg.norm(pts - BOX_XY, axis=1) < radius]
+
+
+def test_a_cleared_disc_forgets_a_picked_box_and_a_new_one_shows_again():
+    seen = [(0.6, 0.8, 0.5), (2.4, 0.7, 2.3), (2.3, 2.4, -2.2), (0.7, 2.2, -0.7)]
+    with_box = _box_room(True)
+    g = OccupancyGrid((-0.5, -0.5), (4.0, 4.0))
+    for i, p in enumerate(seen):
+        g.integrate_scan(p, scan_at(with_box, np.array(p), noise=0.01, seed=i), LIDAR)
+    walls = len(g.occupied_points()) - len(_box_cells(g))
+    assert len(_box_cells(g)) >= 4  # the box is in the map
+    cleared = g.clear_disc(BOX_XY, 0.116)
+    assert cleared >= 15
+    assert len(_box_cells(g)) == 0
+    c = g.world_to_cell(BOX_XY)[0]
+    assert g.free()[c[0], c[1]]
+    assert len(g.occupied_points()) == walls  # the walls 1.5 m off are untouched
+    # Something put there later is mapped again after a few scans.
+    for i, p in enumerate(seen + seen):
+        g.integrate_scan(p, scan_at(with_box, np.array(p), noise=0.01, seed=10 + i), LIDAR)
+    assert len(_box_cells(g)) >= 4
+    for bad in (np.nan, -0.1):
+        with pytest.raises(ValueError, match="clearing radius"):
+            g.clear_disc(BOX_XY, bad)
+    with pytest.raises(ValueError, match="clearing centre"):
+        g.clear_disc([np.nan, 1.0], 0.1)
+
+
+def test_a_rebuild_keeps_a_cleared_box_away_that_earlier_keyframes_saw():
+    """A loop closure rebuilds the grid from every keyframe: those from before a pick saw
+    the box, and a few scans since do not outweigh them (mission I closed the only passage
+    to a place location so, at the spot an object had been picked from)."""
+    before = [(0.6, 0.8, 0.5), (2.4, 0.7, 2.3), (2.3, 2.4, -2.2), (0.7, 2.2, -0.7),
+              (0.6, 1.5, 0.0)]
+    after = [(0.6, 1.2, 0.0)]
+    with_box, without = _box_room(True), _box_room(False)
+    scans = [scan_at(with_box, np.array(p), noise=0.01, seed=i) for i, p in enumerate(before)]
+    scans += [scan_at(without, np.array(p), noise=0.01, seed=9) for p in after]
+    poses = before + after
+    plain = OccupancyGrid((-0.5, -0.5), (4.0, 4.0))
+    plain.rebuild(poses, scans, LIDAR)
+    assert len(_box_cells(plain)) > 0  # the failure this guards against
+    kept = OccupancyGrid((-0.5, -0.5), (4.0, 4.0))
+    kept.rebuild(poses, scans, LIDAR, clearings=[(len(before), BOX_XY, 0.116)])
+    assert len(_box_cells(kept)) == 0
+    assert len(kept.occupied_points()) == len(plain.occupied_points()) - len(_box_cells(plain))
+    # A clearing past the last keyframe comes at the end; one at 0 is undone by the scans.
+    late = OccupancyGrid((-0.5, -0.5), (4.0, 4.0))
+    late.rebuild(poses, scans, LIDAR, clearings=[(99, BOX_XY, 0.116)])
+    assert len(_box_cells(late)) == 0
+    early = OccupancyGrid((-0.5, -0.5), (4.0, 4.0))
+    early.rebuild(poses, scans, LIDAR, clearings=[(0, BOX_XY, 0.116)])
+    assert len(_box_cells(early)) >= len(_box_cells(plain)) - 1 > 0

@@ -359,10 +359,10 @@ def task_i(ctx: MissionContext) -> py_trees.behaviour.Behaviour:
 
 
 class _Forget(_Bookkeeping):
-    """The picked object is no longer an obstacle on the floor."""
+    """The picked object is no longer an obstacle on the floor (nor in the map)."""
 
     def update(self) -> Status:
-        self.nav.set_object(f"object {self.state.current}", None)
+        self.nav.picked(f"object {self.state.current}")
         return Status.SUCCESS
 
 

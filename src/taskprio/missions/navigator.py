@@ -181,6 +181,16 @@ class Navigator:
             self.depth.forget(self.objects[key], self.object_radius + 0.05)
         self._objects_version += 1
 
+    def picked(self, key: str) -> None:
+        """The known object ``key`` was picked up: it is no obstacle any more, and the
+        map forgets the lidar's returns of it there (the scans before the pick saw it, and
+        a rebuild after a loop closure would put it back, closing a passage it stood in).
+        """
+        xy = self.objects.get(key)
+        self.set_object(key, None)
+        if xy is not None:
+            self.estimator.clear_area(xy, self.object_radius + 0.5 * self.estimator.grid.resolution)
+
     # ------------------------------------------------------------------ depth
     def observe_depth(self, force: bool = False) -> bool:
         """Take a depth image (every :attr:`depth_period` s, once the base moved or turned

@@ -39,6 +39,7 @@ from taskprio.navigation import (
     StateEstimator,
 )
 from taskprio.robots.params import TurtlebotParams
+from taskprio.validation import check_vector
 
 __all__ = ["SlamEstimator", "scan_problem"]
 
@@ -100,6 +101,9 @@ class SlamEstimator(StateEstimator):
         self._integrated = 0
         self._revision = 0
         self._grid_poses = np.zeros((0, 3))  # keyframe poses the grid was built with
+        #: Areas cleared (:meth:`clear_area`): ``(keyframes before, centre in the frame
+        #: of the newest of them, radius)``.
+        self._clearings: list[tuple[int, np.ndarray, float]] = []
         #: Sampled trajectories ``[t, x, y, theta]``: SLAM, dead reckoning, ground truth.
         self.slam_path: list[np.ndarray] = []
         self.odometry_path: list[np.ndarray] = []
@@ -212,7 +216,8 @@ class SlamEstimator(StateEstimator):
             moved[:, 2] = (moved[:, 2] + math.pi) % (2 * math.pi) - math.pi
             if len(old) and (np.abs(moved[:, :2]).max() > 0.02 or np.abs(moved[:, 2]).max() > 0.01):
                 # The loop closure moved the keyframes the grid was built from: rebuild.
-                self.grid.rebuild(poses, [k.scan for k in slam.keyframes], sensor)
+                self.grid.rebuild(poses, [k.scan for k in slam.keyframes], sensor,
+                                  clearings=self._clearings_at(poses))
                 self._grid_poses = poses.copy()
                 self._integrated = len(slam.keyframes)
                 self.map_version += 1
@@ -224,6 +229,41 @@ class SlamEstimator(StateEstimator):
             self._grid_poses = np.vstack([self._grid_poses, poses[self._integrated:]])
             self._integrated = len(slam.keyframes)
             self.map_version += 1
+
+    def clear_area(self, xy: object, radius: float) -> None:
+        """Clear the map within ``radius`` m of the map point ``xy`` (something the robot
+        took away, an object it picked, was there): now, and in every rebuild after a loop
+        closure, after the keyframes taken before now (their scans saw it). The disc is
+        kept in the frame of the newest keyframe, so it moves with it when the pose graph
+        is optimised."""
+        centre = check_vector("cleared area centre", xy, 2, ("x", "y"))
+        if not (math.isfinite(radius) and radius >= 0):
+            raise ValueError(f"cleared area radius must be finite and >= 0, got {radius!r}")
+        poses = self.slam.keyframe_poses()
+        n = len(poses)
+        if n:  # in the newest keyframe's frame
+            x, y, th = poses[-1]
+            d = centre - (x, y)
+            c, s = math.cos(th), math.sin(th)
+            local = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
+        else:
+            local = centre
+        self._clearings.append((n, local, float(radius)))
+        self.grid.clear_disc(centre, radius)
+        self.map_version += 1
+
+    def _clearings_at(self, poses: np.ndarray) -> list[tuple[int, np.ndarray, float]]:
+        """The cleared areas in the map frame of the keyframe ``poses``."""
+        out = []
+        for n, local, radius in self._clearings:
+            if n == 0:
+                out.append((0, local, radius))
+                continue
+            x, y, th = poses[n - 1]
+            c, s = math.cos(th), math.sin(th)
+            out.append((n, np.array([x + c * local[0] - s * local[1],
+                                     y + s * local[0] + c * local[1]]), radius))
+        return out
 
     def relocalise(self) -> tuple[int, float]:
         """Re-localise now against the map of earlier visits

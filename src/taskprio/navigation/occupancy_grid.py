@@ -222,6 +222,30 @@ class OccupancyGrid:
         c = cells[ok]
         return c[:, 0] * self.shape[1] + c[:, 1]
 
+    def clear_disc(self, centre: object, radius: float) -> int:
+        """Mark the cells whose centres lie within ``radius`` m of the map point ``centre``
+        free, forgetting their returns: something the robot took away (an object it
+        picked) is no longer there. The cells are as after one ray through them: later
+        returns count as usual (something put there is mapped again after two scans). Returns the number of cells cleared.
+        """
+        c = check_vector("clearing centre", centre, 2, ("x", "y"))
+        if not (math.isfinite(radius) and radius >= 0):
+            raise ValueError(f"clearing radius must be finite and >= 0, got {radius!r}")
+        res = self.resolution
+        lo = np.maximum(np.floor((c - radius - self.origin) / res).astype(np.int64), 0)
+        hi = np.minimum(np.floor((c + radius - self.origin) / res).astype(np.int64) + 1,
+                        self.shape)
+        if np.any(hi <= lo):
+            return 0
+        rows, cols = np.mgrid[lo[0]:hi[0], lo[1]:hi[1]]
+        centres = self.origin + (np.stack([rows, cols], axis=-1) + 0.5) * res
+        inside = np.linalg.norm(centres - c, axis=-1) <= radius
+        r, k = rows[inside], cols[inside]
+        self.log_odds[r, k] = np.minimum(self.log_odds[r, k], self.l_free)
+        self.hits[r, k] = 0
+        self.passes[r, k] = 0
+        return int(inside.sum())
+
     def rebuild(
         self,
         poses: Iterable[object],
@@ -229,11 +253,24 @@ class OccupancyGrid:
         sensor_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
         max_range: float = 8.0,
         miss_range: float | None = None,
+        clearings: Iterable[tuple[int, object, float]] = (),
     ) -> None:
-        """Clear the grid and integrate ``scans`` taken at ``poses`` (keyframes)."""
+        """Clear the grid and integrate ``scans`` taken at ``poses`` (keyframes).
+
+        ``clearings``: ``(index, centre, radius)`` discs (map frame, m) cleared
+        (:meth:`clear_disc`) before the scan of that index is integrated (after all the
+        earlier ones; past the last scan: at the end): what was taken away at that point
+        of the run stays away in the rebuilt map although the earlier scans saw it.
+        """
         self.reset()
-        for pose, scan in zip(poses, scans, strict=True):
+        pending = sorted(((int(i), c, float(r)) for i, c, r in clearings),
+                         key=lambda item: item[0])
+        for n, (pose, scan) in enumerate(zip(poses, scans, strict=True)):
+            while pending and pending[0][0] <= n:
+                self.clear_disc(*pending.pop(0)[1:])
             self.integrate_scan(pose, scan, sensor_pose, max_range, miss_range)
+        for _, centre, radius in pending:
+            self.clear_disc(centre, radius)
 
     def occupied_points(self) -> np.ndarray:
         """Map coordinates of the centres of occupied cells (n x 2)."""
