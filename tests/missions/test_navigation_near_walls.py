@@ -184,6 +184,49 @@ def test_the_approach_pose_leaves_room_to_turn_in_a_dead_end_corridor():
     assert ctx.min_clearance > 0.0
 
 
+
+def test_the_room_to_turn_after_a_pick_leaves_the_picked_object_out():
+    # A 0.62 m corridor (y in [2, 3]) into the north half of the room, a box 0.55 m beyond
+    # its mouth, the robot below. Straight from the robot the base would stand in the
+    # corridor, too narrow to turn in. Where the whole-robot motion leaves it (the cup's
+    # reach, 0.33 m, from the box) the box is on the platform: its own disc must not count
+    # against the room there, or no side ever had room and the pose in the corridor was
+    # taken (the turn-room check was dead for every pick).
+    world = room_with(Wall((0, 3), (2.69, 3)), Wall((3.31, 3), (6, 3)),
+                      Wall((2.69, 2), (2.69, 3)), Wall((3.31, 2), (3.31, 3)))
+    nav, _ = navigator(world, (3.0, 1.2, math.pi / 2))
+    box = np.array([3.0, 3.55])
+    nav.set_object("object 1", box)
+    base, heading, final = nav.standoff(box, 0.6)
+    assert final
+    u = np.array([math.cos(heading), math.sin(heading)])
+    room = FP.turn_radius + nav.hard_margin
+    assert base[1] > 3.1  # not in the corridor
+    for xy in (base, box - 0.33 * u):
+        assert wall_distance(world, xy[None])[0] >= room
+    # The box itself still counts where the base stands (and is not left out of the map).
+    assert np.linalg.norm(base - box) >= 0.6 - 1e-9
+    assert nav.costmap().clearance(box)[0] == 0.0
+
+
+def test_a_far_approach_pose_is_a_step_until_the_base_is_there():
+    # The map does not know the target's surroundings within 0.8 m yet: the nearest spot
+    # with a clear line lies 1.2 m off. From afar that is a step (the lidar fills in the
+    # rest on the way, a nearer spot may do); asked again from there, it is final.
+    world = room_with()
+    target = np.array([3.0, 4.0])
+    nav, _ = navigator(world, (3.0, 1.0, math.pi / 2))
+    grid = nav.estimator.grid
+    centres = grid.cell_to_world(np.argwhere(np.ones(grid.shape, bool))).reshape(
+        (*grid.shape, 2))
+    grid.log_odds[np.linalg.norm(centres - target, axis=-1) < 0.8] = 0.0  # unknown
+    base, heading, final = nav.standoff(target, 0.6)
+    assert not final and np.linalg.norm(base - target) > 0.85
+    there, _ = navigator(world, (*base, heading))
+    there.estimator.grid.log_odds[:] = grid.log_odds
+    again, _, final = there.standoff(target, 0.6)
+    assert final and np.allclose(again, base)
+
 DEAD_END = (Wall((2.71, 1.6), (2.71, 2.6)), Wall((3.29, 1.6), (3.29, 2.6)),
             Wall((2.71, 2.6), (3.29, 2.6)))
 

@@ -326,3 +326,37 @@ def test_slam_is_lost_once_no_scan_matches_over_a_long_drive(garbled):
     assert lost_at is not None and 37 <= lost_at <= 41, lost_at  # 1 m after the last match
     assert reason.startswith("SLAM lost: no scan matched the map over the last 1.0 m and 0 deg")
     assert "the scans agree neither with the map nor with the wheel odometry" in reason
+
+
+@pytest.mark.parametrize("garbled", [False, True])
+def test_a_base_jittering_on_the_spot_is_not_lost(garbled):
+    # The whole-robot motion of a pick can rock the base back and forth by a few cm and
+    # degrees for many seconds: no keyframe, no tracked scan (it never leaves the tracking
+    # step), while the odometry path adds up past lost_distance and lost_angle. Mission I
+    # failed "SLAM lost" so with the pose 2 mm off. A garbled lidar on the same jitter
+    # stays unnoticed too (nothing moved far enough to need a match), but once the base
+    # then drives off, it is lost as before.
+    import dataclasses
+
+    world = room()
+    start = np.array([1.2, 1.4, 0.3])
+    slam = PoseGraphSlam(start)
+    rng = np.random.default_rng(4)
+    for k in range(400):  # 80 s at 5 Hz, 4 cm / 0.08 rad swings
+        phase = math.sin(0.9 * k)
+        pose = start + [0.04 * phase * math.cos(0.3), 0.04 * phase * math.sin(0.3),
+                        0.08 * math.sin(1.3 * k)]
+        scan = scan_at(world, pose, noise=0.01, seed=k)
+        if garbled:
+            scan = dataclasses.replace(scan, ranges=rng.permutation(scan.ranges))
+        slam.update(pose, scan)
+        assert not slam.lost, (k, slam.lost)
+    assert len(slam.keyframes) == 1
+    assert np.hypot(*(slam.pose[:2] - pose[:2])) < 0.01
+    if not garbled:
+        return
+    for k in range(1, 50):  # drive off along the heading, 2.5 cm per scan
+        pose = start + [0.025 * k * math.cos(0.3), 0.025 * k * math.sin(0.3), 0.0]
+        slam.update(pose, dataclasses.replace(scan_at(world, pose, seed=k),
+                                              ranges=rng.permutation(scan.ranges)))
+    assert slam.lost.startswith("SLAM lost: no scan matched the map over the last 1.")

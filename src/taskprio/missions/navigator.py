@@ -264,23 +264,34 @@ class Navigator:
         """The remembered depth obstacle points within 3 m of the base (map frame, n x 2)."""
         return self.depth.points(self.ctx.base_pose[:2], 3.0)
 
-    def costmap(self, unknown_is_free: bool = False, margin: float | None = None) -> CostMap:
+    def costmap(self, unknown_is_free: bool = False, margin: float | None = None,
+                without: np.ndarray | None = None) -> CostMap:
         """The inflated cost map of the current SLAM map with ``margin`` (default
-        :attr:`margin`; cached per map version)."""
+        :attr:`margin`; cached per map version). ``without``: a map point whose object is
+        left out (the known object there and the lidar's returns of it; not cached), for
+        the room the base has once that object is picked or the base backed off it."""
         margin = self.margin if margin is None else float(margin)
         key = (self.estimator.map_version, self._objects_version, self.depth.version)
         cached = self._cache.get(margin)
-        if cached is not None and cached[0] == key and not unknown_is_free:
+        plain = not unknown_is_free and without is None
+        if cached is not None and cached[0] == key and plain:
             return cached[1]
         grid = self.estimator.grid
-        if self.objects or len(self.depth):
+        objects = list(self.objects.values())
+        if without is not None:
+            skip = np.asarray(without, dtype=float)[:2]
+            objects = [xy for xy in objects if np.hypot(*(xy - skip)) > self.object_radius]
+        if objects or len(self.depth) or without is not None:
             grid = copy.copy(grid)
             grid.log_odds = self.estimator.grid.log_odds.copy()
             res, r = grid.resolution, self.object_radius
+            if without is not None:
+                grid.hits, grid.passes = grid.hits.copy(), grid.passes.copy()
+                grid.clear_disc(skip, r + 0.5 * res)
             cells = np.floor((self.depth.points() - grid.origin) / res).astype(int)
             inside = ((cells >= 0) & (cells < np.asarray(grid.shape))).all(axis=1)
             grid.log_odds[cells[inside, 0], cells[inside, 1]] = grid.clamp
-            for xy in self.objects.values():
+            for xy in objects:
                 # The cells of the disc, in the window round it only.
                 lo = np.maximum(np.floor((xy - r - grid.origin) / res).astype(int), 0)
                 hi = np.minimum(np.ceil((xy + r - grid.origin) / res).astype(int) + 1,
@@ -293,7 +304,7 @@ class Navigator:
                 grid.log_odds[rows[inside], cols[inside]] = grid.clamp
         cm = CostMap(grid, self.ctx.robot.params.body_radius, safety_margin=margin,
                      unknown_is_free=unknown_is_free)
-        if not unknown_is_free:
+        if plain:
             self._cache[margin] = (key, cm)
         return cm
 
@@ -311,7 +322,9 @@ class Navigator:
         end under 1 m wide, not facing its end wall). Only where no side leaves that room
         does any clear side do (the base then backs out the way it came, :meth:`back_out`).
         ``final`` is ``False`` for a step towards a target whose surroundings the map does
-        not know yet (get as close as the map allows, the lidar fills it in, ask again).
+        not know yet (get as close as the map allows, the lidar fills it in, ask again),
+        and for a spot farther than ``distance + 0.25`` m while the base is not there yet
+        (nearer sides may be known from there).
 
         Raises:
             ValueError: no reachable free space towards the target.
@@ -323,6 +336,9 @@ class Navigator:
         reach = float(np.hypot(*home_ee_offset(ctx)))
         turn = Footprint(p).turn_radius + self.hard_margin + 0.5 * self.estimator.grid.resolution
         optimistic = self.costmap(unknown_is_free=True)
+        # Where the whole-robot motion leaves the base the target itself is gone (picked)
+        # or behind it (the base backs off a place): its room leaves the target out.
+        left = self.costmap(without=xy)
         for need_room in (True, False):
             # The comfortable margin first; a narrower one where only it leaves a way.
             for margin in self.margins:
@@ -339,8 +355,9 @@ class Navigator:
                         cand = xy + dist * u
                         if not (cm.is_traversable(cand)[0] and cm.connected(here, cand)):
                             continue
-                        if need_room and not (cm.clearance(np.vstack(
-                                [cand, xy + min(reach, dist) * u])) >= turn).all():
+                        if need_room and not (
+                                cm.clearance(cand)[0] >= turn
+                                and left.clearance(xy + min(reach, dist) * u)[0] >= turn):
                             continue
                         # Clear line to within 0.35 m of the target.
                         n = max(int((dist - 0.35) / 0.05), 1)
@@ -348,7 +365,12 @@ class Navigator:
                             (dist - 0.35) / dist)
                         # Unknown cells around the object (its lidar shadow) do not count.
                         if (optimistic.clearance(line) >= p.body_radius + 0.04).all():
-                            return cand, math.atan2(-u[1], -u[0]), True
+                            # Far off (the nearer sides unknown yet, or blocked): a step
+                            # there first, for the lidar to fill in the target's
+                            # surroundings; asked again from there, the spot is final.
+                            final = bool(dist <= distance + 0.25 or np.linalg.norm(
+                                cand - ctx.base_pose[:2]) < 0.3)
+                            return cand, math.atan2(-u[1], -u[0]), final
         # Not enough of the map known near the target yet: get as close as the map allows
         # (the lidar then fills it in) and try again from there.
         reachable = cm.region(here)

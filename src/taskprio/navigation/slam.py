@@ -207,8 +207,10 @@ class PoseGraphSlam:
                       "max_unmatched_m": 0.0, "max_unmatched_rad": 0.0}
         #: Keyframes since the last one whose scan matched the local submap.
         self.rejected_in_row = 0
-        #: Odometry path (m, rad) since a scan last matched the local submap.
+        #: Odometry path (m, rad) since a scan last matched the local submap (no more
+        #: than the net motion while the base is within the tracking step of that pose).
         self.unmatched = np.zeros(2)
+        self._matched_odom = np.zeros(3)  # odometry pose of the last match
 
     # ------------------------------------------------------------------ state
     @property
@@ -287,6 +289,13 @@ class PoseGraphSlam:
         if self._odom is not None and self.keyframes:
             step = relative(self._odom, odom)
             self.unmatched += (math.hypot(step[0], step[1]), abs(step[2]))
+            # Within the tracking step of the last matched pose the base has not gone
+            # anywhere unmatched: a base that jitters on the spot (the whole-robot motion
+            # of a pick) adds up path, not error.
+            net = relative(self._matched_odom, odom)
+            dist, turn = math.hypot(net[0], net[1]), abs(net[2])
+            if dist < self.config.track_distance and turn < self.config.track_angle:
+                self.unmatched = np.minimum(self.unmatched, (dist, turn))
             self.stats["max_unmatched_m"] = max(self.stats["max_unmatched_m"],
                                                 round(float(self.unmatched[0]), 3))
             self.stats["max_unmatched_rad"] = max(self.stats["max_unmatched_rad"],
@@ -312,6 +321,7 @@ class PoseGraphSlam:
         if match is not None:
             self._track = (odom.copy(), np.asarray(match.transform, dtype=float))
             self.unmatched[:] = 0.0
+            self._matched_odom = odom.copy()
 
     def _since_track(self, odom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(last scan-tracked pose relative to the last keyframe's estimate, odometry
@@ -349,6 +359,7 @@ class PoseGraphSlam:
         cfg = self.config
         if not self.keyframes:
             self._track = None
+            self._matched_odom = odom.copy()
             idx = self.graph.add_node(self._initial)
             self.keyframes.append(Keyframe(idx, scan, points, odom.copy(),
                                            self._normals(points)))
@@ -380,6 +391,7 @@ class PoseGraphSlam:
             self.stats["scan_edges"] += 1
             self.rejected_in_row = 0
             self.unmatched[:] = 0.0
+            self._matched_odom = odom.copy()
         else:
             self.stats["scan_rejected"] += 1
             self.rejected_in_row += 1
