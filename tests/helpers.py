@@ -46,6 +46,16 @@ def rectangle_walls_toml(width: float, height: float) -> str:
                    for a, b in zip(corners, corners[1:] + corners[:1], strict=True))
 
 
+def box_toml(name: str, x: float, y: float, marker_id: int,
+             marker_faces: tuple[str, ...] | None = None) -> str:
+    """One ``[[boxes]]`` table of a mission I box (10 x 10 x 12 cm, a 7.5 cm marker; on
+    the ``marker_faces`` given, else on all four sides) at ``(x, y)``, m."""
+    faces = "" if marker_faces is None else (
+        "marker_faces = [" + ", ".join(f'"{f}"' for f in marker_faces) + "]\n")
+    return (f'[[boxes]]\nname = "{name}"\nposition = [{x}, {y}]\nsize = [0.10, 0.10, 0.12]\n'
+            f"marker_id = {marker_id}\nmarker_size = 0.075\n{faces}")
+
+
 #: Commands ``(v, w, four joint rates)`` for the ``command_zeta`` shortcut tests: within the
 #: limits (the shortcut), zero, clipped, overflowing and not finite (refused).
 COMMAND_ZETAS = [

@@ -8,7 +8,7 @@ from __future__ import annotations
 import pytest
 
 from taskprio.missions import load_scenario, run_mission
-from tests.helpers import rectangle_walls_toml
+from tests.helpers import box_toml, rectangle_walls_toml
 
 SCENARIO = '''
 [mission]
@@ -36,21 +36,7 @@ kinematic_camera = true
 WALLS
 
 # Marker only on the face away from the start: the camera cannot identify it on the way.
-[[boxes]]
-name = "hidden"
-position = [1.5, 1.0]
-size = [0.10, 0.10, 0.12]
-marker_id = 9
-marker_size = 0.075
-marker_faces = ["+x"]
-
-[[boxes]]
-name = "wanted"
-position = [3.0, 1.0]
-size = [0.10, 0.10, 0.12]
-marker_id = 1
-marker_size = 0.075
-marker_faces = ["-x", "+y", "-y"]
+BOXES
 
 [targets]
 marker_ids = [1]
@@ -71,7 +57,10 @@ drive_velocity = [0.3, 1.0]
 def test_box_with_its_marker_facing_away_is_not_pushed_in_mujoco(tmp_path):
     pytest.importorskip("taskprio.sim.mujoco")
     path = tmp_path / "hidden.toml"
-    path.write_text(SCENARIO.replace("WALLS\n", rectangle_walls_toml(3.6, 2.0)))
+    boxes = (box_toml("hidden", 1.5, 1.0, 9, ("+x",))
+             + "\n" + box_toml("wanted", 3.0, 1.0, 1, ("-x", "+y", "-y")))
+    path.write_text(SCENARIO.replace("WALLS\n", rectangle_walls_toml(3.6, 2.0))
+                    .replace("BOXES\n", boxes))
     s = run_mission(load_scenario(path), sim="mujoco", out_dir=tmp_path / "run",
                     quiet=True, make_plots=False).summary
     pushed = {k: o["pushed_m"] for k, o in s["objects"].items()}

@@ -21,7 +21,7 @@ from taskprio.interface import LaserScan, RobotFaultError
 from taskprio.missions import load_scenario, run_mission
 from taskprio.missions.slam_estimator import SlamEstimator, scan_problem
 from taskprio.sim.kinematic import KinematicSim
-from tests.helpers import rectangle_walls_toml
+from tests.helpers import box_toml, rectangle_walls_toml
 
 ROOM = """
 [mission]
@@ -46,22 +46,13 @@ places = [[0.8, 2.2]]
 wall_timeout_s = 240
 """
 
-BOX = """[[boxes]]
-name = "{name}"
-position = [{x}, {y}]
-size = [0.10, 0.10, 0.12]
-marker_id = {marker_id}
-marker_size = 0.075
-"""
-
-
 def room(tmp_path, boxes=(("box1", 2.3, 2.3, 1),), start=(0.6, 0.6, 0.0),
          wheel_radius_error=(0.008, -0.004), wheel_track_error=0.02):  # type: ignore[no-untyped-def]
     text = ROOM.format(
         walls=rectangle_walls_toml(3.0, 3.0),
         start=list(start), wheel_radius_error=list(wheel_radius_error),
         wheel_track_error=wheel_track_error,
-        boxes="".join(BOX.format(name=n, x=x, y=y, marker_id=m) for n, x, y, m in boxes))
+        boxes="".join(box_toml(*box) for box in boxes))
     path = tmp_path / "room.toml"
     path.write_text(text)
     return load_scenario(path)

@@ -14,7 +14,7 @@ from taskprio.sim.world import Box, Wall, World
 BOX_XY = np.array([1.6, 0.2])
 
 
-def _estimator_that_saw_the_box() -> tuple[SlamEstimator, KinematicSim]:
+def _estimator_that_saw_the_box() -> SlamEstimator:
     s = 3.0
     walls = (Wall((-1, -1.5), (s, -1.5)), Wall((s, -1.5), (s, 1.5)), Wall((s, 1.5), (-1, 1.5)),
              Wall((-1, 1.5), (-1, -1.5)), Wall((0.5, 0.8), (1.2, 0.8)))
@@ -27,7 +27,7 @@ def _estimator_that_saw_the_box() -> tuple[SlamEstimator, KinematicSim]:
         robot.command_base_velocity(0.15, 0.15 * math.sin(0.5 * k * dt))
         robot.advance(dt)
         est.update(robot.wheel_joint_positions(), robot.time)
-    return est, robot
+    return est
 
 
 def _near_box(est: SlamEstimator, xy: np.ndarray = BOX_XY) -> int:
@@ -36,7 +36,7 @@ def _near_box(est: SlamEstimator, xy: np.ndarray = BOX_XY) -> int:
 
 
 def test_a_cleared_area_leaves_the_map_and_moves_with_its_keyframe():
-    est, _ = _estimator_that_saw_the_box()
+    est = _estimator_that_saw_the_box()
     assert len(est.slam.keyframes) >= 3
     assert _near_box(est) >= 2  # the lidar mapped the box
     version = est.map_version
@@ -51,7 +51,7 @@ def test_a_cleared_area_leaves_the_map_and_moves_with_its_keyframe():
     moved = poses.copy()
     moved[-1] += (0.1, 0.0, 0.1)
     (_, centre, _), = est._clearings_at(moved)
-    x, y, th = poses[-1]
+    x, y, _ = poses[-1]
     d = BOX_XY - (x, y)
     rot = np.array([[math.cos(0.1), -math.sin(0.1)], [math.sin(0.1), math.cos(0.1)]])
     np.testing.assert_allclose(centre, (x + 0.1, y) + rot @ d, atol=1e-9)
@@ -63,7 +63,7 @@ def test_a_cleared_area_leaves_the_map_and_moves_with_its_keyframe():
 
 
 def test_a_rebuilt_map_keeps_the_cleared_area_clear():
-    est, robot = _estimator_that_saw_the_box()
+    est = _estimator_that_saw_the_box()
     est.clear_area(BOX_XY, 0.116)
     # A loop closure rebuilds the grid from every keyframe, those that saw the box too.
     est.slam.map_revision += 1

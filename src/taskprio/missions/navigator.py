@@ -79,7 +79,8 @@ class Navigator:
         self._last_dwa = -math.inf
         self._command = (0.0, 0.0)
         self.path = np.zeros((0, 2))
-        self.path_map_version = -1
+        #: :meth:`map_key` of the map the current path was planned or last checked on.
+        self.path_map_version: tuple[int, int, int] | None = None
         #: Distance driven under DWA, m.
         self.distance = 0.0
         self._last_pose: np.ndarray | None = None
@@ -264,6 +265,11 @@ class Navigator:
         """The remembered depth obstacle points within 3 m of the base (map frame, n x 2)."""
         return self.depth.points(self.ctx.base_pose[:2], 3.0)
 
+    def map_key(self) -> tuple[int, int, int]:
+        """What the cost maps are built from, as versions: the SLAM grid, the known
+        objects and the depth memory (any change means a new cost map)."""
+        return (self.estimator.map_version, self._objects_version, self.depth.version)
+
     def costmap(self, unknown_is_free: bool = False, margin: float | None = None,
                 without: np.ndarray | None = None) -> CostMap:
         """The inflated cost map of the current SLAM map with ``margin`` (default
@@ -271,7 +277,7 @@ class Navigator:
         left out (the known object there and the lidar's returns of it; not cached), for
         the room the base has once that object is picked or the base backed off it."""
         margin = self.margin if margin is None else float(margin)
-        key = (self.estimator.map_version, self._objects_version, self.depth.version)
+        key = self.map_key()
         cached = self._cache.get(margin)
         plain = not unknown_is_free and without is None
         if cached is not None and cached[0] == key and plain:
@@ -435,7 +441,7 @@ class Navigator:
         self.backout.count = 0
         self.backout.cancel()
         self._dwa_margin(margin)
-        self.path_map_version = self.estimator.map_version + self.depth.version * 1_000_003
+        self.path_map_version = self.map_key()
         self.dwa.set_path(path, goal_yaw)
         self.dwa.reset_velocity(*self.estimator.velocity)
         self._last_dwa = -math.inf
@@ -444,7 +450,7 @@ class Navigator:
     def blocked(self) -> bool:
         """Whether the map changed under the rest of the path so that it is now blocked
         (never while backing out: that plans again from where it gets out)."""
-        version = self.estimator.map_version + self.depth.version * 1_000_003
+        version = self.map_key()
         if version == self.path_map_version or len(self.path) == 0 or self.backout.active:
             return False
         self.path_map_version = version

@@ -226,7 +226,8 @@ class OccupancyGrid:
         """Mark the cells whose centres lie within ``radius`` m of the map point ``centre``
         free, forgetting their returns: something the robot took away (an object it
         picked) is no longer there. The cells are as after one ray through them: later
-        returns count as usual (something put there is mapped again after two scans). Returns the number of cells cleared.
+        returns count as usual (something put there is mapped again after two scans).
+        Returns the number of cells cleared.
         """
         c = check_vector("clearing centre", centre, 2, ("x", "y"))
         if not (math.isfinite(radius) and radius >= 0):
