@@ -68,3 +68,29 @@ def test_yaw_round_trip() -> None:
     for yaw in (-3.0, -0.5, 0.0, 1.2, 3.1):
         assert messages.yaw_from_quaternion(messages.quaternion_from_yaw(yaw)) == \
             pytest.approx(yaw)
+
+
+def test_depth_round_trip_and_the_realsense_millimetres() -> None:
+    depth = np.array([[0.5, 1.25, np.nan], [2.0, 0.0, 3.5]], dtype=np.float32)
+    msg = messages.depth_to_image(depth, None, "cam")
+    assert msg.encoding == "32FC1" and msg.step == 12
+    back = messages.image_to_depth(msg)
+    assert back.dtype == np.float32 and back.shape == (2, 3)
+    np.testing.assert_array_equal(back, [[0.5, 1.25, np.nan], [2.0, np.nan, 3.5]])
+    # The RealSense driver's aligned depth: 16UC1 millimetres, 0 = no data, rows padded.
+    mm = np.array([[500, 0, 1250], [2000, 65535, 7]], dtype="<u2")
+    padded = np.zeros((2, 4), dtype="<u2")
+    padded[:, :3] = mm
+    msg.encoding, msg.width, msg.step, msg.data = "16UC1", 3, 8, padded.tobytes()
+    np.testing.assert_allclose(messages.image_to_depth(msg),
+                               [[0.5, np.nan, 1.25], [2.0, 65.535, 0.007]], rtol=1e-6)
+    msg.is_bigendian, msg.data = 1, padded.astype(">u2").tobytes()
+    np.testing.assert_allclose(messages.image_to_depth(msg)[0], [0.5, np.nan, 1.25])
+    msg.data = msg.data[:10]
+    with pytest.raises(ValueError, match="too short for 2 x 3 16UC1"):
+        messages.image_to_depth(msg)
+    msg.encoding = "rgb8"
+    with pytest.raises(ValueError, match="'rgb8' is not supported"):
+        messages.image_to_depth(msg)
+    with pytest.raises(ValueError, match="h x w"):
+        messages.depth_to_image(np.zeros((2, 2, 1)), None, "cam")

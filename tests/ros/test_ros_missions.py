@@ -274,6 +274,48 @@ def test_mission_h_over_ros_mujoco(procs, master, tmp_path) -> None:
     assert np.isfinite(summary["ros"]["timing"]["rate_hz"])
 
 
+DEPTH_PROBE = """
+import json
+import numpy as np
+from taskprio.missions import load_scenario
+from taskprio.ros import RosRobot
+from taskprio.sim.mujoco import MujocoSim
+
+robot = RosRobot()
+info, depth = robot.camera_info(), robot.depth_image()
+reference = MujocoSim(load_scenario(mission="H").world)
+expected = reference.depth_image()
+both = np.isfinite(depth) & np.isfinite(expected)
+print(json.dumps({
+    "shape": list(depth.shape), "camera": [info.height, info.width], "dtype": str(depth.dtype),
+    "finite": float(np.isfinite(depth).mean()),
+    "same_nan": bool(np.array_equal(np.isfinite(depth), np.isfinite(expected))),
+    "error": np.quantile(np.abs(depth[both] - expected[both]), [0.5, 0.9, 0.99, 1.0]).tolist(),
+}))
+reference.close()
+robot.close()
+"""
+
+
+@pytest.mark.slow
+def test_depth_images_over_ros_are_the_simulators(procs, tmp_path) -> None:
+    """The MuJoCo sim node publishes its depth image (32FC1, metres) aligned to the colour
+    camera; RosRobot.depth_image reads back what the simulator renders at its start pose
+    (quantiles 0.5, 0.9, 0.99, 1 of the error in "error")."""
+    pytest.importorskip("taskprio.sim.mujoco")
+    start_sim(procs, "--world", "H", "--sim", "mujoco")
+    script = tmp_path / "depth_probe.py"
+    script.write_text(DEPTH_PROBE)
+    probe = procs.start("depth probe", sys.executable, str(script))
+    assert probe.wait(120) == 0, output(probe)
+    r = json.loads(output(probe).strip().splitlines()[-1])
+    assert r["shape"] == r["camera"] and r["dtype"] == "float32"
+    assert r["finite"] > 0.5 and r["same_nan"], r
+    # The same to the float32 almost everywhere; a few edge pixels differ (the node has
+    # stepped the physics since its start: the arm settles under gravity).
+    assert r["error"][2] < 1e-4, r
+
+
 BROKEN_MISSION = """
 import sys
 import taskprio.missions.context as context
@@ -409,6 +451,11 @@ try:
     camera = "offered"
 except Exception as exc:
     camera = f"{type(exc).__name__}: {exc}"
+try:
+    robot.depth_image()
+    depth = "offered"
+except Exception as exc:
+    depth = f"{type(exc).__name__}: {exc}"
 print(json.dumps({
     "angles": np.max(np.abs(scan.angles - expected.angles)).item(),
     "finite_equal": bool(np.array_equal(np.isfinite(scan.ranges), np.isfinite(expected.ranges))),
@@ -417,7 +464,7 @@ print(json.dumps({
     "pose": robot.ground_truth_pose().tolist(), "box": robot.object_position("box").tolist(),
     "arm": robot.arm_joint_positions().tolist(), "is_simulated": robot.is_simulated,
     "nan_rejected": nan_rejected, "pump_on": pump_on, "pump_off": not robot.suction_on,
-    "camera": camera, "sent": [v.tolist() for v in robot.sent_commands],
+    "camera": camera, "depth": depth, "sent": [v.tolist() for v in robot.sent_commands],
 }))
 robot.close()
 """
@@ -439,6 +486,9 @@ def test_ros_robot_reads_what_the_simulator_has(procs, tmp_path) -> None:
     assert r["arm"] == pytest.approx([0.0] * 4) and r["is_simulated"]
     assert r["nan_rejected"] and r["pump_on"] and r["pump_off"]
     assert r["camera"].startswith("NotAvailableError: nobody publishes sensor_msgs/CameraInfo")
+    # The kinematic simulator has no depth camera: its node does not advertise one.
+    assert r["depth"].startswith("NotAvailableError: nobody publishes sensor_msgs/Image "
+                                 "(depth) on /turtlebot/kobuki/sensors/realsense/")
     assert r["sent"] == [[0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]
 
 
@@ -450,4 +500,5 @@ def test_check_reports_what_the_robot_offers(procs) -> None:
     assert "joint states on /turtlebot/joint_states: about" in text
     assert "swiftpro/joint1" in text and "lidar: offered" in text
     assert "camera info: not offered (nobody publishes sensor_msgs/CameraInfo" in text
+    assert "depth image: not offered (nobody publishes sensor_msgs/Image (depth)" in text
     assert "ground truth for evaluation: no" in text

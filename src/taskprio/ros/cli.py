@@ -192,6 +192,7 @@ def _check(args: argparse.Namespace) -> int:
               f"(subscribed); pump: {settings.pump_service} (served)")
         for what, probe in (("lidar", robot.lidar_scan), ("camera info", robot.camera_info),
                             ("camera image", robot.camera_image),
+                            ("depth image", robot.depth_image),
                             ("ground truth", robot.ground_truth_pose)):
             try:
                 value = probe()
@@ -200,6 +201,9 @@ def _check(args: argparse.Namespace) -> int:
                     extra = f", {int(np.isfinite(value.ranges).sum())}/{len(value.ranges)} hits"
                 elif what == "camera image":
                     extra = f", {value.shape[1]} x {value.shape[0]}"
+                elif what == "depth image":
+                    extra = (f", {value.shape[1]} x {value.shape[0]}, "
+                             f"{100 * np.isfinite(value).mean():.0f} % of pixels with a depth")
                 print(f"{what}: offered{extra}")
             except NotAvailableError as exc:
                 print(f"{what}: not offered ({exc})")

@@ -132,6 +132,48 @@ def image_to_rgb(msg: Image) -> np.ndarray:
     return np.ascontiguousarray(img[:, :, :3])
 
 
+def depth_to_image(depth: np.ndarray, stamp: object, frame_id: str) -> Image:
+    """A ``sensor_msgs/Image`` (32FC1, metres; NaN where nothing is seen) of an ``h x w``
+    depth image in metres along the optical axis (REP 118)."""
+    d = np.ascontiguousarray(depth, dtype="<f4")
+    if d.ndim != 2:
+        raise ValueError(f"depth image must be h x w, got shape {d.shape}")
+    msg = Image()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.height, msg.width = int(d.shape[0]), int(d.shape[1])
+    msg.encoding = "32FC1"
+    msg.is_bigendian = 0
+    msg.step = 4 * msg.width
+    msg.data = d.tobytes()
+    return msg
+
+
+def image_to_depth(msg: Image) -> np.ndarray:
+    """An ``h x w`` float32 depth image in metres of a 16UC1 (millimetres, the RealSense
+    driver's) or 32FC1 (metres) ``sensor_msgs/Image``; ``NaN`` where the camera saw nothing
+    (0, or a non-finite value; REP 118).
+
+    Raises:
+        ValueError: another encoding, or data too short for its size (named in the message).
+    """
+    kinds = {"16UC1": ("u2", 0.001), "mono16": ("u2", 0.001), "32FC1": ("f4", 1.0)}
+    if msg.encoding not in kinds:
+        raise ValueError(f"depth image encoding {msg.encoding!r} is not supported; "
+                         f"use one of {sorted(kinds)}")
+    kind, scale = kinds[msg.encoding]
+    dtype = np.dtype(kind).newbyteorder(">" if msg.is_bigendian else "<")
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    if step < w * dtype.itemsize or len(msg.data) < h * step:
+        raise ValueError(f"depth image data of {len(msg.data)} bytes is too short for "
+                         f"{h} x {w} {msg.encoding} with a row step of {step}")
+    rows = np.frombuffer(msg.data, dtype=np.uint8, count=h * step).reshape(h, step)
+    depth = rows[:, : w * dtype.itemsize].copy().view(dtype).reshape(h, w)
+    out = depth.astype(np.float32) * np.float32(scale)
+    out[~np.isfinite(out) | (out <= 0.0)] = np.nan
+    return out
+
+
 def camera_info_msg(width: int, height: int, K: np.ndarray, dist: np.ndarray, stamp: object,
                     frame_id: str) -> CameraInfoMsg:
     """A ``sensor_msgs/CameraInfo`` of a pinhole camera (plumb_bob distortion)."""

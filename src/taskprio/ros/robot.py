@@ -36,7 +36,7 @@ from taskprio.interface import CameraInfo, LaserScan, NotAvailableError, RobotIn
 from taskprio.perception.camera import base_T_camera_from_params
 from taskprio.robots.params import TURTLEBOT, TurtlebotParams
 
-from .messages import float_array, image_to_rgb, odometry_pose, scan_from_msg
+from .messages import float_array, image_to_depth, image_to_rgb, odometry_pose, scan_from_msg
 from .settings import RosSettings
 from .watchdog import Watchdog, WatchdogEvent
 
@@ -145,6 +145,7 @@ class RosRobot(RobotInterface):
         self._stamp_latency: list[float] = []
         self._deadline: float | None = None
         self._image_sub: rospy.Subscriber | None = None
+        self._depth_sub: rospy.Subscriber | None = None
 
         self.watchdog = Watchdog(self._send_zero, state_timeout=s.state_timeout_s,
                                  margin=s.period_margin_s, on_event=self._watchdog_event,
@@ -442,6 +443,23 @@ class RosRobot(RobotInterface):
         self._subscribe_camera()
         return image_to_rgb(self._wait_for("image", s.camera_image_topic,  # type: ignore[arg-type]
                                            "sensor_msgs/Image"))
+
+    def depth_image(self) -> np.ndarray:
+        """The latest depth image aligned to the colour image, ``h x w`` float32 metres
+        along the optical axis, NaN where nothing was seen
+        (:func:`~taskprio.ros.messages.image_to_depth`), from ``depth_image_topic``
+        (subscribed on the first call). ``NotAvailableError`` where nobody publishes it:
+        mission I then sees low obstacles only as markers."""
+        s = self.settings
+        if self._depth_sub is None:
+            self._depth_sub = rospy.Subscriber(s.depth_image_topic, Image, self._keep("depth"),
+                                               queue_size=1, buff_size=1 << 24)
+            self._subs.append(self._depth_sub)
+        msg = self._wait_for("depth", s.depth_image_topic, "sensor_msgs/Image (depth)")
+        try:
+            return image_to_depth(msg)  # type: ignore[arg-type]
+        except ValueError as exc:
+            raise NotAvailableError(f"depth image on {s.depth_image_topic}: {exc}") from exc
 
     def lidar_scan(self) -> LaserScan:
         """The latest scan, angles about the base z axis (down), see

@@ -45,6 +45,9 @@ class RosSettings:
         lidar_topic: [sensor_msgs/LaserScan] the RPLidar.
         camera_image_topic: [sensor_msgs/Image] RealSense colour image (rgb8 or bgr8).
         camera_info_topic: [sensor_msgs/CameraInfo] its intrinsics.
+        depth_image_topic: [sensor_msgs/Image] depth aligned to the colour image (16UC1
+            millimetres as the RealSense driver's ``aligned_depth_to_color``, or 32FC1
+            metres); optional: without it mission I sees low obstacles only as markers.
         ground_truth_topic: [nav_msgs/Odometry] true base pose in the world (NED),
             simulators only.
         objects_topic: [tf2_msgs/TFMessage] true object positions, one transform per
@@ -72,6 +75,8 @@ class RosSettings:
     lidar_topic: str = "/turtlebot/kobuki/sensors/rplidar"
     camera_image_topic: str = "/turtlebot/kobuki/sensors/realsense/color/image_color"
     camera_info_topic: str = "/turtlebot/kobuki/sensors/realsense/color/camera_info"
+    depth_image_topic: str = (
+        "/turtlebot/kobuki/sensors/realsense/aligned_depth_to_color/image_raw")
     ground_truth_topic: str = "/turtlebot/kobuki/odom_ground_truth"
     objects_topic: str = "/taskprio_sim/objects"
     held_object_topic: str = "/taskprio_sim/held_object"

@@ -42,7 +42,14 @@ from taskprio.interface import CommandError, NotAvailableError, RobotInterface
 from taskprio.kinematics.unicycle import body_velocity
 from taskprio.logging import topics
 
-from .messages import camera_info_msg, quaternion_from_yaw, rgb_to_image, scan_to_msg, transform
+from .messages import (
+    camera_info_msg,
+    depth_to_image,
+    quaternion_from_yaw,
+    rgb_to_image,
+    scan_to_msg,
+    transform,
+)
 from .settings import RosSettings
 
 __all__ = ["SimNode"]
@@ -118,9 +125,11 @@ class SimNode:
         self._camera = None
         with contextlib.suppress(NotAvailableError):
             self._camera = sim.camera_info()
-        self._image_pub = self._info_pub = None
+        self._image_pub = self._info_pub = self._depth_pub = None
         if self._camera is not None:
             self._image_pub = rospy.Publisher(s.camera_image_topic, Image, queue_size=1)
+            if type(sim).depth_image is not RobotInterface.depth_image:  # it has one
+                self._depth_pub = rospy.Publisher(s.depth_image_topic, Image, queue_size=1)
             self._info_pub = rospy.Publisher(s.camera_info_topic, CameraInfoMsg, queue_size=1,
                                              latch=True)
         self._subs = [
@@ -304,6 +313,13 @@ class SimNode:
             except (NotAvailableError, RuntimeError) as exc:
                 self.say(f"camera off: {exc}")
                 self._image_pub = None
+        if (self._depth_pub is not None and self.camera_every and k % self.camera_every == 0
+                and self._depth_pub.get_num_connections() > 0):
+            try:
+                self._depth_pub.publish(depth_to_image(sim.depth_image(), stamp, CAMERA_FRAME))
+            except (NotAvailableError, RuntimeError) as exc:
+                self.say(f"depth camera off: {exc}")
+                self._depth_pub = None
 
     def close(self) -> None:
         """Unregister everything and close the simulator."""
