@@ -40,6 +40,16 @@ def start_sim(procs, *args: str):
     return sim
 
 
+def run_probe(procs, tmp_path: Path, name: str, script: str, timeout: float) -> dict:
+    """Run ``script`` (a RosRobot client printing one JSON line last) to its end; that
+    line, parsed."""
+    path = tmp_path / f"{name.replace(' ', '_')}.py"
+    path.write_text(script)
+    probe = procs.start(name, sys.executable, str(path))
+    assert probe.wait(timeout) == 0, output(probe)
+    return json.loads(output(probe).strip().splitlines()[-1])
+
+
 def start_observer(procs, tmp_path: Path) -> Path:
     path = tmp_path / "observed.jsonl"
     procs.start("observer", sys.executable, str(OBSERVER), str(path))
@@ -304,11 +314,7 @@ def test_depth_images_over_ros_are_the_simulators(procs, tmp_path) -> None:
     (quantiles 0.5, 0.9, 0.99, 1 of the error in "error")."""
     pytest.importorskip("taskprio.sim.mujoco")
     start_sim(procs, "--world", "H", "--sim", "mujoco")
-    script = tmp_path / "depth_probe.py"
-    script.write_text(DEPTH_PROBE)
-    probe = procs.start("depth probe", sys.executable, str(script))
-    assert probe.wait(120) == 0, output(probe)
-    r = json.loads(output(probe).strip().splitlines()[-1])
+    r = run_probe(procs, tmp_path, "depth probe", DEPTH_PROBE, 120)
     assert r["shape"] == r["camera"] and r["dtype"] == "float32"
     assert r["finite"] > 0.5 and r["same_nan"], r
     # The same to the float32 almost everywhere; a few edge pixels differ (the node has
@@ -474,11 +480,7 @@ def test_ros_robot_reads_what_the_simulator_has(procs, tmp_path) -> None:
     """RosRobot's sensors over ROS equal the simulator's own (lidar angles included), the
     pump service works, a NaN command is rejected before it is sent."""
     start_sim(procs, "--world", "G", "--sim", "kinematic")
-    script = tmp_path / "probe.py"
-    script.write_text(ROBOT_PROBE)
-    probe = procs.start("probe", sys.executable, str(script))
-    assert probe.wait(60) == 0, output(probe)
-    r = json.loads(output(probe).strip().splitlines()[-1])
+    r = run_probe(procs, tmp_path, "probe", ROBOT_PROBE, 60)
     # LaserScan carries float32: 1e-7 relative
     assert r["angles"] < 1e-6 and r["finite_equal"] and r["ranges"] < 1e-5
     assert r["pose"] == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)

@@ -98,18 +98,22 @@ def scan_from_msg(msg: LaserScanMsg, time: float, z_up: bool = True) -> LaserSca
                      range_max=float(msg.range_max), time=float(time))
 
 
-def rgb_to_image(rgb: np.ndarray, stamp: object, frame_id: str) -> Image:
-    """A ``sensor_msgs/Image`` (rgb8) of an ``h x w x 3`` uint8 image."""
-    rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
+def _image(pixels: np.ndarray, encoding: str, stamp: object, frame_id: str) -> Image:
+    """A little-endian ``sensor_msgs/Image`` of a contiguous ``h x w [x c]`` array."""
     msg = Image()
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
-    msg.height, msg.width = int(rgb.shape[0]), int(rgb.shape[1])
-    msg.encoding = "rgb8"
+    msg.height, msg.width = int(pixels.shape[0]), int(pixels.shape[1])
+    msg.encoding = encoding
     msg.is_bigendian = 0
-    msg.step = 3 * msg.width
-    msg.data = rgb.tobytes()
+    msg.step = pixels.strides[0]
+    msg.data = pixels.tobytes()
     return msg
+
+
+def rgb_to_image(rgb: np.ndarray, stamp: object, frame_id: str) -> Image:
+    """A ``sensor_msgs/Image`` (rgb8) of an ``h x w x 3`` uint8 image."""
+    return _image(np.ascontiguousarray(rgb, dtype=np.uint8), "rgb8", stamp, frame_id)
 
 
 def image_to_rgb(msg: Image) -> np.ndarray:
@@ -138,15 +142,7 @@ def depth_to_image(depth: np.ndarray, stamp: object, frame_id: str) -> Image:
     d = np.ascontiguousarray(depth, dtype="<f4")
     if d.ndim != 2:
         raise ValueError(f"depth image must be h x w, got shape {d.shape}")
-    msg = Image()
-    msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
-    msg.height, msg.width = int(d.shape[0]), int(d.shape[1])
-    msg.encoding = "32FC1"
-    msg.is_bigendian = 0
-    msg.step = 4 * msg.width
-    msg.data = d.tobytes()
-    return msg
+    return _image(d, "32FC1", stamp, frame_id)
 
 
 def image_to_depth(msg: Image) -> np.ndarray:

@@ -24,6 +24,7 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from typing import TextIO
 
 import numpy as np
@@ -306,20 +307,26 @@ class SimNode:
                 self._lidar_pub.publish(scan_to_msg(sim.lidar_scan(), stamp, LIDAR_FRAME,
                                                     z_up=s.lidar_z_up,
                                                     scan_time=self.lidar_every * self.step))
-        if (self._image_pub is not None and self.camera_every and k % self.camera_every == 0
-                and self._image_pub.get_num_connections() > 0):
-            try:
-                self._image_pub.publish(rgb_to_image(sim.camera_image(), stamp, CAMERA_FRAME))
-            except (NotAvailableError, RuntimeError) as exc:
-                self.say(f"camera off: {exc}")
-                self._image_pub = None
-        if (self._depth_pub is not None and self.camera_every and k % self.camera_every == 0
-                and self._depth_pub.get_num_connections() > 0):
-            try:
-                self._depth_pub.publish(depth_to_image(sim.depth_image(), stamp, CAMERA_FRAME))
-            except (NotAvailableError, RuntimeError) as exc:
-                self.say(f"depth camera off: {exc}")
-                self._depth_pub = None
+        if self.camera_every and k % self.camera_every == 0:
+            self._image_pub = self._publish_image(
+                self._image_pub, lambda: rgb_to_image(sim.camera_image(), stamp, CAMERA_FRAME),
+                "camera")
+            self._depth_pub = self._publish_image(
+                self._depth_pub,
+                lambda: depth_to_image(sim.depth_image(), stamp, CAMERA_FRAME), "depth camera")
+
+    def _publish_image(self, pub: rospy.Publisher | None, render: Callable[[], Image],
+                       what: str) -> rospy.Publisher | None:
+        """Publish ``render()`` on ``pub`` if anyone listens; the publisher, or ``None``
+        once the simulator cannot render it (said once: "camera off: ...")."""
+        if pub is None or pub.get_num_connections() == 0:
+            return pub
+        try:
+            pub.publish(render())
+        except (NotAvailableError, RuntimeError) as exc:
+            self.say(f"{what} off: {exc}")
+            return None
+        return pub
 
     def close(self) -> None:
         """Unregister everything and close the simulator."""
