@@ -112,6 +112,41 @@ def test_a_seeded_planner_plans_the_same_paths_whatever_ran_before(room_map):
                for a, b in zip(first, other, strict=True))
 
 
+def test_the_search_budget_is_work_not_time_so_a_slow_machine_plans_the_same(
+        room_map, monkeypatch):
+    """A search ends after ``max_checks`` validity checks, whatever the clock says: on a
+    machine three times slower (its clock, seen from the planner, runs three times as
+    fast) the same seeded queries give the same paths, and a budget too small for a way
+    through the room fails the same way, naming it. (With a time budget a sweep's run
+    failed where the same layout, run alone, succeeded.)"""
+    import time
+
+    _, _, cm = room_map
+    goals = ((5.0, 5.4), (1.0, 5.4))
+
+    def plans(max_checks: int) -> list:
+        planner = PathPlanner(seed=3, max_checks=max_checks)
+        return [planner.plan(cm, (1.2, 1.4), goal) for goal in goals]
+
+    fast = plans(500_000)
+    tight = plans(40)
+    real = time.perf_counter
+    monkeypatch.setattr(time, "perf_counter", lambda: 3.0 * real())
+    slow = plans(500_000)
+    tight_slow = plans(40)
+    monkeypatch.undo()
+    for a, b in zip(fast, slow, strict=True):
+        assert a.ok and b.ok and np.array_equal(a.path, b.path)
+    for a, b in zip(tight, tight_slow, strict=True):
+        assert a.status is b.status is PlanStatus.NO_PATH
+        # The budget is checked between iterations: a few more checks than it, the same.
+        checks = a.message.split(" state checks")[0]
+        assert checks.startswith("OMPL found no path in ") and b.message.startswith(checks)
+        assert 40 <= int(checks.rsplit(" ", 1)[1]) < 400
+    with pytest.raises(ValueError, match="max_checks"):
+        PathPlanner(max_checks=0)
+
+
 def _drive(world: World, path: np.ndarray, goal_yaw: float | None, steps: int = 500,
            config: DwaConfig | None = None):
     sim = KinematicSim(world)

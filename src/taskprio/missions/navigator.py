@@ -53,7 +53,7 @@ class Navigator:
         self.ctx = ctx
         self.estimator = estimator
         p = ctx.robot.params
-        self.planner = PathPlanner(time_limit=1.0)
+        self.planner = PathPlanner()
         # The DWA drives within the Kobuki's own limits (or tighter ``drive_velocity``,
         # m/s and rad/s); the controller's max_velocity is for whole-robot motions.
         max_v, max_w = drive_velocity or (p.max_linear_velocity, p.max_angular_velocity)

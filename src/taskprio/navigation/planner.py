@@ -104,13 +104,26 @@ def path_blocked(costmap: CostMap, path: np.ndarray, start_index: int = 0) -> in
     return None
 
 
+#: Default search budget of :class:`PathPlanner`: state validity checks for a first path
+#: (about 1 s of search at the 470 000 checks a second measured on mission I maps here).
+MAX_CHECKS = 500_000
+
+
 class PathPlanner:
     """OMPL RRTConnect + simplification over a :class:`CostMap`. The path is shortcut and
     smoothed to the end, not for a time (a timed simplification made runs depend on the
     load of the machine).
 
+    The search for a first path ends after ``max_checks`` state validity checks (a budget
+    of work, so the same query gives the same answer on a loaded machine as on an idle
+    one: a time budget made a sweep's run fail where the same layout, run alone,
+    succeeded), or after ``time_limit`` seconds, a safety net that an idle machine does
+    not reach.
+
     Args:
-        time_limit: seconds OMPL may search for a first path.
+        time_limit: seconds OMPL may search for a first path at most.
+        max_checks: state validity checks OMPL may make searching for a first path
+            (``None``: the time limit alone).
         waypoint_spacing: spacing of the returned waypoints, m.
         start_escape_radius: how far a start inside the safety margin may be moved to the
             nearest traversable cell, m.
@@ -123,19 +136,26 @@ class PathPlanner:
 
     def __init__(
         self,
-        time_limit: float = 1.0,
+        time_limit: float = 5.0,
         waypoint_spacing: float = 0.1,
         start_escape_radius: float = 0.2,
         seed: int | None = 1,
+        max_checks: int | None = MAX_CHECKS,
     ) -> None:
         for name, value in (("time_limit", time_limit), ("waypoint_spacing", waypoint_spacing)):
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        if max_checks is not None and not (isinstance(max_checks, int) and max_checks > 0):
+            raise ValueError(f"max_checks must be a positive integer or None, got "
+                             f"{max_checks!r}")
         self.time_limit = float(time_limit)
+        self.max_checks = max_checks
         self.waypoint_spacing = float(waypoint_spacing)
         self.start_escape_radius = float(start_escape_radius)
         self.seed = seed
         self._plans = 0
+        #: Validity checks of the last search (its share of ``max_checks``).
+        self.last_checks = 0
 
     def plan(
         self,
@@ -176,7 +196,8 @@ class PathPlanner:
         path, elapsed = self._solve(costmap, s, g)
         if path is None:
             return Plan(PlanStatus.NO_PATH, goal_yaw=goal_yaw, planning_time=elapsed,
-                        message=f"OMPL found no path in {self.time_limit} s")
+                        message=f"OMPL found no path in {self.last_checks} state checks "
+                                f"({elapsed:.2f} s)")
         if prefix:
             path = np.vstack([prefix, path])
         return Plan(PlanStatus.OK, _densify(path, self.waypoint_spacing), goal_yaw, elapsed)
@@ -226,7 +247,10 @@ class PathPlanner:
         ends = ((float(s[0]), float(s[1])), (float(g[0]), float(g[1])))
         fres = res / sub
 
+        checks = [0]
+
         def valid(state: object) -> bool:
+            checks[0] += 1
             x, y = state[0], state[1]
             # The same cell arithmetic as CostMap.cells (floor of a true division).
             i, j = math.floor((x - x0) / fres), math.floor((y - y0) / fres)
@@ -247,7 +271,11 @@ class PathPlanner:
         ss.setStartAndGoalStates(a, b, 0.5 * res)
         ss.setPlanner(og.RRTConnect(ss.getSpaceInformation()))
         t0 = time.perf_counter()
-        solved = ss.solve(self.time_limit)
+        deadline, budget = t0 + self.time_limit, self.max_checks or math.inf
+        done = ob.PlannerTerminationCondition(
+            lambda: checks[0] >= budget or time.perf_counter() > deadline)
+        solved = ss.solve(done)
+        self.last_checks = checks[0]
         if not solved or not ss.haveExactSolutionPath():
             return None, time.perf_counter() - t0
         # Shortcut and smooth to the end, not for a time: a timed simplification draws as
