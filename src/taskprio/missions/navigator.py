@@ -107,6 +107,9 @@ class Navigator:
         self.depth_config = DepthObstacleConfig(max_height=p.lidar_height)
         #: ``None`` until the first try; ``False`` where the robot has no depth image.
         self.depth_available: bool | None = None
+        #: With a depth image the DWA turns to the path first while the heading error to
+        #: its carrot is above this (rad; within the camera's 27 deg half field of view).
+        self.depth_rotate_heading = 0.35
         #: Depth images that could not be used (wrong size, not numbers): skipped.
         self.depth_bad_frames = 0
         self._last_depth = -math.inf
@@ -221,6 +224,12 @@ class Navigator:
             self.depth_available = False
             ctx.say(f"no depth image ({exc}): low obstacles only from identified markers")
             return False
+        if not self.depth_available:
+            # The camera is the only sensor of low obstacles: turn to the path before
+            # driving it, so that the camera has seen the way (DwaConfig.rotate_heading).
+            self.normal_config = dataclasses.replace(
+                self.normal_config, rotate_heading=self.depth_rotate_heading)
+            self._dwa_margin(self.path_margin)
         self.depth_available = True
         cup = ctx.ee_position()[:2]
         held = ctx.robot.object_held

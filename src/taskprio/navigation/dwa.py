@@ -112,6 +112,14 @@ class DwaConfig:
     #: (fast arcs then aim past their own end, and the final approach brakes to the
     #: goal instead of creeping), rad.
     aligned_heading: float = 0.35
+    #: Rotate to the path first (``None``: off): while the heading error to the carrot
+    #: is above this (rad), the base moves no faster than ``rotate_speed`` (m/s), turning
+    #: towards the path where that is admissible (braking to it where it is not yet).
+    #: A camera that looks ahead then sees the way before the base drives it: on a robot
+    #: whose depth camera is its only sensor of low obstacles, a wide arc round a corner
+    #: swept the platform into a box beside it that the camera had never had in view.
+    rotate_heading: float | None = None
+    rotate_speed: float = 0.02
     #: At rest and choosing to stay at rest this long (s), the base is stuck: nothing
     #: changes while it stands (the same pose, the same scan), so the choice repeats.
     still_time: float = 1.0
@@ -268,6 +276,10 @@ class DynamicWindow:
         if now_clear < cfg.safety_margin:
             # Already inside the margin: accept arcs that do not get closer.
             admissible = clear >= now_clear - 1e-3
+        if cfg.rotate_heading is not None and facing > cfg.rotate_heading:
+            slow = vv <= max(cfg.rotate_speed, float(vs[0])) + 1e-9
+            if (slow & admissible).any():
+                admissible = admissible & slow
         if not admissible.any() and v0 > 0.0:
             # Moving and every arc comes too close: brake as hard as the limits allow.
             v = max(0.0, v0 - self.a_v * cfg.dt)
