@@ -381,3 +381,29 @@ def test_dwa_arc_clearance_backwards_matches_the_straight_check_and_sees_a_turn(
     assert dwa.arc_clearance(pose, None, -0.3, 0.0, 1.0) == math.inf
     with pytest.raises(ValueError, match="w must be finite"):
         dwa.arc_clearance(pose, wall, -0.1, math.nan, 1.0)
+
+
+@pytest.mark.parametrize("rotate", [None, 0.35])
+def test_dwa_turns_to_a_path_at_a_right_angle_first_when_told(rotate):
+    # The path leaves at a right angle to the heading. With rotate_heading the base turns
+    # (moving no faster than rotate_speed) until the carrot is within 0.35 rad, and only
+    # then drives: a camera looking ahead sees the way first. Without, it drives an arc.
+    dwa = DynamicWindow(TURTLEBOT, DwaConfig(rotate_heading=rotate))
+    dwa.set_path(np.array([[0.0, 0.1 * k] for k in range(21)]))
+    pose, swept = np.array([0.0, 0.0, 0.0]), []
+    for _ in range(300):
+        cmd = dwa.step(pose, None)
+        if cmd.status is not DwaStatus.MOVING:
+            break
+        ahead = (0.0, min(pose[1] + 0.5, 2.0))  # the carrot, near enough
+        facing = abs(math.remainder(math.atan2(ahead[1] - pose[1], ahead[0] - pose[0])
+                                    - pose[2], 2 * math.pi))
+        swept.append((facing, cmd.v))
+        pose = pose + dwa.config.dt * np.array([cmd.v * math.cos(pose[2]),
+                                                 cmd.v * math.sin(pose[2]), cmd.w])
+    assert cmd.status is DwaStatus.GOAL_REACHED
+    fast_while_off = max(v for facing, v in swept if facing > 0.45)
+    if rotate is None:
+        assert fast_while_off > 0.1
+    else:
+        assert fast_while_off <= dwa.config.rotate_speed + 1e-9
