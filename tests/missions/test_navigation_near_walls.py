@@ -300,7 +300,7 @@ def test_a_step_towards_a_target_takes_any_heading():
     # lidar can see more (``final`` False): its heading does not matter. Here the step
     # lies in the 0.58 m dead end, where the base cannot turn to face west; asked to, it
     # was boxed in, backed out and went back to the same spot until its replans ran out.
-    from taskprio.missions.navigator import NavigateTo
+    from taskprio.missions.navigate_to import NavigateTo
 
     nav, ctx = navigator(room_with(*DEAD_END), (3.0, 1.1, math.pi / 2))
     nav.hard_margin = 0.05  # no room to turn in the corridor (see the test above)

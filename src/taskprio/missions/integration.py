@@ -43,7 +43,8 @@ from .integration_progress import ProgressWatch
 from .integration_state import IntegrationState, true_box
 from .integration_timing import PhaseClock
 from .nav_topics import NavTopics
-from .navigator import NavigateTo, Navigator
+from .navigate_to import NavigateTo
+from .navigator import Navigator
 from .recovery import BackAway
 from .slam_estimator import SlamEstimator
 from .subtrees import (
