@@ -159,6 +159,36 @@ def test_the_dwa_never_comes_closer_than_the_hard_margin_through_a_narrow_gap():
     assert ctx.min_clearance >= nav.hard_margin - 0.01
 
 
+def test_a_gap_only_the_hard_margin_leaves_is_planned_at_it_as_the_last_resort():
+    # A 0.56 m gap (the base is 0.354 m wide) that no margin of a ladder ending at 8 cm
+    # leaves on the 5 cm cells; the DWA's own hard margin (3 cm) does, and the base keeps
+    # it from the scan through the gap. (With the default ladder a box 0.45 m from a wall
+    # closed the only way to the rest of a sweep layout at 5 cm: "objects never found".)
+    world = room_with(Wall((0, 3), (2.72, 3)), Wall((3.28, 3), (6, 3)))
+    nav, ctx = navigator(world, (3.0, 1.5, math.pi / 2))
+    nav.margins = (0.10, 0.08)
+    grid = nav.estimator.grid
+    start, goal = np.array([3.0, 1.5]), np.array([3.0, 4.5])
+    assert not any(CostMap(grid, safety_margin=m).connected(start, goal) for m in nav.margins)
+    ok, why = nav.plan(goal, None)
+    assert ok, why
+    assert nav.path_margin == nav.hard_margin
+    assert nav.dwa.config.safety_margin == nav.hard_margin
+    status = drive(nav, ctx, 1600)
+    assert status is DwaStatus.GOAL_REACHED, nav.last_message
+    assert ctx.min_clearance >= nav.hard_margin - 0.01
+
+
+def test_a_spot_where_the_base_could_not_turn_is_not_chosen_again():
+    nav, _ = navigator(room_with(), (3.0, 1.0, math.pi / 2))
+    target = np.array([3.0, 3.0])
+    first, _, _ = nav.standoff(target, 0.6)
+    nav.avoid.append(first)
+    second, _, final = nav.standoff(target, 0.6)
+    assert final and np.linalg.norm(second - first) > 0.2
+    assert np.linalg.norm(second - target) == pytest.approx(0.6, abs=1e-6)
+
+
 def test_the_approach_pose_leaves_room_to_turn_in_a_dead_end_corridor():
     # A place location 0.2 m from the corridor's side wall: straight from the robot (below
     # it) the whole-robot motion would leave the base with its side 0.2 m from the wall,

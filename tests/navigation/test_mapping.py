@@ -183,6 +183,10 @@ def test_costmap_keeps_clear_of_unknown_space():
     assert not cm.is_lethal(np.array([[0.85, 1.0]]))[0]
     optimistic = CostMap(g, footprint_radius=0.2, safety_margin=0.05, unknown_is_free=True)
     assert optimistic.is_traversable(np.array([[0.85, 1.0], [1.5, 1.0]])).all()
+    # The room a spot has: no wall known, but unknown space 0.15 m off counts as one.
+    p = np.array([[0.85, 1.0]])
+    assert cm.clearance(p)[0] > 1.0 and cm.guarded_clearance(p)[0] == pytest.approx(0.15)
+    assert optimistic.guarded_clearance(p)[0] == optimistic.clearance(p)[0]
 
 
 # ----------------------------------------------------------------------------- cleared areas

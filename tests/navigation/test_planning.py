@@ -125,7 +125,7 @@ def test_the_search_budget_is_work_not_time_so_a_slow_machine_plans_the_same(
     goals = ((5.0, 5.4), (1.0, 5.4))
 
     def plans(max_checks: int) -> list:
-        planner = PathPlanner(seed=3, max_checks=max_checks)
+        planner = PathPlanner(seed=3, max_checks=max_checks, grid_fallback=False)
         return [planner.plan(cm, (1.2, 1.4), goal) for goal in goals]
 
     fast = plans(500_000)
@@ -296,8 +296,12 @@ def test_dwa_turns_in_place_the_way_that_keeps_the_platform_clear():
     angles = np.radians(np.arange(-100.0, 150.0, 3.0))
     ring = 0.245 * np.column_stack([np.cos(angles), np.sin(angles)])
     dwa.set_path(np.array([[0.0, 0.0]]), goal_yaw=math.pi / 2)
+    assert not dwa.cannot_turn_at_goal
     cmd = dwa.step(np.zeros(3), ring)
     assert cmd.status is DwaStatus.STUCK and "turn" in cmd.message
+    assert dwa.cannot_turn_at_goal  # at the goal: another spot, not backing, is the way out
+    dwa.set_path(np.array([[0.0, 0.0], [1.0, 0.0]]))
+    assert not dwa.cannot_turn_at_goal
 
 
 def test_path_distance_goes_round_walls_not_through_them():
@@ -407,3 +411,51 @@ def test_dwa_turns_to_a_path_at_a_right_angle_first_when_told(rotate):
         assert fast_while_off > 0.1
     else:
         assert fast_while_off <= dwa.config.rotate_speed + 1e-9
+
+
+# ----------------------------------------------------------------------------- grid search
+def _slot_map(width: float) -> CostMap:
+    """A wall across a 3 m x 3 m room at y = 1.5 with one slot ``width`` wide at x = 1.5."""
+    w = World(walls=(Wall((0, 0), (3, 0)), Wall((3, 0), (3, 3)), Wall((3, 3), (0, 3)),
+                     Wall((0, 3), (0, 0)), Wall((0, 1.5), (1.5 - width / 2, 1.5)),
+                     Wall((1.5 + width / 2, 1.5), (3, 1.5))))
+    return CostMap(true_grid(w, (-0.2, -0.2), (3.4, 3.4)), safety_margin=0.05)
+
+
+def test_the_grid_search_finds_a_slot_the_sampling_planner_misses_in_its_budget():
+    from taskprio.navigation.grid_path import grid_path, segment_clear
+
+    cm = _slot_map(0.56)  # a slot a few cells wide for the footprint's centre
+    start, goal = np.array([0.5, 0.5]), np.array([2.5, 2.5])
+    assert cm.connected(start, goal)
+    starved = PathPlanner(max_checks=30, grid_fallback=False).plan(cm, start, goal)
+    assert starved.status is PlanStatus.NO_PATH
+    plan = PathPlanner(max_checks=30).plan(cm, start, goal)
+    assert plan.ok and "planned on the grid" in plan.message
+    assert np.allclose(plan.path[0], start) and np.allclose(plan.path[-1], goal)
+    assert path_blocked(cm, plan.path) is None
+    crossing = plan.path[np.argmin(np.abs(plan.path[:, 1] - 1.5))]
+    assert abs(crossing[0] - 1.5) < 0.28
+    raw = grid_path(cm, start, goal)
+    assert raw is not None and len(raw) <= 6  # shortcut to a few straight legs
+    assert all(segment_clear(cm, a, b) for a, b in itertools.pairwise(raw))
+    # Not joined: no path (and the planner names it before searching).
+    closed = _slot_map(0.3)
+    assert grid_path(closed, start, goal) is None
+    assert PathPlanner().plan(closed, start, goal).status is PlanStatus.GOAL_UNREACHABLE
+
+
+def test_the_grid_search_does_not_cut_a_blocked_corner():
+    from taskprio.navigation.grid_path import grid_path
+    from taskprio.navigation.occupancy_grid import OccupancyGrid
+
+    # Two free cells that touch only at a corner: 8-connected, not passable.
+    g = OccupancyGrid((0.0, 0.0), (1.0, 1.0), resolution=0.1)
+    g.log_odds[:] = g.clamp
+    g.log_odds[2:5, 2:5] = -g.clamp
+    g.log_odds[5:8, 5:8] = -g.clamp
+    cm = CostMap(g, footprint_radius=0.0, safety_margin=0.0)
+    a, b = np.array([0.35, 0.35]), np.array([0.65, 0.65])
+    assert cm.connected(a, b)  # the regions' labels join at the corner
+    assert grid_path(cm, a, b) is None
+    assert grid_path(cm, a, np.array([0.25, 0.45])) is not None

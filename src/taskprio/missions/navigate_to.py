@@ -50,6 +50,7 @@ class NavigateTo(MissionBehaviour):
         self.replans = 0
         self.approaches = 0
         self.nav.tight(False)
+        self.nav.avoid.clear()
         self._target()
 
     def _target(self) -> None:
@@ -94,6 +95,18 @@ class NavigateTo(MissionBehaviour):
             if self.approaches > 6:
                 return self.failure(f"{self.what} not reachable: no free spot found after "
                                     f"{self.approaches} approaches")
+            self._target()
+            return Status.RUNNING
+        if status is DwaStatus.STUCK and self.nav.dwa.cannot_turn_at_goal:
+            # At the spot, without room to turn to face the target: another spot.
+            self.nav.stop()
+            self.replans += 1
+            if self.replans > self.max_replans:
+                return self.failure(f"{self.what} not reached after {self.max_replans} "
+                                    f"replans: stuck ({self.nav.last_message})")
+            self.nav.avoid.append(np.asarray(self.goal_xy, dtype=float)[:2].copy())
+            self.ctx.say(f"{self.name}: no room to turn to face the target at "
+                         f"{np.round(self.goal_xy, 2).tolist()}; choosing another spot")
             self._target()
             return Status.RUNNING
         if status is DwaStatus.STUCK:

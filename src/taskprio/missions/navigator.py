@@ -89,6 +89,9 @@ class Navigator:
         self.clearance_distance = self.hard_margin
         self._lidar_held = False
         self._query: tuple[np.ndarray, float | None, float] | None = None
+        #: Base spots :meth:`standoff` does not choose (where the base could not turn to
+        #: face the target); the go-to behaviour fills and clears it.
+        self.avoid: list[np.ndarray] = []
         self._dwa_margin(self.margin)
         #: Low obstacles seen in depth images (cells of 5 cm), not yet identified boxes.
         self.depth = DepthMemory(0.05)
@@ -363,9 +366,15 @@ class Navigator:
                         cand = xy + dist * u
                         if not (cm.is_traversable(cand)[0] and cm.connected(here, cand)):
                             continue
+                        if any(np.hypot(*(cand - a)) < 0.2 for a in self.avoid):
+                            continue
+                        # Room counts unknown cells as walls (a block's face the lidar
+                        # has not seen yet left a spot 26 cm from it, where the base
+                        # could not turn to face the target).
                         if need_room and not (
-                                cm.clearance(cand)[0] >= turn
-                                and left.clearance(xy + min(reach, dist) * u)[0] >= turn):
+                                cm.guarded_clearance(cand)[0] >= turn
+                                and left.guarded_clearance(
+                                    xy + min(reach, dist) * u)[0] >= turn):
                             continue
                         # Clear line to within 0.35 m of the target.
                         n = max(int((dist - 0.35) / 0.05), 1)
@@ -406,11 +415,17 @@ class Navigator:
         """Plan from the SLAM pose to ``goal_xy`` (or the nearest traversable point within
         ``search_radius``); on success the DWA follows the new path. The path keeps the
         first of :attr:`margins` that leaves one (the comfortable margin, relaxed step by
-        step to the hard minimum); the DWA's margins follow the path's."""
+        step to the hard minimum) or, as the last resort, the DWA's own
+        :attr:`hard_margin` (a gap between a box and a wall that the 5 cm cells close at
+        5 cm: the base keeps the hard margin from the scan there as everywhere); the
+        DWA's margins follow the path's."""
         self.backout.record(self.ctx.base_pose)
         self._query = (np.asarray(goal_xy, dtype=float)[:2].copy(), goal_yaw, search_radius)
         first = ""
-        for margin in self.margins:
+        ladder = self.margins
+        if self.hard_margin < self.narrow_margin - 1e-9:
+            ladder = (*ladder, self.hard_margin)
+        for margin in ladder:
             ok, why = self._plan(margin, goal_xy, goal_yaw, search_radius)
             if ok:
                 return True, ""
@@ -492,7 +507,10 @@ class Navigator:
                 self._command = (cmd.v, cmd.w)
                 status = cmd.status
                 self.last_message = cmd.message
-                if (status is DwaStatus.STUCK and self.boxed_in(pose, obstacles)
+                # Unable to turn to the goal heading at the goal: backing out and coming
+                # back to the same spot does not help; the caller chooses another.
+                if (status is DwaStatus.STUCK and not self.dwa.cannot_turn_at_goal
+                        and self.boxed_in(pose, obstacles)
                         and self.back_out(pose, obstacles)):
                     status = DwaStatus.MOVING
         ctx.command_whole(np.array([self._command[0], self._command[1], 0.0, 0.0, 0.0, 0.0]))

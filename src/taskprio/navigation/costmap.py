@@ -67,12 +67,13 @@ class CostMap:
         safe = self.footprint_radius + self.safety_margin
         self.lethal = self.distance < self.footprint_radius
         if self.unknown_is_free:
+            self.guarded_distance = self.distance
             self.traversable = (self.distance >= safe) & ~self.occupied
         else:
             # Unknown space may hide a wall: keep the footprint clear of it too.
             unknown = ~(self.occupied | self.free_cells)
-            self.traversable = ((_distance(self.occupied | unknown, self.resolution) >= safe)
-                                & self.free_cells)
+            self.guarded_distance = _distance(self.occupied | unknown, self.resolution)
+            self.traversable = (self.guarded_distance >= safe) & self.free_cells
         span = max(self.inflation_radius - safe, 1e-9)
         self.cost = np.clip((self.inflation_radius - self.distance) / span, 0.0, 1.0)
         self.cost[~self.traversable] = 1.0
@@ -102,6 +103,12 @@ class CostMap:
     def clearance(self, points: np.ndarray) -> np.ndarray:
         """Distance of each point to the nearest occupied cell, m (outside: 0)."""
         return self._lookup(self.distance, points, 0.0)
+
+    def guarded_clearance(self, points: np.ndarray) -> np.ndarray:
+        """Distance of each point to the nearest occupied or unknown cell, m (unknown
+        space may hide a wall; with ``unknown_is_free`` the same as :meth:`clearance`;
+        outside: 0)."""
+        return self._lookup(self.guarded_distance, points, 0.0)
 
     def cell_centre(self, cell: np.ndarray) -> np.ndarray:
         """Map coordinates of a cell centre."""

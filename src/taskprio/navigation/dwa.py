@@ -177,6 +177,7 @@ class DynamicWindow:
         self._still_since: float | None = None
         self._time = 0.0
         self._turn_sign = 0
+        self.cannot_turn_at_goal = False
 
     # ------------------------------------------------------------------ path
     def set_path(self, path: np.ndarray, goal_yaw: float | None = None) -> None:
@@ -197,6 +198,9 @@ class DynamicWindow:
         self._best_time = self._time
         self._turn_sign = 0
         self._still_since = None
+        #: Whether the last STUCK was at the goal, unable to turn to ``goal_yaw`` either
+        #: way (the spot has no room to turn: another spot is the way out, not backing).
+        self.cannot_turn_at_goal = False
 
     @property
     def path_index(self) -> int:
@@ -524,6 +528,7 @@ class DynamicWindow:
                 if self._turn_sign == 0:
                     self._turn_sign = self._turn_way(pose, err, tree)
                     if self._turn_sign == 0:
+                        self.cannot_turn_at_goal = True
                         return self._stuck("cannot turn to the goal heading: the footprint "
                                            "would come too close to an obstacle either way")
                 if np.sign(err) != self._turn_sign and abs(err) > 0.5:

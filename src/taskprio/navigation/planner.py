@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from taskprio.navigation.costmap import CostMap
+from taskprio.navigation.grid_path import grid_path
 from taskprio.validation import check_vector
 
 __all__ = ["PathPlanner", "Plan", "PlanStatus", "path_blocked", "path_length"]
@@ -52,7 +53,7 @@ class Plan:
         path: waypoints ``n x 2`` (map frame, m), start first, goal last; empty on failure.
         goal_yaw: heading wanted at the goal, rad (``None``: any).
         planning_time: seconds spent in OMPL.
-        message: what went wrong, in words (empty when OK).
+        message: what went wrong, in words (when OK: empty, or how it was planned).
     """
 
     status: PlanStatus
@@ -124,6 +125,9 @@ class PathPlanner:
         time_limit: seconds OMPL may search for a first path at most.
         max_checks: state validity checks OMPL may make searching for a first path
             (``None``: the time limit alone).
+        grid_fallback: where OMPL finds no path between two ends the map connects (a
+            passage one or two cells wide), plan with :func:`~.grid_path.grid_path`
+            instead (the plan's ``message`` says so).
         waypoint_spacing: spacing of the returned waypoints, m.
         start_escape_radius: how far a start inside the safety margin may be moved to the
             nearest traversable cell, m.
@@ -141,6 +145,7 @@ class PathPlanner:
         start_escape_radius: float = 0.2,
         seed: int | None = 1,
         max_checks: int | None = MAX_CHECKS,
+        grid_fallback: bool = True,
     ) -> None:
         for name, value in (("time_limit", time_limit), ("waypoint_spacing", waypoint_spacing)):
             if not (math.isfinite(value) and value > 0):
@@ -156,6 +161,9 @@ class PathPlanner:
         self._plans = 0
         #: Validity checks of the last search (its share of ``max_checks``).
         self.last_checks = 0
+        self.grid_fallback = bool(grid_fallback)
+        #: Plans the grid search found where OMPL found none.
+        self.grid_plans = 0
 
     def plan(
         self,
@@ -194,13 +202,22 @@ class PathPlanner:
             return Plan(PlanStatus.GOAL_UNREACHABLE, goal_yaw=goal_yaw,
                         message=f"goal {g.tolist()} lies in another free region than the start")
         path, elapsed = self._solve(costmap, s, g)
+        note = ""
+        if path is None and self.grid_fallback:
+            # The map connects both ends (checked above): a narrow passage RRTConnect did
+            # not find within its budget. The grid search over the same cells does.
+            path = grid_path(costmap, s, g)
+            note = (f"OMPL found no path in {self.last_checks} state checks; "
+                    "planned on the grid")
+            self.grid_plans += path is not None
         if path is None:
             return Plan(PlanStatus.NO_PATH, goal_yaw=goal_yaw, planning_time=elapsed,
                         message=f"OMPL found no path in {self.last_checks} state checks "
                                 f"({elapsed:.2f} s)")
         if prefix:
             path = np.vstack([prefix, path])
-        return Plan(PlanStatus.OK, _densify(path, self.waypoint_spacing), goal_yaw, elapsed)
+        return Plan(PlanStatus.OK, _densify(path, self.waypoint_spacing), goal_yaw, elapsed,
+                    message=note)
 
     def _solve(
         self, costmap: CostMap, s: np.ndarray, g: np.ndarray
