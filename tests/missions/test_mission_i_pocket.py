@@ -12,7 +12,7 @@ import sys
 
 import pytest
 
-from tests.helpers import rectangle_walls_toml
+from tests.helpers import box_toml, rectangle_walls_toml
 
 POCKET = """
 [mission]
@@ -47,19 +47,7 @@ start = [2.8, 0.95]
 end = [4.0, 0.95]
 
 # Two boxes in corners of the room, 0.24-0.28 m from both walls.
-[[boxes]]
-name = "box1"
-position = [0.24, 2.76]
-size = [0.10, 0.10, 0.12]
-marker_id = 1
-marker_size = 0.075
-
-[[boxes]]
-name = "box2"
-position = [3.72, 2.72]
-size = [0.10, 0.10, 0.12]
-marker_id = 2
-marker_size = 0.075
+""" + box_toml("box1", 0.24, 2.76, 1) + "\n" + box_toml("box2", 3.72, 2.72, 2) + """
 
 [targets]
 marker_ids = [1, 2]

@@ -66,8 +66,6 @@ class Explore(MissionBehaviour):
         #: The camera coverage search once frontier exploration is complete (None before).
         self.search: CoverageSearch | None = None
         self.viewpoint: Viewpoint | None = None
-        #: Cost-map margin of the search's candidates (m; paths to them: the narrow one).
-        self.search_margin = nav.margin
         #: Viewpoints looked from, for the summary and the markers.
         self.viewpoints_visited: list[np.ndarray] = []
         self.spinning: float | None = None
@@ -218,7 +216,6 @@ class Explore(MissionBehaviour):
         # from there ended with most of the floor not viewable.
         reach = nav.costmap(margin=nav.narrow_margin)
         for margin in (nav.margin, nav.narrow_margin):
-            self.search_margin = margin
             # Boxes identified already (found, placed, other ids) are not looked at again.
             search.prepare(nav.estimator.grid, nav.costmap(margin=margin),
                            self.ctx.base_pose[:2], known_objects=list(nav.objects.values()),
@@ -290,7 +287,6 @@ class Explore(MissionBehaviour):
                      f"without the base getting {self.confined_radius:.1f} m from "
                      f"{np.round(self._confined[0], 2).tolist() if self._confined else '?'}: "
                      "the camera search keeps to the free space round it")
-        self.search_margin = nav.margin
         self.search.prepare(nav.estimator.grid, nav.costmap(margin=nav.margin),
                             self.ctx.base_pose[:2], known_objects=list(nav.objects.values()))
         self._region_only = True

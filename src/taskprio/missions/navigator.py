@@ -299,20 +299,11 @@ class Navigator:
             if without is not None:
                 grid.hits, grid.passes = grid.hits.copy(), grid.passes.copy()
                 grid.clear_disc(skip, r + 0.5 * res)
-            cells = np.floor((self.depth.points() - grid.origin) / res).astype(int)
-            inside = ((cells >= 0) & (cells < np.asarray(grid.shape))).all(axis=1)
-            grid.log_odds[cells[inside, 0], cells[inside, 1]] = grid.clamp
+            cells = grid.world_to_cell(self.depth.points())
+            cells = cells[grid.in_bounds(cells)]
+            grid.log_odds[cells[:, 0], cells[:, 1]] = grid.clamp
             for xy in objects:
-                # The cells of the disc, in the window round it only.
-                lo = np.maximum(np.floor((xy - r - grid.origin) / res).astype(int), 0)
-                hi = np.minimum(np.ceil((xy + r - grid.origin) / res).astype(int) + 1,
-                                grid.shape)
-                if np.any(hi <= lo):
-                    continue
-                rows, cols = np.mgrid[lo[0]:hi[0], lo[1]:hi[1]]
-                centres = grid.origin + (np.stack([rows, cols], axis=-1) + 0.5) * res
-                inside = np.linalg.norm(centres - xy, axis=-1) <= r
-                grid.log_odds[rows[inside], cols[inside]] = grid.clamp
+                grid.log_odds[grid.disc_cells(xy, r)] = grid.clamp
         cm = CostMap(grid, self.ctx.robot.params.body_radius, safety_margin=margin,
                      unknown_is_free=unknown_is_free)
         if plain:

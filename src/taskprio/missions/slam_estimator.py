@@ -38,6 +38,7 @@ from taskprio.navigation import (
     SlamConfig,
     StateEstimator,
 )
+from taskprio.navigation.scan_matching import relative, transform_points
 from taskprio.robots.params import TurtlebotParams
 from taskprio.validation import check_vector
 
@@ -241,29 +242,16 @@ class SlamEstimator(StateEstimator):
             raise ValueError(f"cleared area radius must be finite and >= 0, got {radius!r}")
         poses = self.slam.keyframe_poses()
         n = len(poses)
-        if n:  # in the newest keyframe's frame
-            x, y, th = poses[-1]
-            d = centre - (x, y)
-            c, s = math.cos(th), math.sin(th)
-            local = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1]])
-        else:
-            local = centre
+        # In the newest keyframe's frame (the map frame before the first).
+        local = relative(poses[-1], (*centre, 0.0))[:2] if n else centre
         self._clearings.append((n, local, float(radius)))
         self.grid.clear_disc(centre, radius)
         self.map_version += 1
 
     def _clearings_at(self, poses: np.ndarray) -> list[tuple[int, np.ndarray, float]]:
         """The cleared areas in the map frame of the keyframe ``poses``."""
-        out = []
-        for n, local, radius in self._clearings:
-            if n == 0:
-                out.append((0, local, radius))
-                continue
-            x, y, th = poses[n - 1]
-            c, s = math.cos(th), math.sin(th)
-            out.append((n, np.array([x + c * local[0] - s * local[1],
-                                     y + s * local[0] + c * local[1]]), radius))
-        return out
+        return [(n, transform_points(poses[n - 1], local[None])[0] if n else local, radius)
+                for n, local, radius in self._clearings]
 
     def relocalise(self) -> tuple[int, float]:
         """Re-localise now against the map of earlier visits
@@ -282,7 +270,7 @@ class SlamEstimator(StateEstimator):
 
     def scan_obstacles(self) -> np.ndarray:
         """Points of the latest scan in the map frame (n x 2), at the pose it was taken."""
-        from taskprio.navigation.scan_matching import ScanMatchError, scan_points, transform_points
+        from taskprio.navigation.scan_matching import ScanMatchError, scan_points
 
         if self.scan is None or self.scan_pose is None:
             return np.zeros((0, 2))

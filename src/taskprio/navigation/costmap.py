@@ -143,7 +143,6 @@ class CostMap:
         map point ``source`` to every cell, m (``inf``: not reachable, or ``source`` not
         traversable). Unlike the straight-line distance it does not see through walls: a
         goal behind a wall is far unless the map leads round it."""
-        from scipy.sparse import coo_matrix
         from scipy.sparse.csgraph import dijkstra
 
         out = np.full(self.shape, np.inf)
@@ -151,27 +150,39 @@ class CostMap:
         if not (0 <= c[0] < self.shape[0] and 0 <= c[1] < self.shape[1]
                 and self.traversable[c[0], c[1]]):
             return out
-        label = self.components[c[0], c[1]]
-        region = self.components == label
+        region = self.components == self.components[c[0], c[1]]
+        _, index, graph = self.region_graph(region)
+        out[region] = dijkstra(graph, directed=False, indices=int(index[c[0], c[1]]))
+        return out
+
+    def region_graph(self, region: np.ndarray, corner_cutting: bool = True
+                     ) -> tuple[np.ndarray, np.ndarray, object]:
+        """The 8-connected graph of the cells of ``region`` (boolean grid), edges weighted
+        by their length in m: ``(cells n x 2, index grid (-1 outside), sparse n x n)``.
+        Without ``corner_cutting`` a diagonal edge needs both cells beside it in the
+        region too."""
+        from scipy.sparse import coo_matrix
+
+        h, w = self.shape
         index = np.full(self.shape, -1, dtype=np.int64)
         cells = np.argwhere(region)
         index[region] = np.arange(len(cells))
         rows, cols, weights = [], [], []
         for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-            a = index[max(0, -dr):self.shape[0] - max(0, dr),
-                      max(0, -dc):self.shape[1] - max(0, dc)]
-            b = index[max(0, dr):self.shape[0] - max(0, -dr) or None,
-                      max(0, dc):self.shape[1] - max(0, -dc) or None]
+            r0, r1 = max(0, -dr), h - max(0, dr)
+            c0, c1 = max(0, -dc), w - max(0, dc)
+            a = index[r0:r1, c0:c1]
+            b = index[r0 + dr:r1 + dr, c0 + dc:c1 + dc]
             ok = (a >= 0) & (b >= 0)
+            if dr and dc and not corner_cutting:  # both cells beside the diagonal step
+                ok &= region[r0 + dr:r1 + dr, c0:c1] & region[r0:r1, c0 + dc:c1 + dc]
             rows.append(a[ok])
             cols.append(b[ok])
             weights.append(np.full(int(ok.sum()), math.hypot(dr, dc) * self.resolution))
         n = len(cells)
         graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows),
                                                       np.concatenate(cols))), shape=(n, n))
-        d = dijkstra(graph.tocsr(), directed=False, indices=int(index[c[0], c[1]]))
-        out[region] = d
-        return out
+        return cells, index, graph.tocsr()
 
     def nearest_traversable(self, point: np.ndarray, radius: float) -> np.ndarray | None:
         """The traversable cell centre nearest to ``point`` within ``radius`` m, or ``None``."""

@@ -64,11 +64,6 @@ class DepthMemory:
         if gone:
             self.version += 1
 
-    def clear(self) -> None:
-        if self.cells:
-            self.cells.clear()
-            self.version += 1
-
     def points(self, near: np.ndarray | None = None, radius: float = np.inf) -> np.ndarray:
         """The remembered obstacle points (n x 2, map frame), those within ``radius`` of
         ``near`` only if given."""

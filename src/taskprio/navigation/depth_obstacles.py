@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from taskprio.interface import CameraInfo
+from taskprio.navigation.scan_matching import transform_points
 
 __all__ = ["DepthObstacleConfig", "DepthPoints", "KeepOut", "depth_points"]
 
@@ -127,8 +128,7 @@ def depth_points(depth: np.ndarray, camera: CameraInfo, base_pose: Sequence[floa
     near = np.hypot(p[0] - cam_xy[0], p[1] - cam_xy[1]) <= cfg.max_range
     body = np.hypot(p[0], p[1]) <= body_radius + cfg.footprint_margin
     keep = near & ~body
-    c, sn = math.cos(pose[2]), math.sin(pose[2])
-    xy = np.column_stack([pose[0] + c * p[0] - sn * p[1], pose[1] + sn * p[0] + c * p[1]])
+    xy = transform_points(pose, p[:2].T)
     for region in keep_out:
         keep &= ~region.contains(xy)
     obstacle = keep & (height >= cfg.min_height) & (height <= cfg.max_height)

@@ -35,7 +35,6 @@ def grid_path(costmap: CostMap, start: np.ndarray, goal: np.ndarray) -> np.ndarr
     each in a traversable cell), shortcut: waypoints ``n x 2``, ``start`` first and
     ``goal`` last; ``None`` when no such path joins them.
     """
-    from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import dijkstra
 
     s, g = (np.asarray(p, dtype=float).reshape(2) for p in (start, goal))
@@ -48,25 +47,8 @@ def grid_path(costmap: CostMap, start: np.ndarray, goal: np.ndarray) -> np.ndarr
     label = costmap.components[si, sj]
     if costmap.components[gi, gj] != label:
         return None
-    region = costmap.components == label
-    index = np.full(trav.shape, -1, dtype=np.int64)
-    cells = np.argwhere(region)
-    index[region] = np.arange(len(cells))
-    rows, cols, weights = [], [], []
-    for dr, dc in ((0, 1), (1, 0), (1, 1), (1, -1)):
-        r0, r1 = max(0, -dr), h - max(0, dr)
-        c0, c1 = max(0, -dc), w - max(0, dc)
-        a = index[r0:r1, c0:c1]
-        b = index[r0 + dr:r1 + dr, c0 + dc:c1 + dc]
-        ok = (a >= 0) & (b >= 0)
-        if dr and dc:  # no corner cutting: both cells beside the diagonal step
-            ok &= region[r0 + dr:r1 + dr, c0:c1] & region[r0:r1, c0 + dc:c1 + dc]
-        rows.append(a[ok])
-        cols.append(b[ok])
-        weights.append(np.full(int(ok.sum()), math.hypot(dr, dc)))
-    n = len(cells)
-    graph = coo_matrix((np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
-                       shape=(n, n)).tocsr()
+    cells, index, graph = costmap.region_graph(costmap.components == label,
+                                               corner_cutting=False)
     src, dst = int(index[si, sj]), int(index[gi, gj])
     dist, pred = dijkstra(graph, directed=False, indices=src, return_predecessors=True)
     if not math.isfinite(dist[dst]):

@@ -232,20 +232,25 @@ class OccupancyGrid:
         c = check_vector("clearing centre", centre, 2, ("x", "y"))
         if not (math.isfinite(radius) and radius >= 0):
             raise ValueError(f"clearing radius must be finite and >= 0, got {radius!r}")
-        res = self.resolution
+        r, k = self.disc_cells(c, radius)
+        self.log_odds[r, k] = np.minimum(self.log_odds[r, k], self.l_free)
+        self.hits[r, k] = 0
+        self.passes[r, k] = 0
+        return len(r)
+
+    def disc_cells(self, centre: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(rows, cols)`` of the cells inside the grid whose centres lie within
+        ``radius`` m of the map point ``centre`` (only the window round it is looked at)."""
+        c, res = np.asarray(centre, dtype=float)[:2], self.resolution
         lo = np.maximum(np.floor((c - radius - self.origin) / res).astype(np.int64), 0)
         hi = np.minimum(np.floor((c + radius - self.origin) / res).astype(np.int64) + 1,
                         self.shape)
         if np.any(hi <= lo):
-            return 0
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
         rows, cols = np.mgrid[lo[0]:hi[0], lo[1]:hi[1]]
         centres = self.origin + (np.stack([rows, cols], axis=-1) + 0.5) * res
         inside = np.linalg.norm(centres - c, axis=-1) <= radius
-        r, k = rows[inside], cols[inside]
-        self.log_odds[r, k] = np.minimum(self.log_odds[r, k], self.l_free)
-        self.hits[r, k] = 0
-        self.passes[r, k] = 0
-        return int(inside.sum())
+        return rows[inside], cols[inside]
 
     def rebuild(
         self,

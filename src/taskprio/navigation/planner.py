@@ -162,8 +162,6 @@ class PathPlanner:
         #: Validity checks of the last search (its share of ``max_checks``).
         self.last_checks = 0
         self.grid_fallback = bool(grid_fallback)
-        #: Plans the grid search found where OMPL found none.
-        self.grid_plans = 0
 
     def plan(
         self,
@@ -209,7 +207,6 @@ class PathPlanner:
             path = grid_path(costmap, s, g)
             note = (f"OMPL found no path in {self.last_checks} state checks; "
                     "planned on the grid")
-            self.grid_plans += path is not None
         if path is None:
             return Plan(PlanStatus.NO_PATH, goal_yaw=goal_yaw, planning_time=elapsed,
                         message=f"OMPL found no path in {self.last_checks} state checks "

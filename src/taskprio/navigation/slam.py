@@ -302,6 +302,11 @@ class PoseGraphSlam:
                                                   round(float(self.unmatched[1]), 3))
         self._odom = odom
 
+    def _matched(self, odom: np.ndarray) -> None:
+        """A scan matched the map at the odometry pose ``odom``: nothing is unmatched."""
+        self.unmatched[:] = 0.0
+        self._matched_odom = odom.copy()
+
     def _track_scan(self, scan: LaserScan, odom: np.ndarray) -> None:
         """Pose between keyframes by matching ``scan`` against the local submap."""
         cfg = self.config
@@ -320,8 +325,7 @@ class PoseGraphSlam:
         match, _ = self._match_local(submap, points, odom)
         if match is not None:
             self._track = (odom.copy(), np.asarray(match.transform, dtype=float))
-            self.unmatched[:] = 0.0
-            self._matched_odom = odom.copy()
+            self._matched(odom)
 
     def _since_track(self, odom: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(last scan-tracked pose relative to the last keyframe's estimate, odometry
@@ -359,7 +363,7 @@ class PoseGraphSlam:
         cfg = self.config
         if not self.keyframes:
             self._track = None
-            self._matched_odom = odom.copy()
+            self._matched(odom)
             idx = self.graph.add_node(self._initial)
             self.keyframes.append(Keyframe(idx, scan, points, odom.copy(),
                                            self._normals(points)))
@@ -390,8 +394,7 @@ class PoseGraphSlam:
             self.graph.set_pose(idx, compose(prev_est, match.transform))
             self.stats["scan_edges"] += 1
             self.rejected_in_row = 0
-            self.unmatched[:] = 0.0
-            self._matched_odom = odom.copy()
+            self._matched(odom)
         else:
             self.stats["scan_rejected"] += 1
             self.rejected_in_row += 1
